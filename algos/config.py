@@ -1,0 +1,86 @@
+"""Typed options of the method's stages, validated once (pydantic); the rest receives these objects.
+
+Defaults are the paper's where it states them (PAPER.md); budgets are the caller's to set.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class FmdpConfig(_Strict):
+    """Stage 1: the feasibility MDP of one demonstrator and the RL that solves it."""
+
+    gamma_f: float = Field(0.9, gt=0, le=1)
+    """Discount of the f-MDP and of the distance sum D (appendix C.3: 0.9)."""
+    metric: Literal["l2", "l1", "cosine"] = "l2"
+    """Distance f_dis between the imitator's state and the demonstration's (appendix D.5)."""
+    conditioning: Literal["initial", "next", "time"] = "initial"
+    """Extra policy input: the demonstration's initial state (paper's code), its next state, or t/T."""
+    prediscount: bool = True
+    """Multiply the f-MDP reward by gamma_f^t, as the paper's code does."""
+    rl: Literal["trpo", "ppo"] = "trpo"
+    """RL algorithm for the f-MDP policy (appendix C.1: TRPO)."""
+    steps: int = Field(500_000, ge=1)
+    """Environment steps of f-MDP training (appendix C.1: about 5e5)."""
+    batch_steps: int = Field(15_000, ge=8)
+    """Environment steps per policy update, over all parallel envs (paper's code: 15000)."""
+    n_envs: int = Field(1, ge=1)
+    """Parallel copies of the f-MDP inside one actor (vectorised, same process)."""
+    rl_gamma: float = Field(0.995, gt=0, le=1)
+    """Discount TRPO/PPO use on the (pre-discounted) f-MDP reward (paper's code: 0.995)."""
+    gae_lambda: float = Field(0.97, ge=0, le=1)
+    learning_rate: float = Field(1e-3, gt=0)
+    """Value-function learning rate for TRPO, policy+value for PPO."""
+    hidden: tuple[int, ...] = (64, 64)
+    """Hidden layer sizes of the policy and value MLPs (tanh)."""
+    log_std_init: float = 0.0
+    """Initial log standard deviation of the Gaussian policy (SB3's default 0: std 1)."""
+
+
+class WeightConfig(_Strict):
+    """Weights w(xi) = exp((-D - C) / sigma) from the feasibility scores D."""
+
+    sigma: float | Literal["adaptive"] = 5.0
+    """Temperature; 'adaptive' uses the robot code's rule (PAPER.md)."""
+
+    @field_validator("sigma")
+    @classmethod
+    def _positive(cls, v: float | str) -> float | str:
+        if not isinstance(v, str) and not v > 0:
+            raise ValueError("must be > 0 or 'adaptive'")
+        return v
+
+
+class GaifoConfig(_Strict):
+    """Stage 2: weighted state-only GAIL (GAIfO)."""
+
+    generator: Literal["trpo", "ppo"] = "trpo"
+    steps: int = Field(1_000_000, ge=1)
+    """Environment steps of generator training (paper scale: about 7e7)."""
+    batch_steps: int = Field(5_000, ge=8)
+    """Environment steps per policy iteration, over all parallel envs (paper's code: 5000)."""
+    n_envs: int = Field(1, ge=1)
+    rl_gamma: float = Field(0.995, gt=0, le=1)
+    gae_lambda: float = Field(0.97, ge=0, le=1)
+    learning_rate: float = Field(1e-3, gt=0)
+    """Value-function learning rate for TRPO, policy+value for PPO."""
+    hidden: tuple[int, ...] = (64, 64)
+    log_std_init: float = 0.0
+    """Initial log standard deviation of the Gaussian policy (SB3's default 0: std 1)."""
+    disc_hidden: tuple[int, ...] = (64, 64)
+    disc_lr: float = Field(1e-3, gt=0)
+    disc_updates: int = Field(1, ge=1)
+    """Adam steps of the discriminator per policy iteration (paper's code: 1)."""
+    expert_sampling: Literal["resample", "weighted_loss"] = "resample"
+    """Expert pairs drawn from p_w (paper's code), or drawn uniformly with w in the loss."""
+    eval_every: int = Field(5, ge=1)
+    """Evaluate every this many policy iterations (paper's code: 5)."""
+    eval_episodes: int = Field(10, ge=1)
+    """Deterministic episodes per evaluation on the imitator, true reward (paper's code: 10)."""

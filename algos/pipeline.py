@@ -1,0 +1,107 @@
+"""One trial of the method without Ray or MLflow: demonstrations -> feasibility -> weights -> GAIfO.
+
+The harness distributes ``score_demonstrator`` over Ray actors; everything else runs here as is,
+so ``algos`` alone reproduces a trial.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable, Mapping
+
+import numpy as np
+
+from algos.config import FmdpConfig, GaifoConfig, WeightConfig
+from algos.demonstrations import DemonstrationError, DemonstrationSet
+from algos.experts import scripted_demonstrations
+from algos.feasibility import adaptive_sigma, feasibility_weights
+from algos.fmdp import score_demonstrations, train_fmdp
+from algos.gaifo import ExpertPairs, ImitationResult, WeightedGaifo
+from envs import Setting
+
+DEMO_SEED = 0
+"""Seed of the demonstrations themselves: fixed, so every trial imitates the same data."""
+
+
+def demonstration_path(root: Path, setting: str, demonstrator: str) -> Path:
+    return Path(root) / setting / f"{demonstrator}.npz"
+
+
+def build_demonstrations(
+    setting: Setting, root: Path, progress: Callable[[int], None] | None = None,
+) -> dict[str, Path]:
+    """Roll each demonstrator's expert out into its count of demonstrations; write one file each."""
+    paths = {}
+    for k, d in enumerate(setting.demonstrators):
+        if "route" not in d.expert:
+            raise NotImplementedError(f"setting {setting.name!r} has no expert for {d.name!r} yet")
+        env = d.variant.make()
+        ds = scripted_demonstrations(
+            env, setting.name, d.name, d.expert["route"], d.count, seed=DEMO_SEED + 100_000 * k,
+            progress=progress,
+        )
+        env.close()
+        paths[d.name] = demonstration_path(root, setting.name, d.name)
+        ds.save(paths[d.name])
+    return paths
+
+
+def load_demonstrations(
+    setting: Setting, root: Path, percentage: float = 100.0, seed: int = 0, build_missing: bool = True,
+) -> dict[str, DemonstrationSet]:
+    """Each demonstrator's demonstrations, subsampled to ``percentage`` deterministically by seed."""
+    paths = {d.name: demonstration_path(root, setting.name, d.name) for d in setting.demonstrators}
+    if build_missing and not all(p.exists() for p in paths.values()):
+        build_demonstrations(setting, root)
+    out = {}
+    for d in setting.demonstrators:
+        ds = DemonstrationSet.load(paths[d.name], expect_setting=setting.name, expect_demonstrator=d.name)
+        want = setting.imitator.make().observation_space.shape
+        if (ds.obs_dim,) != want:
+            raise DemonstrationError(
+                f"demonstration file {paths[d.name]} has observations of width {ds.obs_dim}, "
+                f"the imitator of {setting.name!r} has {want[0]}"
+            )
+        out[d.name] = ds.subset(percentage / 100.0, seed) if percentage < 100 else ds
+    return out
+
+
+def score_demonstrator(
+    setting: Setting, demos: DemonstrationSet, config: FmdpConfig, seed: int,
+) -> np.ndarray:
+    """Train this demonstrator's f-MDP policy and return D(xi) for each of its demonstrations."""
+    make_imitator = setting.imitator.make
+    policy = train_fmdp(make_imitator, demos, config, seed)
+    return score_demonstrations(policy, make_imitator, demos, config, seed)
+
+
+def weights_from_scores(scores: Mapping[str, np.ndarray], config: WeightConfig) -> dict[str, np.ndarray]:
+    """w per trajectory for every demonstrator; C = -min D and sigma taken over all of them."""
+    names = list(scores)
+    all_d = np.concatenate([scores[n] for n in names])
+    sigma = adaptive_sigma(all_d) if config.sigma == "adaptive" else float(config.sigma)
+    w = feasibility_weights(all_d, sigma)
+    out, i = {}, 0
+    for n in names:
+        out[n] = w[i: i + len(scores[n])]
+        i += len(scores[n])
+    return out
+
+
+def baseline_weights(method: str, setting: Setting, demos: Mapping[str, DemonstrationSet]) -> dict[str, np.ndarray]:
+    """Weights of the methods that need no f-MDP: gail (uniform) and oracle (setting's labels)."""
+    if method == "gail":
+        return {n: np.ones(len(ds)) for n, ds in demos.items()}
+    if method == "oracle":
+        return {n: np.full(len(ds), 1.0 if setting.demonstrator(n).feasible else 0.0) for n, ds in demos.items()}
+    raise ValueError(f"method {method!r} needs feasibility scores")
+
+
+def imitate(
+    setting: Setting, demos: Mapping[str, DemonstrationSet], weights: Mapping[str, np.ndarray],
+    config: GaifoConfig, seed: int, on_eval: Callable[[int, float], None] | None = None,
+) -> ImitationResult:
+    """Weighted GAIfO on the imitator from the weighted demonstrations."""
+    names = list(demos)
+    pairs = ExpertPairs.from_demonstrations([demos[n] for n in names], [weights[n] for n in names])
+    return WeightedGaifo(setting.imitator.make, pairs, config, seed).learn(on_eval=on_eval)

@@ -1,0 +1,30 @@
+"""The on-policy RL algorithms both stages use, built from one set of options (SB3 / sb3-contrib)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from sb3_contrib import TRPO
+from stable_baselines3 import PPO
+from stable_baselines3.common.base_class import BaseAlgorithm
+
+
+def make_algorithm(
+    name: str, env: Any, *, batch_steps: int, gamma: float, gae_lambda: float,
+    learning_rate: float, hidden: tuple[int, ...], seed: int, log_std_init: float = 0.0,
+) -> BaseAlgorithm:
+    """TRPO (max-KL 0.01, damping 0.1: the paper's) or PPO, MLP policy and value with tanh."""
+    n_envs = env.num_envs
+    n_steps = max(2, batch_steps // n_envs)
+    policy_kwargs = {"net_arch": list(hidden), "activation_fn": torch.nn.Tanh, "log_std_init": log_std_init}
+    common = dict(
+        policy="MlpPolicy", env=env, n_steps=n_steps, gamma=gamma, gae_lambda=gae_lambda,
+        learning_rate=learning_rate, policy_kwargs=policy_kwargs, seed=seed, device="cpu", verbose=0,
+    )
+    batch = n_steps * n_envs
+    if name == "trpo":
+        return TRPO(**common, target_kl=0.01, cg_damping=0.1, batch_size=min(batch, 512))
+    if name == "ppo":
+        return PPO(**common, batch_size=min(batch, 256), n_epochs=10)
+    raise ValueError(f"unknown RL algorithm {name!r} (known: trpo, ppo)")

@@ -1,0 +1,256 @@
+"""The ``harness`` command line: demo, settings, demos build, feasibility, train, sweep, ui."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any, NoReturn, Sequence
+
+from algos.demonstrations import DemonstrationError
+from harness.errors import UsageError
+
+DEMO_SPEC: dict[str, Any] = {
+    "experiment": "demo",
+    "description": "ours vs gail on the point-mass world, 3 seeds, local 2-CPU Ray",
+    "base": {"setting": "pointmass"},
+    "grid": {"method": ["ours", "gail"], "seed": [0, 1, 2]},
+}
+"""The embedded spec of ``harness demo`` (sweeps/demo.yaml is the same, for ``harness sweep``)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def _sigma(text: str) -> float | str:
+    if text == "adaptive":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number or 'adaptive', got {text!r}") from None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="harness", description="Feasibility-weighted imitation from demonstrators with other dynamics.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sub.add_parser("demo", help="small end-to-end sweep on the point-mass world (ours vs gail, 3 seeds)")
+
+    s = sub.add_parser("settings", help="list every setting with its imitator and demonstrators")
+    s.add_argument("--json", action="store_true", help="print JSON")
+
+    d = sub.add_parser("demos", help="demonstrations")
+    dsub = d.add_subparsers(dest="demos_command", required=True, parser_class=_Parser)
+    b = dsub.add_parser("build", help="build a setting's demonstrations from its experts")
+    b.add_argument("setting")
+
+    f = sub.add_parser("feasibility", help="stage 1 alone: f-MDP per demonstrator, weights")
+    f.add_argument("setting")
+    f.add_argument("--steps", type=int, help="f-MDP training steps per demonstrator")
+    f.add_argument("--gamma-f", type=float, help="f-MDP discount gamma_f in (0, 1]")
+    f.add_argument("--sigma", type=_sigma, help="weight temperature (> 0) or 'adaptive'")
+    f.add_argument("--metric", help="distance: l2, l1 or cosine")
+    f.add_argument("--conditioning", help="policy conditioning: initial, next or time")
+    f.add_argument("--seed", type=int, default=0)
+    f.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+    t = sub.add_parser("train", help="one trial: weights then weighted GAIfO")
+    t.add_argument("setting")
+    t.add_argument("--method", default="ours", help="ours, gail or oracle")
+    t.add_argument("--steps", type=int, help="GAIfO environment steps")
+    t.add_argument("--fmdp-steps", type=int, help="f-MDP training steps per demonstrator")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+    w = sub.add_parser("sweep", help="run a YAML sweep spec with Ray Tune")
+    w.add_argument("spec")
+    w.add_argument("--address", help="Ray cluster address (default: local 2-CPU Ray, or the job's cluster)")
+
+    u = sub.add_parser("ui", help="open the MLflow UI on 127.0.0.1")
+    u.add_argument("--port", type=int, default=5000)
+    return p
+
+
+def _drop_none(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in d.items() if v is not None}
+
+
+def cmd_settings(args: argparse.Namespace) -> int:
+    from envs import SETTINGS
+
+    described = [s.describe() for s in SETTINGS.values()]
+    if args.json:
+        print(json.dumps(described, indent=2))
+        return 0
+    for s in described:
+        print(f"{s['name']}  (env {s['env']}, imitator {s['imitator']['gym_id']})")
+        for d in s["demonstrators"]:
+            label = "feasible" if d["feasible"] else "infeasible"
+            print(f"    {d['name']:<10} {d['gym_id']:<28} {d['count']:>4} demonstrations  {label}")
+    return 0
+
+
+def cmd_demos_build(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from algos.pipeline import build_demonstrations
+    from harness import paths
+    from harness.config import make_trial_config
+    from envs import get_setting
+
+    make_trial_config({"setting": args.setting})
+    setting = get_setting(args.setting)
+    total = sum(d.count for d in setting.demonstrators)
+    with tqdm(total=total, desc=f"demonstrations of {setting.name}", unit="traj", disable=None) as bar:
+        written = build_demonstrations(setting, paths.data_dir(), progress=bar.update)
+    for name, path in written.items():
+        print(f"{name}: {path}")
+    return 0
+
+
+def cmd_feasibility(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from algos.pipeline import load_demonstrations, weights_from_scores
+    from envs import get_setting
+    from harness import paths
+    from harness.config import make_trial_config
+    from harness.stages import score_all
+    from harness.sweep import init_ray
+
+    raw = {
+        "setting": args.setting, "seed": args.seed,
+        "fmdp": _drop_none({"steps": args.steps, "gamma_f": args.gamma_f, "metric": args.metric,
+                            "conditioning": args.conditioning}),
+        "weights": _drop_none({"sigma": args.sigma}),
+    }
+    cfg = make_trial_config(raw)
+    setting = get_setting(cfg.setting)
+    demos = load_demonstrations(setting, paths.data_dir(), cfg.demo_percentage, cfg.seed)
+    init_ray(None)
+    scores = score_all(cfg.setting, demos, cfg.fmdp, cfg.seed, actor_cpus=0.5,
+                       progress=None if args.json else (lambda n: print(f"scored {n}", file=sys.stderr)))
+    weights = weights_from_scores(scores, cfg.weights)
+    out = {
+        "setting": cfg.setting,
+        "seed": cfg.seed,
+        "fmdp": cfg.fmdp.model_dump(mode="json"),
+        "sigma": cfg.weights.sigma,
+        "demonstrators": [
+            {
+                "name": n,
+                "feasible": setting.demonstrator(n).feasible,
+                "n_trajectories": len(demos[n]),
+                "mean_weight": float(np.mean(weights[n])),
+                "mean_distance": float(np.mean(scores[n])),
+            }
+            for n in demos
+        ],
+    }
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{'demonstrator':<12} {'feasible':<9} {'n':>4} {'mean weight':>12} {'mean D':>9}")
+        for d in out["demonstrators"]:
+            print(f"{d['name']:<12} {str(d['feasible']):<9} {d['n_trajectories']:>4} "
+                  f"{d['mean_weight']:>12.4f} {d['mean_distance']:>9.3f}")
+    return 0
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from harness import paths
+    from harness.config import Resources, make_trial_config
+    from harness.sweep import init_ray
+    from harness.trial import run_trial
+
+    raw = {"setting": args.setting, "method": args.method, "seed": args.seed,
+           "gaifo": _drop_none({"steps": args.steps}), "fmdp": _drop_none({"steps": args.fmdp_steps})}
+    cfg = make_trial_config(raw)
+    if cfg.method == "ours":
+        init_ray(None)
+    bar = tqdm(total=cfg.gaifo.steps, desc=f"{cfg.method} on {cfg.setting}", unit="step", disable=None)
+
+    def report(r: dict[str, Any]) -> None:
+        bar.update(r["env_steps"] - bar.n)
+        bar.set_postfix(ret=f"{r['eval/return']:.2f}")
+
+    final = run_trial(cfg, paths.data_dir(), Resources(actor_cpus=0.5), report)
+    bar.close()
+    out = {
+        "method": cfg.method, "setting": cfg.setting, "seed": cfg.seed,
+        "expected_return": final["eval/final_return"], "best_return": final["eval/best_return"],
+        "env_steps": final["env_steps"],
+        "mean_weights": {k.split("/")[1]: v for k, v in final.items() if k.endswith("/mean_weight")},
+        "curve": json.loads(final["weights_json"])["curve"],
+    }
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"expected return {out['expected_return']:.3f} (best {out['best_return']:.3f}) "
+              f"after {out['env_steps']} steps")
+    return 0
+
+
+def _print_sweep(spec_name: str, table: str) -> None:
+    from harness import paths
+
+    print(f"\nExperiment {spec_name!r}\n")
+    print(table)
+    print("\nOpen these runs in the MLflow UI:")
+    print(f"    harness ui      # or: mlflow ui --backend-store-uri {paths.tracking_uri()} --host 127.0.0.1")
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from harness.config import load_sweep_spec
+    from harness.sweep import run_sweep
+
+    spec = load_sweep_spec(args.spec)
+    _, _, table = run_sweep(spec, address=args.address)
+    _print_sweep(spec.experiment, table)
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from harness.config import sweep_spec_from_dict
+    from harness.sweep import run_sweep
+
+    spec = sweep_spec_from_dict(DEMO_SPEC, "embedded demo spec")
+    _, _, table = run_sweep(spec)
+    _print_sweep(spec.experiment, table)
+    return 0
+
+
+def cmd_ui(args: argparse.Namespace) -> int:
+    import subprocess
+
+    from harness import paths
+
+    cmd = [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", paths.tracking_uri(),
+           "--default-artifact-root", paths.artifact_root(), "--host", "127.0.0.1", "--port", str(args.port)]
+    print(f"MLflow UI on http://127.0.0.1:{args.port} (Ctrl-C stops it)")
+    return subprocess.call(cmd)
+
+
+COMMANDS = {
+    "demo": cmd_demo, "settings": cmd_settings, "demos": cmd_demos_build,
+    "feasibility": cmd_feasibility, "train": cmd_train, "sweep": cmd_sweep, "ui": cmd_ui,
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except (UsageError, DemonstrationError) as exc:
+        print(f"harness: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,36 @@
+"""Where the harness keeps its files: demonstrations, the MLflow store, Tune's storage."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+ROOT = Path(os.environ.get("HARNESS_HOME", Path(__file__).resolve().parents[1]))
+"""The project root (an editable install), or HARNESS_HOME."""
+
+
+def data_dir() -> Path:
+    """Demonstrations: HARNESS_DATA or <root>/data/demonstrations."""
+    return Path(os.environ.get("HARNESS_DATA", ROOT / "data" / "demonstrations"))
+
+
+def mlruns_dir() -> Path:
+    return ROOT / "mlruns"
+
+
+def tracking_uri() -> str:
+    """MLFLOW_TRACKING_URI, or the embedded sqlite store under mlruns/."""
+    uri = os.environ.get("MLFLOW_TRACKING_URI")
+    if uri:
+        return uri
+    mlruns_dir().mkdir(parents=True, exist_ok=True)
+    return f"sqlite:///{mlruns_dir() / 'mlflow.db'}"
+
+
+def artifact_root() -> str:
+    return (mlruns_dir() / "artifacts").as_uri()
+
+
+def tune_storage() -> Path:
+    """Tune's storage (absolute): HARNESS_TUNE_STORAGE or <root>/mlruns/tune."""
+    return Path(os.environ.get("HARNESS_TUNE_STORAGE", mlruns_dir() / "tune")).resolve()

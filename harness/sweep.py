@@ -1,0 +1,71 @@
+"""A sweep: the spec's grid as Ray Tune trials, logged to MLflow from the driver, then analysed."""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import Any
+
+import ray
+from ray import tune
+
+from harness import paths
+from harness.analysis import TrialOutcome, outcome_from_result, summarise
+from harness.config import Resources, SweepSpec
+from harness.tracking import MlflowTrialLogger, ensure_experiment, log_analysis, start_parent_run
+from harness.trial import tune_trainable
+
+LOCAL_CPUS = 2
+
+
+def init_ray(address: str | None) -> None:
+    """Join ``address`` (or the cluster of ``ray job submit``), else start a local 2-CPU Ray."""
+    if ray.is_initialized():
+        return
+    env = {"env_vars": {"HARNESS_DATA": str(paths.data_dir()), "OMP_NUM_THREADS": "1"}}
+    if address or os.environ.get("RAY_ADDRESS"):
+        ray.init(address=address or os.environ["RAY_ADDRESS"], runtime_env=env, log_to_driver=False)
+    else:
+        ray.init(num_cpus=LOCAL_CPUS, include_dashboard=False, _node_ip_address="127.0.0.1",
+                 runtime_env=env, log_to_driver=False)
+
+
+def placement(resources: Resources) -> tune.PlacementGroupFactory:
+    """The trial's own bundle plus one per f-MDP actor, so actors never wait outside the trial."""
+    return tune.PlacementGroupFactory(
+        [{"CPU": resources.trial_cpus}] + [{"CPU": resources.actor_cpus}] * resources.max_actors
+    )
+
+
+def run_sweep(spec: SweepSpec, address: str | None = None, verbose: int = 1) -> tuple[list[TrialOutcome], dict[str, float], str]:
+    """Run every trial of ``spec``; returns the outcomes, the analysis metrics and its table."""
+    trials = spec.trials()
+    experiment_id = ensure_experiment(spec.experiment)
+    parent = start_parent_run(experiment_id, spec.experiment, {"n_trials": len(trials), "spec": spec.experiment})
+    init_ray(address)
+    param_space: dict[str, Any] = {
+        "trial": tune.grid_search([t.model_dump(mode="json") for t in trials]),
+        "data_dir": str(paths.data_dir()),
+        "resources": spec.resources.model_dump(),
+    }
+    tuner = tune.Tuner(
+        tune.with_resources(tune_trainable, placement(spec.resources)),
+        param_space=param_space,
+        tune_config=tune.TuneConfig(),
+        run_config=tune.RunConfig(
+            name=spec.experiment,
+            storage_path=str(paths.tune_storage()),
+            callbacks=[MlflowTrialLogger(experiment_id, parent)],
+            failure_config=tune.FailureConfig(max_failures=spec.resources.max_failures),
+            verbose=verbose if sys.stdout.isatty() else 0,
+        ),
+    )
+    grid = tuner.fit()
+    outcomes = []
+    for result in grid:
+        if result.error is None and result.metrics and "eval/final_return" in result.metrics:
+            outcomes.append(outcome_from_result(result.config, result.metrics))
+    metrics, table = summarise(outcomes)
+    metrics["summary/trials_failed"] = float(len(trials) - len(outcomes))
+    log_analysis(parent, metrics, table)
+    return outcomes, metrics, table

@@ -1,0 +1,101 @@
+"""MLflow from the driver only: one run per trial (child of the sweep's parent run).
+
+A Tune callback creates each trial's run when it starts, logs the flattened config as params,
+``eval/return`` and ``feasibility/<demonstrator>/mean_weight`` as metrics against environment
+steps, the per-trajectory weights and the learning curve as artifacts, and closes the run with the
+trial's status. Workers never touch the sqlite file.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+import mlflow
+from mlflow.tracking import MlflowClient
+from ray.tune import Callback
+
+from harness import paths
+from harness.config import TrialConfig, flatten
+
+METRIC_PREFIXES = ("eval/", "feasibility/")
+
+
+def client() -> MlflowClient:
+    return MlflowClient(tracking_uri=paths.tracking_uri())
+
+
+def ensure_experiment(name: str) -> str:
+    """The experiment's id, created once (before any worker starts) with artifacts under mlruns/."""
+    c = client()
+    exp = c.get_experiment_by_name(name)
+    if exp is not None:
+        return exp.experiment_id
+    return c.create_experiment(name, artifact_location=f"{paths.artifact_root()}/{name}")
+
+
+def trial_run_name(cfg: TrialConfig) -> str:
+    return f"{cfg.setting}-{cfg.method}-seed{cfg.seed}"
+
+
+class MlflowTrialLogger(Callback):
+    """Tune callback on the driver; see the module docstring."""
+
+    def __init__(self, experiment_id: str, parent_run_id: str | None) -> None:
+        self.experiment_id = experiment_id
+        self.parent_run_id = parent_run_id
+        self.client = client()
+        self.run_ids: dict[str, str] = {}
+
+    def on_trial_start(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
+        if trial.trial_id in self.run_ids:
+            return
+        cfg = TrialConfig.model_validate(trial.config["trial"])
+        tags = {"trial_id": trial.trial_id, "setting": cfg.setting, "method": cfg.method}
+        if self.parent_run_id:
+            tags["mlflow.parentRunId"] = self.parent_run_id
+        run = self.client.create_run(self.experiment_id, run_name=trial_run_name(cfg), tags=tags)
+        self.run_ids[trial.trial_id] = run.info.run_id
+        for key, value in flatten(cfg.model_dump(mode="json")).items():
+            self.client.log_param(run.info.run_id, key, value)
+
+    def on_trial_result(self, iteration: int, trials: list, trial: Any, result: dict, **info: Any) -> None:
+        run_id = self.run_ids.get(trial.trial_id)
+        if run_id is None:
+            return
+        step = int(result.get("env_steps", 0))
+        for key, value in result.items():
+            if key.startswith(METRIC_PREFIXES) and isinstance(value, (int, float)) and math.isfinite(value):
+                self.client.log_metric(run_id, key, float(value), step=step)
+        if result.get("weights_json"):
+            data = json.loads(result["weights_json"])
+            self.client.log_dict(run_id, data, "feasibility.json")
+
+    def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
+        if trial.trial_id in self.run_ids:
+            self.client.set_terminated(self.run_ids[trial.trial_id], "FINISHED")
+
+    def on_trial_error(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
+        if trial.trial_id in self.run_ids:
+            self.client.set_terminated(self.run_ids[trial.trial_id], "FAILED")
+
+
+def start_parent_run(experiment_id: str, spec_name: str, params: dict[str, Any]) -> str:
+    c = client()
+    run = c.create_run(experiment_id, run_name=f"{spec_name}-analysis", tags={"role": "analysis"})
+    for k, v in params.items():
+        c.log_param(run.info.run_id, k, v)
+    return run.info.run_id
+
+
+def log_analysis(parent_run_id: str, summary: dict[str, float], table_md: str) -> None:
+    c = client()
+    for k, v in summary.items():
+        if math.isfinite(v):
+            c.log_metric(parent_run_id, k, v)
+    c.log_text(parent_run_id, table_md, "summary.md")
+    c.set_terminated(parent_run_id, "FINISHED")
+
+
+__all__ = ["MlflowTrialLogger", "ensure_experiment", "start_parent_run", "log_analysis", "mlflow"]
