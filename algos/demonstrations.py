@@ -16,9 +16,10 @@ import json
 import os
 import tempfile
 import zipfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -91,15 +92,18 @@ class DemonstrationSet:
     def obs_dim(self) -> int:
         return self.trajectories[0].observations.shape[1]
 
-    def subset(self, fraction: float, seed: int) -> "DemonstrationSet":
+    def subset(self, fraction: float, seed: int) -> DemonstrationSet:
         """A deterministic-by-seed subset of round(fraction * N) trajectories (at least one)."""
         if not 0 < fraction <= 1:
             raise ValueError(f"fraction must be in (0, 1], got {fraction}")
         n = max(1, round(fraction * len(self)))
         idx = np.sort(np.random.default_rng(seed).permutation(len(self))[:n])
         return DemonstrationSet(
-            self.setting, self.demonstrator, self.gym_id,
-            tuple(self.trajectories[i] for i in idx), self.seed,
+            self.setting,
+            self.demonstrator,
+            self.gym_id,
+            tuple(self.trajectories[i] for i in idx),
+            self.seed,
         )
 
     # files -------------------------------------------------------------------------------
@@ -133,8 +137,9 @@ class DemonstrationSet:
                 os.unlink(tmp)
 
     @classmethod
-    def load(cls, path: Path, *, expect_setting: str | None = None,
-             expect_demonstrator: str | None = None) -> "DemonstrationSet":
+    def load(
+        cls, path: Path, *, expect_setting: str | None = None, expect_demonstrator: str | None = None
+    ) -> DemonstrationSet:
         path = Path(path)
         if not path.is_file():
             raise DemonstrationError(f"demonstration file {path} does not exist")
@@ -154,9 +159,7 @@ class DemonstrationSet:
             )
         for key, want in (("setting", expect_setting), ("demonstrator", expect_demonstrator)):
             if want is not None and meta.get(key) != want:
-                raise DemonstrationError(
-                    f"demonstration file {path} is for {key} {meta.get(key)!r}, expected {want!r}"
-                )
+                raise DemonstrationError(f"demonstration file {path} is for {key} {meta.get(key)!r}, expected {want!r}")
         lengths = data["lengths"]
         if lengths.ndim != 1 or np.any(lengths < 1):
             raise DemonstrationError(f"demonstration file {path} has invalid trajectory lengths")
@@ -172,8 +175,10 @@ class DemonstrationSet:
             trs = tuple(
                 Trajectory(o, s, a, r)
                 for o, s, a, r in zip(
-                    np.split(data["observations"], s_ends), np.split(data["states"], s_ends),
-                    np.split(data["actions"], a_ends), np.split(data["rewards"], a_ends),
+                    np.split(data["observations"], s_ends),
+                    np.split(data["states"], s_ends),
+                    np.split(data["actions"], a_ends),
+                    np.split(data["rewards"], a_ends),
                 )
             )
             return cls(meta["setting"], meta["demonstrator"], meta["gym_id"], trs, int(meta.get("seed", 0)))
@@ -195,6 +200,8 @@ def rollout(env: Any, act: Callable[[np.ndarray], np.ndarray], seed: int) -> Tra
         rewards.append(reward)
         done = terminated or truncated
     return Trajectory(
-        np.asarray(observations, dtype=np.float64), np.asarray(states, dtype=np.float64),
-        np.asarray(actions, dtype=np.float64), np.asarray(rewards, dtype=np.float64),
+        np.asarray(observations, dtype=np.float64),
+        np.asarray(states, dtype=np.float64),
+        np.asarray(actions, dtype=np.float64),
+        np.asarray(rewards, dtype=np.float64),
     )

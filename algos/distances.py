@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Callable, Literal
+from collections.abc import Callable
+from typing import Literal
 
 import numpy as np
 
@@ -30,7 +31,9 @@ def cosine(a: np.ndarray, b: np.ndarray, eps: float = 1e-8) -> np.ndarray:
 
 
 _BY_NAME: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
-    "l2": l2, "l1": l1, "cosine": cosine,
+    "l2": l2,
+    "l1": l1,
+    "cosine": cosine,
 }
 
 

@@ -7,7 +7,8 @@ because their dynamics differ.
 
 from __future__ import annotations
 
-from typing import Any, Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -47,8 +48,13 @@ class WaypointExpert:
 
 
 def scripted_demonstrations(
-    env: Any, setting: str, demonstrator: str, route: Sequence[Sequence[float]],
-    count: int, seed: int, noise: float = 0.1,
+    env: Any,
+    setting: str,
+    demonstrator: str,
+    route: Sequence[Sequence[float]],
+    count: int,
+    seed: int,
+    noise: float = 0.1,
     progress: Callable[[int], None] | None = None,
 ) -> DemonstrationSet:
     """``count`` demonstrations of the waypoint expert in ``env``, episode i seeded ``seed + i``."""

@@ -17,7 +17,10 @@ EXPONENT_CLIP = 50.0
 
 
 def discounted_distance(
-    rollout: np.ndarray, demo: np.ndarray, gamma_f: float, metric: str = "l2",
+    rollout: np.ndarray,
+    demo: np.ndarray,
+    gamma_f: float,
+    metric: str = "l2",
     mask: np.ndarray | None = None,
 ) -> np.ndarray:
     """D per trajectory.
@@ -45,7 +48,7 @@ def adaptive_sigma(distances: np.ndarray, middle: float = 0.8, divisor: float = 
     """
     neg = np.sort(-np.asarray(distances, dtype=np.float64))
     cut = int(round(len(neg) * (1 - middle) / 2))
-    core = neg[cut: len(neg) - cut] if len(neg) - 2 * cut > 0 else neg
+    core = neg[cut : len(neg) - cut] if len(neg) - 2 * cut > 0 else neg
     sigma = abs(core.mean() - neg.max()) / divisor
     return float(sigma) if sigma > 1e-12 else 1.0
 

@@ -9,7 +9,8 @@ steps with no early termination.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -77,29 +78,42 @@ class FeasibilityMDP(gym.Env):
         target = self._demo.observations[self._t + 1]
         reward = -float(self._distance(self._obs, target))
         if self.config.prediscount:
-            reward *= self.config.gamma_f ** self._t
+            reward *= self.config.gamma_f**self._t
         self._t += 1
         truncated = self._t >= len(self._demo)
         return self._full_obs(), reward, False, truncated, {}
 
 
 def train_fmdp(
-    make_imitator: EnvFactory, demos: DemonstrationSet, config: FmdpConfig, seed: int,
+    make_imitator: EnvFactory,
+    demos: DemonstrationSet,
+    config: FmdpConfig,
+    seed: int,
     callback: Any = None,
 ) -> BaseAlgorithm:
     """Train the f-MDP policy of one demonstrator for ``config.steps`` environment steps."""
     venv = DummyVecEnv([lambda: FeasibilityMDP(make_imitator, demos, config) for _ in range(config.n_envs)])
     venv.seed(seed)
     model = make_algorithm(
-        config.rl, venv, batch_steps=min(config.batch_steps, config.steps), gamma=config.rl_gamma,
-        gae_lambda=config.gae_lambda, learning_rate=config.learning_rate, hidden=config.hidden, seed=seed, log_std_init=config.log_std_init,
+        config.rl,
+        venv,
+        batch_steps=min(config.batch_steps, config.steps),
+        gamma=config.rl_gamma,
+        gae_lambda=config.gae_lambda,
+        learning_rate=config.learning_rate,
+        hidden=config.hidden,
+        seed=seed,
+        log_std_init=config.log_std_init,
     )
     model.learn(total_timesteps=config.steps, callback=callback)
     return model
 
 
 def rollout_all(
-    policy: BaseAlgorithm, make_imitator: EnvFactory, demos: DemonstrationSet, config: FmdpConfig,
+    policy: BaseAlgorithm,
+    make_imitator: EnvFactory,
+    demos: DemonstrationSet,
+    config: FmdpConfig,
     seed: int = 0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Deterministic f-MDP rollouts from every demonstration's s^d_0, all in lockstep.
@@ -133,7 +147,10 @@ def rollout_all(
 
 
 def score_demonstrations(
-    policy: BaseAlgorithm, make_imitator: EnvFactory, demos: DemonstrationSet, config: FmdpConfig,
+    policy: BaseAlgorithm,
+    make_imitator: EnvFactory,
+    demos: DemonstrationSet,
+    config: FmdpConfig,
     seed: int = 0,
 ) -> np.ndarray:
     """D(xi) for every demonstration xi of this demonstrator: (N,)."""

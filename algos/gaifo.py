@@ -10,8 +10,8 @@ the generator is evaluated on the imitator with the true reward.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
@@ -47,7 +47,7 @@ class ExpertPairs:
     p: np.ndarray
 
     @classmethod
-    def from_demonstrations(cls, sets: list[DemonstrationSet], weights: list[np.ndarray]) -> "ExpertPairs":
+    def from_demonstrations(cls, sets: list[DemonstrationSet], weights: list[np.ndarray]) -> ExpertPairs:
         """Pairs of every trajectory of every set; weights[k]: (len(sets[k]),) per trajectory."""
         trs = [tr for ds in sets for tr in ds.trajectories]
         w = np.concatenate([np.asarray(x, dtype=np.float64) for x in weights])
@@ -147,7 +147,7 @@ class ImitationResult:
 
 
 class _GaifoCallback(BaseCallback):
-    def __init__(self, trainer: "WeightedGaifo", on_eval: Callable[[int, float], None] | None) -> None:
+    def __init__(self, trainer: WeightedGaifo, on_eval: Callable[[int, float], None] | None) -> None:
         super().__init__()
         self.trainer = trainer
         self.on_eval = on_eval
@@ -181,9 +181,15 @@ class WeightedGaifo:
         venv.seed(seed)
         self.venv = DiscriminatorReward(venv, self.discriminator)
         self.model = make_algorithm(
-            config.generator, self.venv, batch_steps=min(config.batch_steps, config.steps),
-            gamma=config.rl_gamma, gae_lambda=config.gae_lambda, learning_rate=config.learning_rate,
-            hidden=config.hidden, seed=seed, log_std_init=config.log_std_init,
+            config.generator,
+            self.venv,
+            batch_steps=min(config.batch_steps, config.steps),
+            gamma=config.rl_gamma,
+            gae_lambda=config.gae_lambda,
+            learning_rate=config.learning_rate,
+            hidden=config.hidden,
+            seed=seed,
+            log_std_init=config.log_std_init,
         )
         self.result = ImitationResult()
 
@@ -203,12 +209,17 @@ class WeightedGaifo:
         loss_value = 0.0
         for _ in range(self.config.disc_updates):
             es, es_next, ew = self._expert_batch(n)
-            gen = self.discriminator(torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(s_next, dtype=torch.float32))
-            exp = self.discriminator(torch.as_tensor(es, dtype=torch.float32), torch.as_tensor(es_next, dtype=torch.float32))
+            gen = self.discriminator(
+                torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(s_next, dtype=torch.float32)
+            )
+            exp = self.discriminator(
+                torch.as_tensor(es, dtype=torch.float32), torch.as_tensor(es_next, dtype=torch.float32)
+            )
             bce = nn.functional.binary_cross_entropy_with_logits
-            loss = bce(gen, torch.ones_like(gen)) + (
-                bce(exp, torch.zeros_like(exp), reduction="none") * torch.as_tensor(ew, dtype=torch.float32)
-            ).mean()
+            loss = (
+                bce(gen, torch.ones_like(gen))
+                + (bce(exp, torch.zeros_like(exp), reduction="none") * torch.as_tensor(ew, dtype=torch.float32)).mean()
+            )
             self.disc_opt.zero_grad()
             loss.backward()
             self.disc_opt.step()
@@ -228,8 +239,7 @@ class WeightedGaifo:
         first = not self.result.curve
         if first:
             self.record_eval(0, on_eval)
-        self.model.learn(total_timesteps=total, callback=_GaifoCallback(self, on_eval),
-                         reset_num_timesteps=first)
+        self.model.learn(total_timesteps=total, callback=_GaifoCallback(self, on_eval), reset_num_timesteps=first)
         if self.result.curve[-1][0] != self.model.num_timesteps:
             self.record_eval(self.model.num_timesteps, on_eval)
         return self.result

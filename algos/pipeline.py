@@ -6,8 +6,8 @@ so ``algos`` alone reproduces a trial.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Callable, Mapping
 
 import numpy as np
 
@@ -28,7 +28,9 @@ def demonstration_path(root: Path, setting: str, demonstrator: str) -> Path:
 
 
 def build_demonstrations(
-    setting: Setting, root: Path, progress: Callable[[int], None] | None = None,
+    setting: Setting,
+    root: Path,
+    progress: Callable[[int], None] | None = None,
 ) -> dict[str, Path]:
     """Roll each demonstrator's expert out into its count of demonstrations; write one file each."""
     paths = {}
@@ -37,7 +39,12 @@ def build_demonstrations(
             raise NotImplementedError(f"setting {setting.name!r} has no expert for {d.name!r} yet")
         env = d.variant.make()
         ds = scripted_demonstrations(
-            env, setting.name, d.name, d.expert["route"], d.count, seed=DEMO_SEED + 100_000 * k,
+            env,
+            setting.name,
+            d.name,
+            d.expert["route"],
+            d.count,
+            seed=DEMO_SEED + 100_000 * k,
             progress=progress,
         )
         env.close()
@@ -47,7 +54,11 @@ def build_demonstrations(
 
 
 def load_demonstrations(
-    setting: Setting, root: Path, percentage: float = 100.0, seed: int = 0, build_missing: bool = True,
+    setting: Setting,
+    root: Path,
+    percentage: float = 100.0,
+    seed: int = 0,
+    build_missing: bool = True,
 ) -> dict[str, DemonstrationSet]:
     """Each demonstrator's demonstrations, subsampled to ``percentage`` deterministically by seed."""
     paths = {d.name: demonstration_path(root, setting.name, d.name) for d in setting.demonstrators}
@@ -67,7 +78,10 @@ def load_demonstrations(
 
 
 def score_demonstrator(
-    setting: Setting, demos: DemonstrationSet, config: FmdpConfig, seed: int,
+    setting: Setting,
+    demos: DemonstrationSet,
+    config: FmdpConfig,
+    seed: int,
 ) -> np.ndarray:
     """Train this demonstrator's f-MDP policy and return D(xi) for each of its demonstrations."""
     make_imitator = setting.imitator.make
@@ -83,7 +97,7 @@ def weights_from_scores(scores: Mapping[str, np.ndarray], config: WeightConfig) 
     w = feasibility_weights(all_d, sigma)
     out, i = {}, 0
     for n in names:
-        out[n] = w[i: i + len(scores[n])]
+        out[n] = w[i : i + len(scores[n])]
         i += len(scores[n])
     return out
 
@@ -98,8 +112,12 @@ def baseline_weights(method: str, setting: Setting, demos: Mapping[str, Demonstr
 
 
 def imitate(
-    setting: Setting, demos: Mapping[str, DemonstrationSet], weights: Mapping[str, np.ndarray],
-    config: GaifoConfig, seed: int, on_eval: Callable[[int, float], None] | None = None,
+    setting: Setting,
+    demos: Mapping[str, DemonstrationSet],
+    weights: Mapping[str, np.ndarray],
+    config: GaifoConfig,
+    seed: int,
+    on_eval: Callable[[int, float], None] | None = None,
 ) -> ImitationResult:
     """Weighted GAIfO on the imitator from the weighted demonstrations."""
     names = list(demos)

@@ -11,16 +11,32 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 
 def make_algorithm(
-    name: str, env: Any, *, batch_steps: int, gamma: float, gae_lambda: float,
-    learning_rate: float, hidden: tuple[int, ...], seed: int, log_std_init: float = 0.0,
+    name: str,
+    env: Any,
+    *,
+    batch_steps: int,
+    gamma: float,
+    gae_lambda: float,
+    learning_rate: float,
+    hidden: tuple[int, ...],
+    seed: int,
+    log_std_init: float = 0.0,
 ) -> BaseAlgorithm:
     """TRPO (max-KL 0.01, damping 0.1: the paper's) or PPO, MLP policy and value with tanh."""
     n_envs = env.num_envs
     n_steps = max(2, batch_steps // n_envs)
     policy_kwargs = {"net_arch": list(hidden), "activation_fn": torch.nn.Tanh, "log_std_init": log_std_init}
     common = dict(
-        policy="MlpPolicy", env=env, n_steps=n_steps, gamma=gamma, gae_lambda=gae_lambda,
-        learning_rate=learning_rate, policy_kwargs=policy_kwargs, seed=seed, device="cpu", verbose=0,
+        policy="MlpPolicy",
+        env=env,
+        n_steps=n_steps,
+        gamma=gamma,
+        gae_lambda=gae_lambda,
+        learning_rate=learning_rate,
+        policy_kwargs=policy_kwargs,
+        seed=seed,
+        device="cpu",
+        verbose=0,
     )
     batch = n_steps * n_envs
     if name == "trpo":

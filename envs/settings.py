@@ -9,9 +9,10 @@ registered with gymnasium under the ``feas`` namespace, so ``gym.make(variant.gy
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any
 
 import gymnasium as gym
 
@@ -112,13 +113,20 @@ POINTMASS = Setting(
     imitator_expert=_RIGHT,
     # gamma_f 0.99 as the paper's code uses for Swimmer: with 0.9 the first ten steps, where the
     # ghost and the imitator still move alike, dominate D. Budgets fit the 2-core demo.
-    defaults=MappingProxyType({
-        "fmdp": {"gamma_f": 0.99, "steps": 30_000, "batch_steps": 1_000, "n_envs": 4},
-        "gaifo": {
-            "steps": 150_000, "batch_steps": 2_000, "n_envs": 4, "disc_updates": 10,
-            "log_std_init": -1.0, "eval_every": 5, "eval_episodes": 5,
-        },
-    }),
+    defaults=MappingProxyType(
+        {
+            "fmdp": {"gamma_f": 0.99, "steps": 30_000, "batch_steps": 1_000, "n_envs": 4},
+            "gaifo": {
+                "steps": 150_000,
+                "batch_steps": 2_000,
+                "n_envs": 4,
+                "disc_updates": 10,
+                "log_std_init": -1.0,
+                "eval_every": 5,
+                "eval_episodes": 5,
+            },
+        }
+    ),
 )
 
 SETTINGS: dict[str, Setting] = {s.name: s for s in (POINTMASS,)}

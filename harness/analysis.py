@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from scipy import stats
@@ -62,7 +63,8 @@ def summarise(outcomes: Sequence[TrialOutcome], reference: str = "ours") -> tupl
 
 def outcome_from_result(config: dict[str, Any], metrics: dict[str, Any]) -> TrialOutcome:
     weights = {
-        k.split("/")[1]: float(v) for k, v in metrics.items()
+        k.split("/")[1]: float(v)
+        for k, v in metrics.items()
         if k.startswith("feasibility/") and k.endswith("/mean_weight")
     }
     trial = config["trial"]

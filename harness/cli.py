@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any, NoReturn, Sequence
+from collections.abc import Sequence
+from typing import Any, NoReturn
 
 from algos.demonstrations import DemonstrationError
 from harness.errors import UsageError
@@ -98,9 +99,9 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from algos.pipeline import build_demonstrations
+    from envs import get_setting
     from harness import paths
     from harness.config import make_trial_config
-    from envs import get_setting
 
     make_trial_config({"setting": args.setting})
     setting = get_setting(args.setting)
@@ -123,17 +124,25 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
     from harness.sweep import init_ray
 
     raw = {
-        "setting": args.setting, "seed": args.seed,
-        "fmdp": _drop_none({"steps": args.steps, "gamma_f": args.gamma_f, "metric": args.metric,
-                            "conditioning": args.conditioning}),
+        "setting": args.setting,
+        "seed": args.seed,
+        "fmdp": _drop_none(
+            {"steps": args.steps, "gamma_f": args.gamma_f, "metric": args.metric, "conditioning": args.conditioning}
+        ),
         "weights": _drop_none({"sigma": args.sigma}),
     }
     cfg = make_trial_config(raw)
     setting = get_setting(cfg.setting)
     demos = load_demonstrations(setting, paths.data_dir(), cfg.demo_percentage, cfg.seed)
     init_ray(None)
-    scores = score_all(cfg.setting, demos, cfg.fmdp, cfg.seed, actor_cpus=0.5,
-                       progress=None if args.json else (lambda n: print(f"scored {n}", file=sys.stderr)))
+    scores = score_all(
+        cfg.setting,
+        demos,
+        cfg.fmdp,
+        cfg.seed,
+        actor_cpus=0.5,
+        progress=None if args.json else (lambda n: print(f"scored {n}", file=sys.stderr)),
+    )
     weights = weights_from_scores(scores, cfg.weights)
     out = {
         "setting": cfg.setting,
@@ -156,8 +165,10 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
     else:
         print(f"{'demonstrator':<12} {'feasible':<9} {'n':>4} {'mean weight':>12} {'mean D':>9}")
         for d in out["demonstrators"]:
-            print(f"{d['name']:<12} {str(d['feasible']):<9} {d['n_trajectories']:>4} "
-                  f"{d['mean_weight']:>12.4f} {d['mean_distance']:>9.3f}")
+            print(
+                f"{d['name']:<12} {str(d['feasible']):<9} {d['n_trajectories']:>4} "
+                f"{d['mean_weight']:>12.4f} {d['mean_distance']:>9.3f}"
+            )
     return 0
 
 
@@ -169,8 +180,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     from harness.sweep import init_ray
     from harness.trial import run_trial
 
-    raw = {"setting": args.setting, "method": args.method, "seed": args.seed,
-           "gaifo": _drop_none({"steps": args.steps}), "fmdp": _drop_none({"steps": args.fmdp_steps})}
+    raw = {
+        "setting": args.setting,
+        "method": args.method,
+        "seed": args.seed,
+        "gaifo": _drop_none({"steps": args.steps}),
+        "fmdp": _drop_none({"steps": args.fmdp_steps}),
+    }
     cfg = make_trial_config(raw)
     if cfg.method == "ours":
         init_ray(None)
@@ -183,8 +199,11 @@ def cmd_train(args: argparse.Namespace) -> int:
     final = run_trial(cfg, paths.data_dir(), Resources(actor_cpus=0.5), report)
     bar.close()
     out = {
-        "method": cfg.method, "setting": cfg.setting, "seed": cfg.seed,
-        "expected_return": final["eval/final_return"], "best_return": final["eval/best_return"],
+        "method": cfg.method,
+        "setting": cfg.setting,
+        "seed": cfg.seed,
+        "expected_return": final["eval/final_return"],
+        "best_return": final["eval/best_return"],
         "env_steps": final["env_steps"],
         "mean_weights": {k.split("/")[1]: v for k, v in final.items() if k.endswith("/mean_weight")},
         "curve": json.loads(final["weights_json"])["curve"],
@@ -192,8 +211,10 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(out))
     else:
-        print(f"expected return {out['expected_return']:.3f} (best {out['best_return']:.3f}) "
-              f"after {out['env_steps']} steps")
+        print(
+            f"expected return {out['expected_return']:.3f} (best {out['best_return']:.3f}) "
+            f"after {out['env_steps']} steps"
+        )
     return 0
 
 
@@ -231,15 +252,32 @@ def cmd_ui(args: argparse.Namespace) -> int:
 
     from harness import paths
 
-    cmd = [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", paths.tracking_uri(),
-           "--default-artifact-root", paths.artifact_root(), "--host", "127.0.0.1", "--port", str(args.port)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "mlflow",
+        "ui",
+        "--backend-store-uri",
+        paths.tracking_uri(),
+        "--default-artifact-root",
+        paths.artifact_root(),
+        "--host",
+        "127.0.0.1",
+        "--port",
+        str(args.port),
+    ]
     print(f"MLflow UI on http://127.0.0.1:{args.port} (Ctrl-C stops it)")
     return subprocess.call(cmd)
 
 
 COMMANDS = {
-    "demo": cmd_demo, "settings": cmd_settings, "demos": cmd_demos_build,
-    "feasibility": cmd_feasibility, "train": cmd_train, "sweep": cmd_sweep, "ui": cmd_ui,
+    "demo": cmd_demo,
+    "settings": cmd_settings,
+    "demos": cmd_demos_build,
+    "feasibility": cmd_feasibility,
+    "train": cmd_train,
+    "sweep": cmd_sweep,
+    "ui": cmd_ui,
 }
 
 

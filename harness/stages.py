@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Callable, Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 import ray
@@ -28,8 +28,14 @@ class FmdpActor:
 
 
 def score_all(
-    setting: str, demos: Mapping[str, DemonstrationSet], config: FmdpConfig, seed: int, *,
-    actor_cpus: float = 0.5, max_actors: int = 4, progress: Callable[[str], None] | None = None,
+    setting: str,
+    demos: Mapping[str, DemonstrationSet],
+    config: FmdpConfig,
+    seed: int,
+    *,
+    actor_cpus: float = 0.5,
+    max_actors: int = 4,
+    progress: Callable[[str], None] | None = None,
 ) -> dict[str, np.ndarray]:
     """D per demonstrator, the demonstrators spread over at most ``max_actors`` actors.
 

@@ -26,8 +26,13 @@ def init_ray(address: str | None) -> None:
     if address or os.environ.get("RAY_ADDRESS"):
         ray.init(address=address or os.environ["RAY_ADDRESS"], runtime_env=env, log_to_driver=False)
     else:
-        ray.init(num_cpus=LOCAL_CPUS, include_dashboard=False, _node_ip_address="127.0.0.1",
-                 runtime_env=env, log_to_driver=False)
+        ray.init(
+            num_cpus=LOCAL_CPUS,
+            include_dashboard=False,
+            _node_ip_address="127.0.0.1",
+            runtime_env=env,
+            log_to_driver=False,
+        )
 
 
 def placement(resources: Resources) -> tune.PlacementGroupFactory:
@@ -37,7 +42,14 @@ def placement(resources: Resources) -> tune.PlacementGroupFactory:
     )
 
 
-def run_sweep(spec: SweepSpec, address: str | None = None, verbose: int = 1) -> tuple[list[TrialOutcome], dict[str, float], str]:
+def _trial_name(trial: Any) -> str:
+    t = trial.config["trial"]
+    return f"{trial.trial_id}-{t['method']}-seed{t['seed']}"
+
+
+def run_sweep(
+    spec: SweepSpec, address: str | None = None, verbose: int = 1
+) -> tuple[list[TrialOutcome], dict[str, float], str]:
     """Run every trial of ``spec``; returns the outcomes, the analysis metrics and its table."""
     trials = spec.trials()
     experiment_id = ensure_experiment(spec.experiment)
@@ -51,7 +63,7 @@ def run_sweep(spec: SweepSpec, address: str | None = None, verbose: int = 1) -> 
     tuner = tune.Tuner(
         tune.with_resources(tune_trainable, placement(spec.resources)),
         param_space=param_space,
-        tune_config=tune.TuneConfig(),
+        tune_config=tune.TuneConfig(trial_name_creator=_trial_name, trial_dirname_creator=_trial_name),
         run_config=tune.RunConfig(
             name=spec.experiment,
             storage_path=str(paths.tune_storage()),

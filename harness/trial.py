@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -15,7 +16,10 @@ from harness.stages import score_all
 
 
 def run_trial(
-    cfg: TrialConfig, data_dir: Path, resources: Resources, report: Callable[[dict[str, Any]], None],
+    cfg: TrialConfig,
+    data_dir: Path,
+    resources: Resources,
+    report: Callable[[dict[str, Any]], None],
 ) -> dict[str, Any]:
     """Run one trial, calling ``report`` with each evaluation and once with the final summary."""
     setting = get_setting(cfg.setting)
@@ -23,8 +27,12 @@ def run_trial(
     scores: dict[str, np.ndarray] | None = None
     if cfg.method in METHODS_NEEDING_FEASIBILITY:
         scores = score_all(
-            cfg.setting, demos, cfg.fmdp, cfg.seed,
-            actor_cpus=resources.actor_cpus, max_actors=resources.max_actors,
+            cfg.setting,
+            demos,
+            cfg.fmdp,
+            cfg.seed,
+            actor_cpus=resources.actor_cpus,
+            max_actors=resources.max_actors,
         )
         weights = weights_from_scores(scores, cfg.weights)
     else:
@@ -41,11 +49,13 @@ def run_trial(
         "eval/best_return": result.best_return,
         "env_steps": result.curve[-1][0],
         **feas,
-        "weights_json": json.dumps({
-            "weights": {n: w.tolist() for n, w in weights.items()},
-            "distances": {n: d.tolist() for n, d in scores.items()} if scores else None,
-            "curve": result.curve,
-        }),
+        "weights_json": json.dumps(
+            {
+                "weights": {n: w.tolist() for n, w in weights.items()},
+                "distances": {n: d.tolist() for n, d in scores.items()} if scores else None,
+                "curve": result.curve,
+            }
+        ),
         "done": True,
     }
     report(final)

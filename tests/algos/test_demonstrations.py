@@ -1,0 +1,73 @@
+"""Demonstration files: round trip, validation of corrupt or mismatched files, subsets by seed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from algos.demonstrations import DemonstrationError, DemonstrationSet, Trajectory
+from algos.experts import scripted_demonstrations
+from envs import get_setting
+
+SETTING = get_setting("pointmass")
+
+
+def small_set(n: int = 4) -> DemonstrationSet:
+    d = SETTING.demonstrator("rotated")
+    return scripted_demonstrations(d.variant.make(), SETTING.name, d.name, d.expert["route"], n, seed=3)
+
+
+def test_round_trip_keeps_every_array(tmp_path):
+    ds = small_set()
+    path = tmp_path / "rotated.npz"
+    ds.save(path)
+    back = DemonstrationSet.load(path, expect_setting="pointmass", expect_demonstrator="rotated")
+    assert len(back) == len(ds) and back.gym_id == ds.gym_id
+    for a, b in zip(ds.trajectories, back.trajectories):
+        for name in ("observations", "states", "actions", "rewards"):
+            assert np.array_equal(getattr(a, name), getattr(b, name))
+    assert not list(tmp_path.glob("*.tmp*"))
+
+
+def test_missing_corrupt_and_mismatched_files_are_refused(tmp_path):
+    with pytest.raises(DemonstrationError, match="does not exist"):
+        DemonstrationSet.load(tmp_path / "nope.npz")
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip file at all")
+    with pytest.raises(DemonstrationError, match="corrupt"):
+        DemonstrationSet.load(bad)
+    good = tmp_path / "good.npz"
+    small_set().save(good)
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(good.read_bytes()[: len(good.read_bytes()) // 2])
+    with pytest.raises(DemonstrationError, match="corrupt"):
+        DemonstrationSet.load(truncated)
+    with pytest.raises(DemonstrationError, match="expected 'ghost'"):
+        DemonstrationSet.load(good, expect_demonstrator="ghost")
+
+
+def test_inconsistent_lengths_are_refused(tmp_path):
+    good = tmp_path / "good.npz"
+    small_set().save(good)
+    with np.load(good) as f:
+        data = dict(f)
+    data["lengths"] = data["lengths"] + 1
+    np.savez(tmp_path / "lying.npz", **data)
+    with pytest.raises(DemonstrationError, match="lengths imply"):
+        DemonstrationSet.load(tmp_path / "lying.npz")
+
+
+def test_trajectory_validates_shapes():
+    with pytest.raises(DemonstrationError, match="observations"):
+        Trajectory(np.zeros((3, 2)), np.zeros((4, 2)), np.zeros((3, 2)), np.zeros(3))
+    with pytest.raises(DemonstrationError, match="NaN"):
+        Trajectory(np.full((4, 2), np.nan), np.zeros((4, 2)), np.zeros((3, 2)), np.zeros(3))
+
+
+def test_subset_is_deterministic_by_seed():
+    ds = small_set(10)
+    a, b, c = ds.subset(0.3, seed=1), ds.subset(0.3, seed=1), ds.subset(0.3, seed=2)
+    assert len(a) == 3
+    key = lambda s: [t.observations[0].tobytes() for t in s.trajectories]  # noqa: E731
+    assert key(a) == key(b)
+    assert key(a) != key(c)

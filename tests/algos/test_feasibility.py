@@ -1,0 +1,68 @@
+"""The maths of stage 1 as pure functions: distances, D, weights, p_w."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from algos.distances import cosine, get_metric, l1, l2
+from algos.feasibility import adaptive_sigma, discounted_distance, feasibility_weights, pair_probabilities
+
+
+def test_distances_known_values():
+    a, b = np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[3.0, 4.0], [0.0, 2.0]])
+    assert np.allclose(l2(a, b), [5.0, np.sqrt(5)])
+    assert np.allclose(l1(a, b), [7.0, 3.0])
+    assert np.allclose(cosine(np.array([1.0, 0.0]), np.array([0.0, 3.0])), 1.0)
+    assert np.allclose(cosine(np.array([1.0, 1.0]), np.array([2.0, 2.0])), 0.0)
+    assert np.allclose(cosine(np.array([1.0, 0.0]), np.array([-1.0, 0.0])), 2.0)
+    with pytest.raises(ValueError, match="unknown distance metric"):
+        get_metric("l3")
+
+
+def test_discounted_distance_weights_step_t_by_gamma_to_the_t_and_respects_mask():
+    demo = np.zeros((1, 4, 1))
+    roll = np.array([[[0.0], [1.0], [1.0], [1.0]]])
+    assert discounted_distance(roll, demo, 0.5)[0] == pytest.approx(0.5 + 0.25 + 0.125)
+    mask = np.array([[True, True, True, False]])
+    assert discounted_distance(roll, demo, 0.5, mask=mask)[0] == pytest.approx(0.75)
+    assert discounted_distance(roll, roll, 0.9)[0] == 0.0
+    with pytest.raises(ValueError):
+        discounted_distance(roll, demo, 1.5)
+
+
+def test_c_makes_the_most_feasible_trajectory_weigh_one():
+    d = np.array([3.0, 0.7, 9.0, 1.2])
+    w = feasibility_weights(d, sigma=2.0)
+    assert w[1] == pytest.approx(1.0)
+    assert np.all(w <= 1.0)
+    assert list(np.argsort(-w)) == list(np.argsort(d))  # lower distance, higher weight
+    assert w[0] == pytest.approx(np.exp(-(3.0 - 0.7) / 2.0))
+
+
+def test_larger_sigma_flattens_the_weights():
+    d = np.array([0.0, 1.0, 4.0, 10.0])
+    spreads = [np.std(feasibility_weights(d, s)) for s in (0.5, 2.0, 8.0, 64.0)]
+    assert all(a > b for a, b in zip(spreads, spreads[1:]))
+    assert np.allclose(feasibility_weights(d, 1e6), 1.0, atol=1e-4)
+    for bad in (0.0, -1.0):
+        with pytest.raises(ValueError, match="sigma"):
+            feasibility_weights(d, bad)
+
+
+def test_exponent_is_clipped_when_c_is_given():
+    assert np.isfinite(feasibility_weights(np.array([0.0]), sigma=1e-3, c=-1e6)).all()
+
+
+def test_adaptive_sigma_is_the_robot_codes_rule():
+    d = np.arange(10, dtype=float)  # -D: 0..-9; middle 80% drops one each end
+    assert adaptive_sigma(d) == pytest.approx(abs(np.mean(-d[1:9]) - 0.0) / 10)
+    assert adaptive_sigma(np.ones(5)) == 1.0
+
+
+def test_pair_probabilities_copy_each_weight_onto_its_pairs():
+    p = pair_probabilities(np.array([1.0, 0.5]), np.array([2, 4]))
+    assert p.sum() == pytest.approx(1.0)
+    assert np.allclose(p, np.array([1, 1, 0.5, 0.5, 0.5, 0.5]) / 4.0)
+    with pytest.raises(ValueError):
+        pair_probabilities(np.zeros(2), np.array([1, 1]))

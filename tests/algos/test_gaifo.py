@@ -1,0 +1,65 @@
+"""Weighted GAIfO parts: the reward wrapper's pairs, expert resampling from p_w, learning signal."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from algos.config import GaifoConfig
+from algos.experts import scripted_demonstrations
+from algos.gaifo import Discriminator, ExpertPairs, WeightedGaifo
+from envs import get_setting
+
+SETTING = get_setting("pointmass")
+
+
+def sets():
+    out = []
+    for name in ("rotated", "ghost"):
+        d = SETTING.demonstrator(name)
+        out.append(scripted_demonstrations(d.variant.make(), SETTING.name, name, d.expert["route"], 2, seed=0))
+    return out
+
+
+def test_expert_pairs_are_consecutive_states_with_p_w():
+    s = sets()
+    pairs = ExpertPairs.from_demonstrations(s, [np.array([1.0, 1.0]), np.array([0.0, 0.0])])
+    first = s[0].trajectories[0]
+    assert np.array_equal(pairs.s[0], first.observations[0])
+    assert np.array_equal(pairs.s_next[0], first.observations[1])
+    assert pairs.p.sum() == np.float64(1.0) or abs(pairs.p.sum() - 1) < 1e-12
+    n_rot = sum(len(t) for t in s[0].trajectories)
+    assert np.all(pairs.p[n_rot:] == 0)
+
+
+def test_resampling_draws_only_weighted_pairs_and_wrapper_records_true_pairs():
+    s = sets()
+    pairs = ExpertPairs.from_demonstrations(s, [np.array([1.0, 1.0]), np.array([0.0, 0.0])])
+    cfg = GaifoConfig(steps=64, batch_steps=32, n_envs=2, eval_episodes=1, generator="ppo")
+    g = WeightedGaifo(SETTING.imitator.make, pairs, cfg, seed=0)
+    es, _, _ = g._expert_batch(500)
+    rot = np.concatenate([t.observations[:-1] for t in s[0].trajectories])
+    assert all(any(np.array_equal(x, r) for r in rot) for x in es[:50])
+    # pairs the wrapper records are (s_t, s_{t+1}) of the imitator: one step length apart at most
+    g.venv.reset()
+    for _ in range(60):  # crosses an episode end (horizon 50): terminal_observation is used
+        g.venv.step(np.ones((2, 2), dtype=np.float32))
+    ps, pn = g.venv.take_pairs()
+    assert ps.shape == pn.shape == (120, 2)
+    assert np.all(np.linalg.norm(pn - ps, axis=1) <= 0.1 * np.sqrt(2) + 1e-9)
+
+
+def test_discriminator_update_separates_policy_from_expert_pairs():
+    torch.manual_seed(0)
+    s = sets()
+    pairs = ExpertPairs.from_demonstrations(s, [np.ones(2), np.ones(2)])
+    cfg = GaifoConfig(steps=64, batch_steps=32, n_envs=1, disc_updates=200, disc_lr=1e-2, generator="ppo")
+    g = WeightedGaifo(SETTING.imitator.make, pairs, cfg, seed=0)
+    g.venv.reset()
+    for _ in range(40):
+        g.venv.step(np.array([[0.0, -1.0]], dtype=np.float32))  # walks away from the goal
+    ps, pn = g.venv.take_pairs()
+    g.venv.pairs_s, g.venv.pairs_next = [ps], [pn]
+    g.update_discriminator()
+    d: Discriminator = g.discriminator
+    assert d.reward(pairs.s, pairs.s_next).mean() > 2 * d.reward(ps, pn).mean()

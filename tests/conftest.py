@@ -1,0 +1,52 @@
+"""Shared fixtures: a real local Ray (2 CPUs, 127.0.0.1) per module, an isolated harness home."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("PYTHONWARNINGS", "ignore::DeprecationWarning")
+
+
+@pytest.fixture(scope="module")
+def ray_local():
+    import ray
+
+    ray.init(
+        num_cpus=2,
+        include_dashboard=False,
+        _node_ip_address="127.0.0.1",
+        log_to_driver=False,
+        runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}},
+    )
+    yield ray
+    ray.shutdown()
+
+
+@pytest.fixture
+def harness_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Point every harness path (demonstrations, MLflow sqlite, Tune storage) into tmp_path."""
+    from harness import paths
+
+    monkeypatch.setattr(paths, "ROOT", tmp_path)
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    monkeypatch.setenv("HARNESS_DATA", str(tmp_path / "data"))
+    monkeypatch.setenv("HARNESS_TUNE_STORAGE", str(tmp_path / "tune"))
+    return tmp_path
+
+
+def cli_env(home: Path) -> dict[str, str]:
+    """Environment for a ``harness`` subprocess whose files all land under ``home``."""
+    env = dict(os.environ)
+    env.pop("MLFLOW_TRACKING_URI", None)
+    env.update(
+        {
+            "HARNESS_HOME": str(home),
+            "HARNESS_DATA": str(home / "data"),
+            "HARNESS_TUNE_STORAGE": str(home / "tune"),
+            "RAY_ADDRESS": "",
+        }
+    )
+    return env

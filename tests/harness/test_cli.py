@@ -1,0 +1,83 @@
+"""The CLI surface others rely on: --help everywhere, settings JSON, the demo spec, the UI server."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+
+import pytest
+import yaml
+
+from harness.cli import DEMO_SPEC, build_parser
+from tests.conftest import cli_env
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.parametrize(
+    "cmd", [[], ["demo"], ["settings"], ["demos", "build"], ["feasibility"], ["train"], ["sweep"], ["ui"]]
+)
+def test_every_subcommand_has_help(cmd, capsys):
+    with pytest.raises(SystemExit) as exc:
+        build_parser().parse_args([*cmd, "--help"])
+    assert exc.value.code == 0
+    assert "usage: harness" in capsys.readouterr().out
+
+
+def test_settings_json(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "settings", "--json"],
+        capture_output=True,
+        text=True,
+        env=cli_env(tmp_path),
+        timeout=60,
+    )
+    assert proc.returncode == 0
+    (pm,) = [s for s in json.loads(proc.stdout) if s["name"] == "pointmass"]
+    assert pm["imitator"]["gym_id"] == "feas/PointMass-imitator-v0"
+    labels = {d["name"]: (d["count"], d["feasible"]) for d in pm["demonstrators"]}
+    assert labels == {"rotated": (10, True), "weak": (10, True), "fast": (50, False), "ghost": (50, False)}
+    import gymnasium as gym
+
+    for d in pm["demonstrators"]:
+        gym.make(d["gym_id"]).reset(seed=0)
+
+
+def test_demo_yaml_is_the_embedded_demo_spec():
+    assert yaml.safe_load((ROOT / "sweeps" / "demo.yaml").read_text()) == DEMO_SPEC
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_ui_serves_on_loopback_and_stops(tmp_path):
+    port = _free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", "ui", "--port", str(port)],
+        env=cli_env(tmp_path),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.time() + 90
+        body = None
+        while time.time() < deadline and body is None:
+            try:
+                body = urllib.request.urlopen(f"http://127.0.0.1:{port}/health", timeout=2).read()
+            except OSError:
+                time.sleep(0.5)
+        assert body is not None, "MLflow UI did not answer"
+    finally:
+        import os
+        import signal
+
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=30)

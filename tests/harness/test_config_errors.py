@@ -1,0 +1,80 @@
+"""Bad input: one clear line on stderr, exit code 2, nothing written."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from tests.conftest import cli_env
+
+CASES = [
+    (["feasibility", "nowhere"], "unknown setting 'nowhere'"),
+    (["feasibility", "pointmass", "--sigma", "0"], "weights.sigma"),
+    (["feasibility", "pointmass", "--sigma", "-2"], "weights.sigma"),
+    (["feasibility", "pointmass", "--gamma-f", "0"], "fmdp.gamma_f"),
+    (["feasibility", "pointmass", "--gamma-f", "1.01"], "fmdp.gamma_f"),
+    (["feasibility", "pointmass", "--metric", "hamming"], "fmdp.metric"),
+    (["train", "pointmass", "--method", "magic"], "method"),
+    (["train", "nowhere", "--method", "gail"], "unknown setting"),
+]
+
+
+def run_cli(args, home):
+    return subprocess.run(
+        [sys.executable, "-m", "harness.cli", *args], capture_output=True, text=True, env=cli_env(home), timeout=120
+    )
+
+
+@pytest.mark.parametrize("args,needle", CASES)
+def test_bad_field_gives_one_line_and_exit_2(args, needle, tmp_path):
+    proc = run_cli(args, tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert needle in lines[0]
+    assert "Traceback" not in proc.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_yaml_that_does_not_parse(tmp_path):
+    spec = tmp_path / "broken.yaml"
+    spec.write_text("experiment: x\nbase: {setting: pointmass\ngrid: [\n")
+    proc = run_cli(["sweep", str(spec)], tmp_path / "home")
+    assert proc.returncode == 2
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert "does not parse as YAML" in proc.stderr
+    assert not (tmp_path / "home").exists()
+
+
+@pytest.mark.parametrize(
+    "body,needle",
+    [
+        ("experiment: x\nbase: {setting: pointmass}\ngrid: {weights.sigma: [1.0, -1.0]}\n", "weights.sigma"),
+        ("experiment: x\nbase: {setting: pointmass, fmdp: {gamma: 0.9}}\n", "fmdp.gamma"),
+        ("experiment: x\nbase: {setting: pointmass}\nresources: {trial_cpus: 0}\n", "resources.trial_cpus"),
+        ("experiment: x\nbase: {setting: mars}\n", "unknown setting 'mars'"),
+        ("- just\n- a list\n", "mapping"),
+    ],
+)
+def test_bad_sweep_specs(body, needle, tmp_path):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(body)
+    proc = run_cli(["sweep", str(spec)], tmp_path / "home")
+    assert proc.returncode == 2, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert needle in proc.stderr
+    assert not (tmp_path / "home").exists()
+
+
+def test_missing_and_corrupt_demonstration_files(tmp_path):
+    data = tmp_path / "data" / "pointmass"
+    data.mkdir(parents=True)
+    proc = run_cli(["demos", "build", "pointmass"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    (data / "ghost.npz").write_bytes(b"\x00garbage")
+    proc = run_cli(["train", "pointmass", "--method", "gail", "--steps", "100"], tmp_path)
+    assert proc.returncode == 2
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert "ghost.npz" in proc.stderr and "corrupt" in proc.stderr

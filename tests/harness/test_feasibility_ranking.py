@@ -1,0 +1,59 @@
+"""Stage 1 end to end on Ray: demonstrators the imitator can follow must weigh more, every seed."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from algos.pipeline import load_demonstrations, weights_from_scores
+from envs import get_setting
+from harness import paths
+from harness.config import make_trial_config
+from harness.stages import score_all
+from tests.conftest import cli_env
+
+
+@pytest.mark.expensive
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_feasible_demonstrators_outweigh_infeasible_ones(ray_local, harness_home, seed):
+    cfg = make_trial_config({"setting": "pointmass", "seed": seed})
+    setting = get_setting("pointmass")
+    demos = load_demonstrations(setting, paths.data_dir(), seed=seed)
+    scores = score_all("pointmass", demos, cfg.fmdp, seed, actor_cpus=0.5)
+    weights = weights_from_scores(scores, cfg.weights)
+    mean = {n: float(np.mean(w)) for n, w in weights.items()}
+    feasible = [d.name for d in setting.demonstrators if d.feasible]
+    infeasible = [d.name for d in setting.demonstrators if not d.feasible]
+    assert min(mean[n] for n in feasible) > max(mean[n] for n in infeasible), mean
+
+
+def test_same_seed_same_weights(ray_local, harness_home):
+    cfg = make_trial_config({"setting": "pointmass", "seed": 4, "fmdp": {"steps": 2000}})
+    demos = load_demonstrations(get_setting("pointmass"), paths.data_dir(), seed=4)
+    a = score_all("pointmass", demos, cfg.fmdp, 4, actor_cpus=0.5)
+    b = score_all("pointmass", demos, cfg.fmdp, 4, actor_cpus=0.5)
+    for n in a:
+        assert np.array_equal(a[n], b[n])
+
+
+def test_cli_feasibility_json_format(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "feasibility", "pointmass", "--steps", "2000", "--json"],
+        capture_output=True,
+        text=True,
+        env=cli_env(tmp_path),
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["setting"] == "pointmass"
+    names = [d["name"] for d in out["demonstrators"]]
+    assert names == ["rotated", "weak", "fast", "ghost"]
+    for d in out["demonstrators"]:
+        assert set(d) >= {"name", "feasible", "n_trajectories", "mean_weight", "mean_distance"}
+        assert 0 < d["mean_weight"] <= 1 and d["mean_distance"] >= 0
+    assert [d["n_trajectories"] for d in out["demonstrators"]] == [10, 10, 50, 50]

@@ -1,0 +1,57 @@
+"""A real sweep: local Ray (2 CPUs), Tune trials with f-MDP actors, MLflow on sqlite in tmp."""
+
+from __future__ import annotations
+
+import json
+
+from mlflow.tracking import MlflowClient
+
+from harness import paths
+from harness.config import sweep_spec_from_dict
+from harness.sweep import run_sweep
+
+TINY = {
+    "fmdp": {"steps": 400, "batch_steps": 200, "n_envs": 2},
+    "gaifo": {"steps": 400, "batch_steps": 200, "n_envs": 2, "eval_every": 1, "eval_episodes": 2},
+}
+
+
+def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local, harness_home):
+    spec = sweep_spec_from_dict(
+        {
+            "experiment": "tiny",
+            "base": {"setting": "pointmass", "seed": 3, **TINY},
+            "grid": {"method": ["ours", "gail"]},
+        }
+    )
+    outcomes, metrics, table = run_sweep(spec, verbose=0)
+    assert sorted(o.method for o in outcomes) == ["gail", "ours"]
+    assert metrics["summary/trials_failed"] == 0
+
+    client = MlflowClient(paths.tracking_uri())
+    assert paths.tracking_uri().startswith(f"sqlite:///{harness_home}")
+    exp = client.get_experiment_by_name("tiny")
+    runs = client.search_runs([exp.experiment_id])
+    parent = [r for r in runs if r.data.tags.get("role") == "analysis"]
+    children = [r for r in runs if r.data.tags.get("role") != "analysis"]
+    assert len(parent) == 1 and len(children) == 2
+    for run in children:
+        assert run.info.status == "FINISHED"
+        assert run.data.tags["mlflow.parentRunId"] == parent[0].info.run_id
+        params = run.data.params
+        assert params["setting"] == "pointmass" and params["seed"] == "3"
+        assert params["method"] in {"ours", "gail"}
+        assert params["fmdp.steps"] == "400" and params["gaifo.steps"] == "400"
+        history = client.get_metric_history(run.info.run_id, "eval/return")
+        assert len(history) >= 2 and history[-1].step == 400
+        assert {f"feasibility/{d}/mean_weight" for d in ("rotated", "weak", "fast", "ghost")} <= set(run.data.metrics)
+        art = json.loads(open(client.download_artifacts(run.info.run_id, "feasibility.json")).read())
+        assert set(art["weights"]) == {"rotated", "weak", "fast", "ghost"}
+        if params["method"] == "ours":
+            assert len(art["distances"]["ghost"]) == 50
+            assert max(max(w) for w in art["weights"].values()) == 1.0  # C = -min D
+    analysis = parent[0].data.metrics
+    assert analysis["summary/ours/return_mean"] == next(o.final_return for o in outcomes if o.method == "ours")
+    # one seed per method: no Welch test is possible, so no p-value is logged (not a fake one)
+    assert "stats/p_value/ours_vs_gail" not in analysis
+    assert "| ours |" in table
