@@ -9,9 +9,12 @@ from typing import Any
 import ray
 from ray import tune
 
+from algos.pipeline import load_demonstrations
+from envs import get_setting
 from harness import paths
 from harness.analysis import TrialOutcome, outcome_from_result, summarise
 from harness.config import Resources, SweepSpec
+from harness.plots import summary_figure
 from harness.tracking import MlflowTrialLogger, ensure_experiment, log_analysis, start_parent_run
 from harness.trial import tune_trainable
 
@@ -52,6 +55,8 @@ def run_sweep(
 ) -> tuple[list[TrialOutcome], dict[str, float], str]:
     """Run every trial of ``spec``; returns the outcomes, the analysis metrics and its table."""
     trials = spec.trials()
+    for name in sorted({t.setting for t in trials}):  # build or validate once, before any trial
+        load_demonstrations(get_setting(name), paths.data_dir())
     experiment_id = ensure_experiment(spec.experiment)
     parent = start_parent_run(experiment_id, spec.experiment, {"n_trials": len(trials), "spec": spec.experiment})
     init_ray(address)
@@ -79,5 +84,5 @@ def run_sweep(
             outcomes.append(outcome_from_result(result.config, result.metrics))
     metrics, table = summarise(outcomes)
     metrics["summary/trials_failed"] = float(len(trials) - len(outcomes))
-    log_analysis(parent, metrics, table)
+    log_analysis(parent, metrics, table, summary_figure(outcomes) if outcomes else None)
     return outcomes, metrics, table

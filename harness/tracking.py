@@ -89,12 +89,15 @@ def start_parent_run(experiment_id: str, spec_name: str, params: dict[str, Any])
     return run.info.run_id
 
 
-def log_analysis(parent_run_id: str, summary: dict[str, float], table_md: str) -> None:
+def log_analysis(parent_run_id: str, summary: dict[str, float], table_md: str, figure: Any = None) -> None:
+    """Metrics (non-finite ones, e.g. a p-value from one seed, are left out), table, figure."""
     c = client()
     for k, v in summary.items():
         if math.isfinite(v):
             c.log_metric(parent_run_id, k, v)
     c.log_text(parent_run_id, table_md, "summary.md")
+    if figure is not None:
+        c.log_figure(parent_run_id, figure, "summary.png")
     c.set_terminated(parent_run_id, "FINISHED")
 
 
