@@ -14,7 +14,28 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-class FmdpConfig(_Strict):
+class RLConfig(_Strict):
+    """Options of the on-policy RL (TRPO or PPO) that both stages train with."""
+
+    steps: int = Field(1_000_000, ge=1)
+    """Environment steps of training."""
+    batch_steps: int = Field(5_000, ge=8)
+    """Environment steps per policy update, over all parallel envs."""
+    n_envs: int = Field(1, ge=1)
+    """Parallel copies of the environment (vectorised, same process)."""
+    rl_gamma: float = Field(0.995, gt=0, le=1)
+    """Discount of the RL algorithm (paper's code: 0.995)."""
+    gae_lambda: float = Field(0.97, ge=0, le=1)
+    """GAE lambda (paper's code: 0.97)."""
+    learning_rate: float = Field(1e-3, gt=0)
+    """Value-function learning rate for TRPO, policy+value for PPO."""
+    hidden: tuple[int, ...] = (64, 64)
+    """Hidden layer sizes of the policy and value MLPs (tanh)."""
+    log_std_init: float = 0.0
+    """Initial log standard deviation of the Gaussian policy (SB3's default 0: std 1)."""
+
+
+class FmdpConfig(RLConfig):
     """Stage 1: the feasibility MDP of one demonstrator and the RL that solves it."""
 
     gamma_f: float = Field(0.9, gt=0, le=1)
@@ -31,17 +52,6 @@ class FmdpConfig(_Strict):
     """Environment steps of f-MDP training (appendix C.1: about 5e5)."""
     batch_steps: int = Field(15_000, ge=8)
     """Environment steps per policy update, over all parallel envs (paper's code: 15000)."""
-    n_envs: int = Field(1, ge=1)
-    """Parallel copies of the f-MDP inside one actor (vectorised, same process)."""
-    rl_gamma: float = Field(0.995, gt=0, le=1)
-    """Discount TRPO/PPO use on the (pre-discounted) f-MDP reward (paper's code: 0.995)."""
-    gae_lambda: float = Field(0.97, ge=0, le=1)
-    learning_rate: float = Field(1e-3, gt=0)
-    """Value-function learning rate for TRPO, policy+value for PPO."""
-    hidden: tuple[int, ...] = (64, 64)
-    """Hidden layer sizes of the policy and value MLPs (tanh)."""
-    log_std_init: float = 0.0
-    """Initial log standard deviation of the Gaussian policy (SB3's default 0: std 1)."""
 
 
 class WeightConfig(_Strict):
@@ -58,24 +68,19 @@ class WeightConfig(_Strict):
         return v
 
 
-class GaifoConfig(_Strict):
+class GaifoConfig(RLConfig):
     """Stage 2: weighted state-only GAIL (GAIfO)."""
 
     generator: Literal["trpo", "ppo"] = "trpo"
+    """RL algorithm of the generator (paper's code: TRPO)."""
     steps: int = Field(1_000_000, ge=1)
     """Environment steps of generator training (paper scale: about 7e7)."""
     batch_steps: int = Field(5_000, ge=8)
     """Environment steps per policy iteration, over all parallel envs (paper's code: 5000)."""
-    n_envs: int = Field(1, ge=1)
-    rl_gamma: float = Field(0.995, gt=0, le=1)
-    gae_lambda: float = Field(0.97, ge=0, le=1)
-    learning_rate: float = Field(1e-3, gt=0)
-    """Value-function learning rate for TRPO, policy+value for PPO."""
-    hidden: tuple[int, ...] = (64, 64)
-    log_std_init: float = 0.0
-    """Initial log standard deviation of the Gaussian policy (SB3's default 0: std 1)."""
     disc_hidden: tuple[int, ...] = (64, 64)
+    """Hidden layer sizes of the discriminator D(s, s') (tanh)."""
     disc_lr: float = Field(1e-3, gt=0)
+    """Adam learning rate of the discriminator (paper's code: 1e-3)."""
     disc_updates: int = Field(1, ge=1)
     """Adam steps of the discriminator per policy iteration (paper's code: 1)."""
     expert_sampling: Literal["resample", "weighted_loss"] = "resample"

@@ -94,17 +94,7 @@ def train_fmdp(
     """Train the f-MDP policy of one demonstrator for ``config.steps`` environment steps."""
     venv = DummyVecEnv([lambda: FeasibilityMDP(make_imitator, demos, config) for _ in range(config.n_envs)])
     venv.seed(seed)
-    model = make_algorithm(
-        config.rl,
-        venv,
-        batch_steps=min(config.batch_steps, config.steps),
-        gamma=config.rl_gamma,
-        gae_lambda=config.gae_lambda,
-        learning_rate=config.learning_rate,
-        hidden=config.hidden,
-        seed=seed,
-        log_std_init=config.log_std_init,
-    )
+    model = make_algorithm(config.rl, venv, config, seed)
     model.learn(total_timesteps=config.steps, callback=callback)
     return model
 

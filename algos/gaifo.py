@@ -180,17 +180,7 @@ class WeightedGaifo:
         venv = DummyVecEnv([make_imitator for _ in range(config.n_envs)])
         venv.seed(seed)
         self.venv = DiscriminatorReward(venv, self.discriminator)
-        self.model = make_algorithm(
-            config.generator,
-            self.venv,
-            batch_steps=min(config.batch_steps, config.steps),
-            gamma=config.rl_gamma,
-            gae_lambda=config.gae_lambda,
-            learning_rate=config.learning_rate,
-            hidden=config.hidden,
-            seed=seed,
-            log_std_init=config.log_std_init,
-        )
+        self.model = make_algorithm(config.generator, self.venv, config, seed)
         self.result = ImitationResult()
 
     def _expert_batch(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

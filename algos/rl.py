@@ -9,30 +9,25 @@ from sb3_contrib import TRPO
 from stable_baselines3 import PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
 
+from algos.config import RLConfig
 
-def make_algorithm(
-    name: str,
-    env: Any,
-    *,
-    batch_steps: int,
-    gamma: float,
-    gae_lambda: float,
-    learning_rate: float,
-    hidden: tuple[int, ...],
-    seed: int,
-    log_std_init: float = 0.0,
-) -> BaseAlgorithm:
+
+def make_algorithm(name: str, env: Any, config: RLConfig, seed: int) -> BaseAlgorithm:
     """TRPO (max-KL 0.01, damping 0.1: the paper's) or PPO, MLP policy and value with tanh."""
     n_envs = env.num_envs
-    n_steps = max(2, batch_steps // n_envs)
-    policy_kwargs = {"net_arch": list(hidden), "activation_fn": torch.nn.Tanh, "log_std_init": log_std_init}
+    n_steps = max(2, min(config.batch_steps, config.steps) // n_envs)
+    policy_kwargs = {
+        "net_arch": list(config.hidden),
+        "activation_fn": torch.nn.Tanh,
+        "log_std_init": config.log_std_init,
+    }
     common = dict(
         policy="MlpPolicy",
         env=env,
         n_steps=n_steps,
-        gamma=gamma,
-        gae_lambda=gae_lambda,
-        learning_rate=learning_rate,
+        gamma=config.rl_gamma,
+        gae_lambda=config.gae_lambda,
+        learning_rate=config.learning_rate,
         policy_kwargs=policy_kwargs,
         seed=seed,
         device="cpu",
