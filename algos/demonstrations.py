@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from envs.physics import get_state
+
 FORMAT_VERSION = 1
 
 
@@ -187,15 +189,15 @@ class DemonstrationSet:
 
 
 def rollout(env: Any, act: Callable[[np.ndarray], np.ndarray], seed: int) -> Trajectory:
-    """One episode of ``act`` in ``env`` (an env whose unwrapped form has ``get_state``)."""
+    """One episode of ``act`` in ``env``, with the full physics state at every step."""
     obs, _ = env.reset(seed=seed)
-    observations, states, actions, rewards = [obs], [env.unwrapped.get_state()], [], []
+    observations, states, actions, rewards = [obs], [get_state(env)], [], []
     done = False
     while not done:
         action = np.asarray(act(obs), dtype=np.float64)
         obs, reward, terminated, truncated, _ = env.step(action)
         observations.append(obs)
-        states.append(env.unwrapped.get_state())
+        states.append(get_state(env))
         actions.append(action)
         rewards.append(reward)
         done = terminated or truncated

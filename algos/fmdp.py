@@ -23,6 +23,7 @@ from algos.demonstrations import DemonstrationSet
 from algos.distances import get_metric
 from algos.feasibility import discounted_distance
 from algos.rl import make_algorithm
+from envs.physics import set_state
 
 EnvFactory = Callable[[], gym.Env]
 
@@ -38,7 +39,7 @@ def _conditioning(kind: str, demo_obs: np.ndarray, t: int) -> np.ndarray:
 
 
 class FeasibilityMDP(gym.Env):
-    """f-MDP over an imitator env whose unwrapped form has ``set_state(state)``.
+    """f-MDP over an imitator env that ``envs.physics.set_state`` can put onto a stored state.
 
     obs: (obs_dim + cond_dim,), the imitator's observation ++ the conditioning vector.
     """
@@ -65,7 +66,7 @@ class FeasibilityMDP(gym.Env):
         self._demo = self.demos.trajectories[index]
         self._t = 0
         self.env.reset(seed=int(self.np_random.integers(2**31)))
-        self._obs = np.asarray(self.env.unwrapped.set_state(self._demo.states[0]), dtype=np.float64)
+        self._obs = set_state(self.env, self._demo.states[0])
         return self._full_obs()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):

@@ -26,6 +26,9 @@ class Variant:
     name: str
     entry_point: str
     kwargs: Mapping[str, Any]
+    params: Mapping[str, Any]
+    """The changed dynamics parameters, for people (``harness settings``)."""
+    max_episode_steps: int | None = None
 
     @property
     def gym_id(self) -> str:
@@ -71,14 +74,14 @@ class Setting:
             "name": self.name,
             "env": self.env,
             "horizon": self.horizon,
-            "imitator": {"gym_id": self.imitator.gym_id, **dict(self.imitator.kwargs)},
+            "imitator": {"gym_id": self.imitator.gym_id, **dict(self.imitator.params)},
             "demonstrators": [
                 {
                     "name": d.name,
                     "gym_id": d.variant.gym_id,
                     "count": d.count,
                     "feasible": d.feasible,
-                    **dict(d.variant.kwargs),
+                    **dict(d.variant.params),
                 }
                 for d in self.demonstrators
             ],
@@ -92,7 +95,9 @@ _DIRECT = {"route": ((0.0, 15.0),)}
 
 
 def _pm(name: str, **kwargs: Any) -> Variant:
-    return Variant(f"PointMass-{name}", _POINTMASS, MappingProxyType(kwargs))
+    return Variant(
+        f"PointMass-{name}", _POINTMASS, MappingProxyType({**kwargs, "horizon": 50}), MappingProxyType(kwargs)
+    )
 
 
 # The imitator is blocked by the wall and moves at most one step length. Demonstrators i and ii
@@ -129,7 +134,130 @@ POINTMASS = Setting(
     ),
 )
 
-SETTINGS: dict[str, Setting] = {s.name: s for s in (POINTMASS,)}
+_MJ = "envs.mujoco:make_variant"
+_MJ_BASES = {
+    "Swimmer": "gymnasium.envs.mujoco.swimmer_v5:SwimmerEnv",
+    "Walker2d": "gymnasium.envs.mujoco.walker2d_v5:Walker2dEnv",
+    "HalfCheetah": "gymnasium.envs.mujoco.half_cheetah_v5:HalfCheetahEnv",
+    "Hopper": "gymnasium.envs.mujoco.hopper_v5:HopperEnv",
+}
+_FEET = ("foot_geom", "foot_left_geom")
+_FRONT = ("fthigh", "fshin", "ffoot")
+_BACK = ("bthigh", "bshin", "bfoot")
+
+
+def _mj(env: str, label: str, changes: tuple[tuple[str, tuple[str, ...], float], ...], **params: Any) -> Variant:
+    kwargs = {"base": _MJ_BASES[env], "changes": changes}
+    return Variant(f"{env}-{label}", _MJ, MappingProxyType(kwargs), MappingProxyType(params), 1000)
+
+
+def _swimmer(back: float, front: float = 100.0) -> Variant:
+    changes = (("joint_range", ("motor2_rot",), back), ("joint_range", ("motor1_rot",), front))
+    label = f"rot3_{back:g}" if front == 100.0 else f"rot2_{front:g}"
+    return _mj("Swimmer", label, changes, rot3_range_deg=back, rot2_range_deg=front)
+
+
+def _walker(friction: float) -> Variant:
+    return _mj("Walker2d", f"friction{friction:g}", (("friction", _FEET, friction),), foot_friction=friction)
+
+
+def _cheetah(leg: str, scale: float) -> Variant:
+    joints = _FRONT if leg == "front" else _BACK
+    return _mj("HalfCheetah", f"{leg}{scale:g}", (("gear_scale", joints, scale),), **{f"{leg}_gear_scale": scale})
+
+
+def _hopper(g: float) -> Variant:
+    return _mj("Hopper", f"gravity{g:g}", (("gravity", (), g),), gravity=g)
+
+
+def _mujoco_setting(name: str, env: str, imitator: Variant, rows: list[tuple[str, Variant, int]]) -> Setting:
+    """Demonstrators i..iv in the order of appendix Table 1: i and ii nearest the imitator."""
+    demonstrators = tuple(
+        Demonstrator(label, variant, count, feasible=k < 2) for k, (label, variant, count) in enumerate(rows)
+    )
+    return Setting(name=name, env=env, imitator=imitator, demonstrators=demonstrators, horizon=1000)
+
+
+# PAPER.md's settings table (the paper's code); counts are the full sets, the sweep picks percentages.
+MUJOCO_SETTINGS = (
+    _mujoco_setting(
+        "swimmer",
+        "Swimmer",
+        _swimmer(10),
+        [
+            ("rot3_12", _swimmer(12), 50),
+            ("rot3_20", _swimmer(20), 50),
+            ("default", _swimmer(100), 500),
+            ("rot2_10", _swimmer(100, front=10), 500),
+        ],
+    ),
+    _mujoco_setting(
+        "walker2d-first",
+        "Walker2d",
+        _walker(24.9),
+        [
+            ("friction19.9", _walker(19.9), 50),
+            ("friction9.9", _walker(9.9), 50),
+            ("friction0.9", _walker(0.9), 500),
+            ("friction0.7", _walker(0.7), 500),
+        ],
+    ),
+    _mujoco_setting(
+        "walker2d-second",
+        "Walker2d",
+        _walker(0.9),
+        [
+            ("friction0.7", _walker(0.7), 10),
+            ("friction1.1", _walker(1.1), 10),
+            ("friction19.9", _walker(19.9), 500),
+            ("friction29.9", _walker(29.9), 500),
+        ],
+    ),
+    _mujoco_setting(
+        "halfcheetah-first",
+        "HalfCheetah",
+        _cheetah("front", 0.01),
+        [
+            ("front0.05", _cheetah("front", 0.05), 25),
+            ("front0.5", _cheetah("front", 0.5), 25),
+            ("back0.5", _cheetah("back", 0.5), 500),
+            ("back0.05", _cheetah("back", 0.05), 500),
+        ],
+    ),
+    _mujoco_setting(
+        "halfcheetah-second",
+        "HalfCheetah",
+        _cheetah("front", 0.01),
+        [
+            ("front0.01", _cheetah("front", 0.01), 25),
+            ("front0.05", _cheetah("front", 0.05), 25),
+            ("back0.05", _cheetah("back", 0.05), 500),
+            ("back0.01", _cheetah("back", 0.01), 500),
+        ],
+    ),
+    _mujoco_setting(
+        "hopper",
+        "Hopper",
+        _hopper(12.0),
+        [
+            ("gravity15", _hopper(15.0), 50),
+            ("gravity9.8", _hopper(9.8), 50),
+            ("gravity2", _hopper(2.0), 500),
+            ("gravity1", _hopper(1.0), 500),
+        ],
+    ),
+)
+
+SETTINGS: dict[str, Setting] = {s.name: s for s in (POINTMASS, *MUJOCO_SETTINGS)}
+
+
+def variants() -> dict[str, Variant]:
+    """Every distinct dynamics variant of every setting, by name (one expert each)."""
+    out: dict[str, Variant] = {}
+    for setting in SETTINGS.values():
+        for v in (setting.imitator, *(d.variant for d in setting.demonstrators)):
+            out.setdefault(v.name, v)
+    return out
 
 
 def get_setting(name: str) -> Setting:
@@ -148,15 +276,13 @@ def register_all() -> None:
     global _registered
     if _registered:
         return
-    for setting in SETTINGS.values():
-        variants = [setting.imitator, *(d.variant for d in setting.demonstrators)]
-        for v in variants:
-            if v.gym_id not in gym.registry:
-                gym.register(
-                    v.gym_id,
-                    entry_point=v.entry_point,
-                    kwargs={**dict(v.kwargs), "horizon": setting.horizon},
-                    max_episode_steps=None,
-                    disable_env_checker=True,
-                )
+    for v in variants().values():
+        if v.gym_id not in gym.registry:
+            gym.register(
+                v.gym_id,
+                entry_point=v.entry_point,
+                kwargs=dict(v.kwargs),
+                max_episode_steps=v.max_episode_steps,
+                disable_env_checker=True,
+            )
     _registered = True

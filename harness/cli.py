@@ -91,7 +91,7 @@ def cmd_settings(args: argparse.Namespace) -> int:
         print(f"{s['name']}  (env {s['env']}, imitator {s['imitator']['gym_id']})")
         for d in s["demonstrators"]:
             label = "feasible" if d["feasible"] else "infeasible"
-            print(f"    {d['name']:<10} {d['gym_id']:<28} {d['count']:>4} demonstrations  {label}")
+            print(f"    {d['name']:<13} {d['gym_id']:<32} {d['count']:>4} demonstrations  {label}")
     return 0
 
 

@@ -1,0 +1,111 @@
+"""MuJoCo variants: parameters read back from the compiled model, dynamics equal or not, set_state."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+from algos.demonstrations import DemonstrationSet, rollout
+from envs import SETTINGS, get_setting
+from envs.physics import get_state, set_state
+
+MUJOCO = [s for s in SETTINGS.values() if s.env != "PointMass"]
+DEFAULT_GEAR = {"bthigh": 120, "bshin": 90, "bfoot": 60, "fthigh": 120, "fshin": 60, "ffoot": 30}
+
+
+def model_of(variant):
+    env = variant.make()
+    env.reset(seed=0)
+    return env, env.unwrapped.model
+
+
+def name_id(model, obj, name):
+    return mujoco.mj_name2id(model, obj, name)
+
+
+@pytest.mark.parametrize(
+    "variant", [v for s in MUJOCO for v in (s.imitator, *(d.variant for d in s.demonstrators))], ids=lambda v: v.name
+)
+def test_parameter_read_back_from_compiled_model_equals_the_table(variant):
+    env, model = model_of(variant)
+    p = dict(variant.params)
+    if "foot_friction" in p:
+        for g in ("foot_geom", "foot_left_geom"):
+            assert model.geom_friction[name_id(model, mujoco.mjtObj.mjOBJ_GEOM, g), 0] == pytest.approx(
+                p["foot_friction"]
+            )
+    for leg, joints in (("front", ("fthigh", "fshin", "ffoot")), ("back", ("bthigh", "bshin", "bfoot"))):
+        scale = p.get(f"{leg}_gear_scale", 1.0) if any(k.endswith("gear_scale") for k in p) else None
+        if scale is None:
+            continue
+        for a in joints:
+            gear = model.actuator_gear[name_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a), 0]
+            assert gear == pytest.approx(DEFAULT_GEAR[a] * scale)
+    if "rot3_range_deg" in p:
+        for joint, key in (("motor2_rot", "rot3_range_deg"), ("motor1_rot", "rot2_range_deg")):
+            rng = np.rad2deg(model.jnt_range[name_id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)])
+            assert rng == pytest.approx([-p[key], p[key]])
+    if "gravity" in p:
+        assert model.opt.gravity == pytest.approx([0, 0, -p["gravity"]])
+    # observations keep the root x position: qpos ++ (clipped) qvel
+    assert env.observation_space.shape == (model.nq + model.nv,)
+
+
+def _contact_state(env, setting_env: str) -> np.ndarray:
+    """A state where the changed parameter acts: feet on the floor, or a joint past +-10 deg."""
+    env.reset(seed=3)
+    if setting_env == "Swimmer":
+        state = get_state(env)
+        state[4] = np.deg2rad(30.0)  # motor2_rot (rot3): beyond +-10, within +-100
+        state[3] = np.deg2rad(30.0)  # motor1_rot (rot2)
+        return state
+    for _ in range(30):
+        env.step(np.zeros(env.action_space.shape))
+    return get_state(env)
+
+
+def _advance(variant, state, actions) -> np.ndarray:
+    env = variant.make()
+    env.reset(seed=0)
+    obs = set_state(env, state)
+    for a in actions:
+        obs = env.step(a)[0]
+    return obs
+
+
+@pytest.mark.parametrize("setting", MUJOCO, ids=lambda s: s.name)
+def test_equal_dynamics_give_identical_next_states_different_ones_do_not(setting):
+    env = setting.imitator.make()
+    state = _contact_state(env, setting.env)
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(5, *env.action_space.shape))
+    ref = _advance(setting.imitator, state, actions)
+    twin = gym.make(setting.imitator.gym_id)  # a second, independent instance
+    twin.reset(seed=9)
+    set_state(twin, state)
+    for a in actions:
+        twin_obs = twin.step(a)[0]
+    assert np.array_equal(twin_obs, ref)
+    for d in setting.demonstrators:
+        got = _advance(d.variant, state, actions)
+        if dict(d.variant.params) == dict(setting.imitator.params):
+            assert np.array_equal(got, ref), d.name
+        else:
+            assert not np.allclose(got, ref, atol=1e-6), d.name
+
+
+@pytest.mark.parametrize("name", ["walker2d-first", "hopper", "swimmer", "halfcheetah-first"])
+def test_imitator_put_onto_a_stored_demonstration_state_observes_the_stored_observation(name, tmp_path):
+    setting = get_setting(name)
+    demo_env = setting.demonstrators[2].variant.make(max_episode_steps=60)
+    rng = np.random.default_rng(1)
+    tr = rollout(demo_env, lambda obs: rng.uniform(-1, 1, demo_env.action_space.shape), seed=5)
+    path = tmp_path / "d.npz"
+    DemonstrationSet(name, setting.demonstrators[2].name, demo_env.spec.id, (tr,)).save(path)
+    stored = DemonstrationSet.load(path).trajectories[0]
+    imitator = setting.imitator.make()
+    imitator.reset(seed=0)
+    for t in (0, len(stored) // 2, len(stored)):
+        obs = set_state(imitator, stored.states[t])
+        assert np.allclose(obs, stored.observations[t], atol=1e-12), t
