@@ -1,4 +1,5 @@
-"""Experts that produce demonstrations: a scripted waypoint follower for the point-mass world.
+"""Experts that produce demonstrations: a scripted waypoint follower for the point-mass world, and
+PPO experts trained by the project's own command for each MuJoCo dynamics variant.
 
 The scripted expert knows its own dynamics (rotation and gain of the actions), so every
 demonstrator is an expert for its own body, as in the paper: their demonstrations differ only
@@ -7,7 +8,12 @@ because their dynamics differ.
 
 from __future__ import annotations
 
+import json
+import shutil
+import time
 from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -66,3 +72,135 @@ def scripted_demonstrations(
         if progress:
             progress(1)
     return DemonstrationSet(setting, demonstrator, env.spec.id, tuple(trajectories), seed)
+
+
+# --- trained experts for MuJoCo dynamics ----------------------------------------------------------
+
+EXPERT_ALGORITHM = "ppo"
+
+
+@dataclass(frozen=True)
+class ExpertConfig:
+    """PPO with observation and reward normalisation: the experts' recipe (one per dynamics)."""
+
+    steps: int = 1_000_000
+    """Environment steps of this training call (added to any earlier budget when resuming)."""
+    n_envs: int = 8
+    n_steps: int = 256
+    """Steps per env per update (2048 per update with 8 envs)."""
+    batch_size: int = 256
+    n_epochs: int = 10
+    learning_rate: float = 3e-4
+    gamma: float = 0.99
+    """Discount (0.9999 for Swimmer, whose reward is slow to come)."""
+    gae_lambda: float = 0.95
+    hidden: tuple[int, ...] = (64, 64)
+    eval_episodes: int = 10
+
+
+class ExpertPolicy:
+    """A committed expert: an SB3 policy plus the observation normalisation it was trained with.
+
+    Files in its folder: ``policy.zip`` (SB3 ``policy.save``), ``obs_stats.npz`` (mean, var,
+    clip, epsilon of VecNormalize) and ``meta.json`` (budget, returns, recipe).
+    """
+
+    def __init__(self, folder: Path) -> None:
+        from stable_baselines3.common.policies import ActorCriticPolicy
+
+        folder = Path(folder)
+        if not (folder / "policy.zip").is_file():
+            raise FileNotFoundError(f"no expert policy in {folder} (train it with `harness experts train`)")
+        self.policy = ActorCriticPolicy.load(str(folder / "policy.zip"), device="cpu")
+        with np.load(folder / "obs_stats.npz") as f:
+            self.mean, self.var = f["mean"], f["var"]
+            self.clip, self.eps = float(f["clip"]), float(f["epsilon"])
+        self.meta = json.loads((folder / "meta.json").read_text())
+
+    def normalise(self, obs: np.ndarray) -> np.ndarray:
+        return np.clip((obs - self.mean) / np.sqrt(self.var + self.eps), -self.clip, self.clip)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """Deterministic action(s) for raw observation(s): (obs_dim,) or (n, obs_dim)."""
+        action, _ = self.policy.predict(self.normalise(np.asarray(obs)), deterministic=True)
+        return action
+
+
+def evaluate_expert(
+    policy: Callable[[np.ndarray], np.ndarray], make_env: Callable[[], Any], episodes: int, seed: int
+) -> list[float]:
+    """Returns of ``episodes`` deterministic episodes (true reward)."""
+    env = make_env()
+    returns = []
+    for k in range(episodes):
+        obs, _ = env.reset(seed=seed + k)
+        done, total = False, 0.0
+        while not done:
+            obs, r, terminated, truncated, _ = env.step(policy(obs))
+            total += float(r)
+            done = terminated or truncated
+        returns.append(total)
+    return returns
+
+
+def train_expert(
+    make_env: Callable[[], Any],
+    folder: Path,
+    config: ExpertConfig,
+    seed: int,
+    resume: bool = True,
+) -> dict[str, Any]:
+    """Train (or continue training) the expert in ``folder``; writes its three files atomically."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    folder = Path(folder)
+    venv = VecNormalize(DummyVecEnv([make_env for _ in range(config.n_envs)]), gamma=config.gamma)
+    venv.seed(seed)
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        n_steps=config.n_steps,
+        batch_size=config.batch_size,
+        n_epochs=config.n_epochs,
+        learning_rate=config.learning_rate,
+        gamma=config.gamma,
+        gae_lambda=config.gae_lambda,
+        policy_kwargs={"net_arch": list(config.hidden), "activation_fn": torch.nn.Tanh},
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
+    previous = 0
+    if resume and (folder / "policy.zip").is_file():
+        old = ExpertPolicy(folder)
+        model.policy.load_state_dict(old.policy.state_dict())
+        venv.obs_rms.mean, venv.obs_rms.var = old.mean.copy(), old.var.copy()
+        venv.obs_rms.count = float(old.meta.get("obs_count", 1e4))
+        previous = int(old.meta.get("steps", 0))
+    started = time.perf_counter()
+    model.learn(total_timesteps=config.steps)
+    seconds = time.perf_counter() - started
+    rms = venv.obs_rms
+    tmp = folder.with_name(folder.name + ".tmp")
+    tmp.mkdir(parents=True, exist_ok=True)
+    model.policy.save(str(tmp / "policy.zip"))
+    np.savez(tmp / "obs_stats.npz", mean=rms.mean, var=rms.var, clip=venv.clip_obs, epsilon=venv.epsilon)
+    meta = {
+        "algorithm": EXPERT_ALGORITHM,
+        "steps": previous + config.steps,
+        "seed": seed,
+        "obs_count": float(rms.count),
+        "recipe": asdict(config),
+        "train_seconds_last_call": seconds,
+    }
+    (tmp / "meta.json").write_text(json.dumps(meta, indent=2))
+    expert = ExpertPolicy(tmp)
+    returns = evaluate_expert(expert, make_env, config.eval_episodes, seed=50_000)
+    meta.update({"return_mean": float(np.mean(returns)), "return_std": float(np.std(returns)), "returns": returns})
+    (tmp / "meta.json").write_text(json.dumps(meta, indent=2))
+    if folder.exists():
+        shutil.rmtree(folder)
+    tmp.rename(folder)
+    return meta

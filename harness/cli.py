@@ -49,6 +49,17 @@ def build_parser() -> argparse.ArgumentParser:
     b = dsub.add_parser("build", help="build a setting's demonstrations from its experts")
     b.add_argument("setting")
 
+    e = sub.add_parser("experts", help="expert policies of the MuJoCo dynamics variants")
+    esub = e.add_subparsers(dest="experts_command", required=True, parser_class=_Parser)
+    et = esub.add_parser("train", help="train (or continue) experts on Ray, one task per variant")
+    et.add_argument("settings", nargs="*", help="settings whose variants to train (default: all)")
+    et.add_argument("--steps", type=int, default=1_000_000, help="PPO steps per expert in this call")
+    et.add_argument("--seed", type=int, default=0)
+    et.add_argument("--fresh", action="store_true", help="start over instead of continuing")
+    et.add_argument("--address", help="Ray cluster address (default: local 2-CPU Ray)")
+    el = esub.add_parser("list", help="markdown table of every expert's budget and return")
+    el.add_argument("settings", nargs="*")
+
     f = sub.add_parser("feasibility", help="stage 1 alone: f-MDP per demonstrator, weights")
     f.add_argument("setting")
     f.add_argument("--steps", type=int, help="f-MDP training steps per demonstrator")
@@ -110,6 +121,39 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
         written = build_demonstrations(setting, paths.data_dir(), progress=bar.update)
     for name, path in written.items():
         print(f"{name}: {path}")
+    return 0
+
+
+def cmd_experts(args: argparse.Namespace) -> int:
+    from envs import get_setting
+    from harness.experts import table, train_all, variants_of
+    from harness.sweep import init_ray
+
+    for name in args.settings:
+        try:
+            get_setting(name)
+        except KeyError as exc:
+            raise UsageError(str(exc.args[0])) from None
+    vs = variants_of(args.settings or None)
+    if args.experts_command == "list":
+        print(table(vs))
+        return 0
+    if args.steps < 1:
+        raise UsageError(f"--steps must be >= 1, got {args.steps}")
+    init_ray(args.address)
+    from tqdm import tqdm
+
+    with tqdm(total=len(vs), desc="experts", unit="expert", disable=None) as bar:
+
+        def done(meta: dict[str, Any]) -> None:
+            bar.update(1)
+            print(
+                f"{meta['variant']}: {meta['steps']:,} steps, return {meta['return_mean']:.1f} +- {meta['return_std']:.1f}",
+                flush=True,
+            )
+
+        train_all(vs, args.steps, seed=args.seed, resume=not args.fresh, on_done=done)
+    print(table(vs))
     return 0
 
 
@@ -274,6 +318,7 @@ COMMANDS = {
     "demo": cmd_demo,
     "settings": cmd_settings,
     "demos": cmd_demos_build,
+    "experts": cmd_experts,
     "feasibility": cmd_feasibility,
     "train": cmd_train,
     "sweep": cmd_sweep,
