@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from algos.demonstrations import DemonstrationSet, rollout
+from algos.demonstrations import DemonstrationSet, Trajectory, rollout
+from envs.physics import get_state
 from envs.pointmass import STEP_LENGTH
 
 SWITCH_RADIUS = 0.05
@@ -204,3 +205,67 @@ def train_expert(
         shutil.rmtree(folder)
     tmp.rename(folder)
     return meta
+
+
+def expert_demonstrations(
+    make_env: Callable[[], Any],
+    expert: ExpertPolicy,
+    setting: str,
+    demonstrator: str,
+    count: int,
+    seed: int,
+    batch: int = 16,
+    progress: Callable[[int], None] | None = None,
+) -> DemonstrationSet:
+    """``count`` deterministic episodes of ``expert``, episode i reset with seed ``seed + i``.
+
+    ``batch`` envs step in lockstep with one policy forward for all of them, so rolling out
+    hundreds of 1000-step episodes costs little more than the simulation itself.
+    """
+    envs = [make_env() for _ in range(min(batch, count))]
+    buffers: list[dict[str, list] | None] = [None] * len(envs)
+    episode_of = [-1] * len(envs)
+    done_trajs: dict[int, Trajectory] = {}
+    next_episode = 0
+    obs = np.zeros((len(envs), envs[0].observation_space.shape[0]))
+
+    def start(slot: int) -> bool:
+        nonlocal next_episode
+        if next_episode >= count:
+            buffers[slot] = None
+            return False
+        o, _ = envs[slot].reset(seed=seed + next_episode)
+        episode_of[slot] = next_episode
+        next_episode += 1
+        buffers[slot] = {"obs": [o], "states": [get_state(envs[slot])], "actions": [], "rewards": []}
+        obs[slot] = o
+        return True
+
+    for slot in range(len(envs)):
+        start(slot)
+    while any(b is not None for b in buffers):
+        actions = expert(obs)
+        for slot, env in enumerate(envs):
+            buf = buffers[slot]
+            if buf is None:
+                continue
+            o, r, terminated, truncated, _ = env.step(actions[slot])
+            buf["obs"].append(o)
+            buf["states"].append(get_state(env))
+            buf["actions"].append(np.asarray(actions[slot], dtype=np.float64))
+            buf["rewards"].append(float(r))
+            obs[slot] = o
+            if terminated or truncated:
+                done_trajs[episode_of[slot]] = Trajectory(
+                    np.asarray(buf["obs"], dtype=np.float64),
+                    np.asarray(buf["states"], dtype=np.float64),
+                    np.asarray(buf["actions"], dtype=np.float64),
+                    np.asarray(buf["rewards"], dtype=np.float64),
+                )
+                if progress:
+                    progress(1)
+                start(slot)
+    env_id = envs[0].spec.id
+    for env in envs:
+        env.close()
+    return DemonstrationSet(setting, demonstrator, env_id, tuple(done_trajs[i] for i in range(count)), seed)

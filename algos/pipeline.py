@@ -13,7 +13,7 @@ import numpy as np
 
 from algos.config import FmdpConfig, GaifoConfig, WeightConfig
 from algos.demonstrations import DemonstrationError, DemonstrationSet
-from algos.experts import scripted_demonstrations
+from algos.experts import ExpertPolicy, expert_demonstrations, scripted_demonstrations
 from algos.feasibility import adaptive_sigma, feasibility_weights
 from algos.fmdp import score_demonstrations, train_fmdp
 from algos.gaifo import ExpertPairs, ImitationResult, WeightedGaifo
@@ -30,24 +30,32 @@ def demonstration_path(root: Path, setting: str, demonstrator: str) -> Path:
 def build_demonstrations(
     setting: Setting,
     root: Path,
+    experts_root: Path | None = None,
+    counts: Mapping[str, int] | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> dict[str, Path]:
-    """Roll each demonstrator's expert out into its count of demonstrations; write one file each."""
+    """Roll each demonstrator's expert out into its count of demonstrations; write one file each.
+
+    Point-mass demonstrators have scripted experts; MuJoCo ones load ``experts_root/<variant>``.
+    ``counts`` overrides the setting's counts (e.g. a small subset for CI).
+    """
     paths = {}
     for k, d in enumerate(setting.demonstrators):
-        if "route" not in d.expert:
-            raise NotImplementedError(f"setting {setting.name!r} has no expert for {d.name!r} yet")
-        env = d.variant.make()
-        ds = scripted_demonstrations(
-            env,
-            setting.name,
-            d.name,
-            d.expert["route"],
-            d.count,
-            seed=DEMO_SEED + 100_000 * k,
-            progress=progress,
-        )
-        env.close()
+        count = (counts or {}).get(d.name, d.count)
+        seed = DEMO_SEED + 100_000 * k
+        if "route" in d.expert:
+            env = d.variant.make()
+            ds = scripted_demonstrations(
+                env, setting.name, d.name, d.expert["route"], count, seed=seed, progress=progress
+            )
+            env.close()
+        else:
+            if experts_root is None:
+                raise ValueError(f"setting {setting.name!r} needs trained experts: give experts_root")
+            expert = ExpertPolicy(Path(experts_root) / d.variant.name)
+            ds = expert_demonstrations(
+                d.variant.make, expert, setting.name, d.name, count, seed=seed, progress=progress
+            )
         paths[d.name] = demonstration_path(root, setting.name, d.name)
         ds.save(paths[d.name])
     return paths
@@ -60,10 +68,19 @@ def load_demonstrations(
     seed: int = 0,
     build_missing: bool = True,
 ) -> dict[str, DemonstrationSet]:
-    """Each demonstrator's demonstrations, subsampled to ``percentage`` deterministically by seed."""
+    """Each demonstrator's demonstrations, subsampled to ``percentage`` deterministically by seed.
+
+    Scripted settings (the point mass) are built on first use; others need ``harness demos build``.
+    """
     paths = {d.name: demonstration_path(root, setting.name, d.name) for d in setting.demonstrators}
-    if build_missing and not all(p.exists() for p in paths.values()):
+    missing = [n for n, p in paths.items() if not p.exists()]
+    scripted = all("route" in d.expert for d in setting.demonstrators)
+    if missing and build_missing and scripted:
         build_demonstrations(setting, root)
+    elif missing:
+        raise DemonstrationError(
+            f"demonstration file {paths[missing[0]]} does not exist (run `harness demos build {setting.name}`)"
+        )
     out = {}
     for d in setting.demonstrators:
         ds = DemonstrationSet.load(paths[d.name], expect_setting=setting.name, expect_demonstrator=d.name)

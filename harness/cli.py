@@ -48,6 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
     dsub = d.add_subparsers(dest="demos_command", required=True, parser_class=_Parser)
     b = dsub.add_parser("build", help="build a setting's demonstrations from its experts")
     b.add_argument("setting")
+    b.add_argument("--count", type=int, help="at most this many demonstrations per demonstrator (a quick subset)")
 
     e = sub.add_parser("experts", help="expert policies of the MuJoCo dynamics variants")
     esub = e.add_subparsers(dest="experts_command", required=True, parser_class=_Parser)
@@ -113,12 +114,20 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
     from envs import get_setting
     from harness import paths
     from harness.config import make_trial_config
+    from harness.experts import experts_dir
 
     make_trial_config({"setting": args.setting})
     setting = get_setting(args.setting)
-    total = sum(d.count for d in setting.demonstrators)
-    with tqdm(total=total, desc=f"demonstrations of {setting.name}", unit="traj", disable=None) as bar:
-        written = build_demonstrations(setting, paths.data_dir(), progress=bar.update)
+    if args.count is not None and args.count < 1:
+        raise UsageError(f"--count must be >= 1, got {args.count}")
+    counts = {d.name: min(d.count, args.count or d.count) for d in setting.demonstrators}
+    for d in setting.demonstrators:
+        if "route" not in d.expert and not (experts_dir() / d.variant.name / "policy.zip").is_file():
+            raise UsageError(
+                f"no expert for {d.variant.name} in {experts_dir()} (run `harness experts train {setting.name}`)"
+            )
+    with tqdm(total=sum(counts.values()), desc=f"demonstrations of {setting.name}", unit="traj", disable=None) as bar:
+        written = build_demonstrations(setting, paths.data_dir(), experts_dir(), counts, progress=bar.update)
     for name, path in written.items():
         print(f"{name}: {path}")
     return 0
