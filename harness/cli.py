@@ -49,6 +49,15 @@ def build_parser() -> argparse.ArgumentParser:
     b = dsub.add_parser("build", help="build a setting's demonstrations from its experts")
     b.add_argument("setting")
     b.add_argument("--count", type=int, help="at most this many demonstrations per demonstrator (a quick subset)")
+    im = dsub.add_parser("import", help="import a Minari dataset as one demonstrator's demonstrations")
+    im.add_argument("setting")
+    im.add_argument("demonstrator")
+    im.add_argument("path", help="the Minari dataset folder (with data/metadata.json)")
+    im.add_argument(
+        "--obs-is-state",
+        action="store_true",
+        help="the observation is the full physics state (no qpos/qvel in the infos)",
+    )
 
     e = sub.add_parser("experts", help="expert policies of the MuJoCo dynamics variants")
     esub = e.add_subparsers(dest="experts_command", required=True, parser_class=_Parser)
@@ -104,6 +113,38 @@ def cmd_settings(args: argparse.Namespace) -> int:
         for d in s["demonstrators"]:
             label = "feasible" if d["feasible"] else "infeasible"
             print(f"    {d['name']:<13} {d['gym_id']:<32} {d['count']:>4} demonstrations  {label}")
+    return 0
+
+
+def cmd_demos(args: argparse.Namespace) -> int:
+    return cmd_demos_import(args) if args.demos_command == "import" else cmd_demos_build(args)
+
+
+def cmd_demos_import(args: argparse.Namespace) -> int:
+    from algos.minari_io import from_minari
+    from algos.pipeline import demonstration_path
+    from envs import get_setting
+    from envs.physics import get_state
+    from harness import paths
+    from harness.config import make_trial_config
+
+    make_trial_config({"setting": args.setting})
+    setting = get_setting(args.setting)
+    try:
+        d = setting.demonstrator(args.demonstrator)
+    except KeyError as exc:
+        raise UsageError(str(exc.args[0])) from None
+    env = d.variant.make()
+    env.reset(seed=0)
+    ds = from_minari(args.path, setting.name, d.name, d.variant.gym_id, len(get_state(env)), args.obs_is_state)
+    if ds.obs_dim != env.observation_space.shape[0]:
+        raise UsageError(
+            f"Minari dataset {args.path} has observations of width {ds.obs_dim}, {d.variant.gym_id} has "
+            f"{env.observation_space.shape[0]}"
+        )
+    out = demonstration_path(paths.data_dir(), setting.name, d.name)
+    ds.save(out)
+    print(f"{d.name}: {len(ds)} demonstrations from {args.path} -> {out}")
     return 0
 
 
@@ -326,7 +367,7 @@ def cmd_ui(args: argparse.Namespace) -> int:
 COMMANDS = {
     "demo": cmd_demo,
     "settings": cmd_settings,
-    "demos": cmd_demos_build,
+    "demos": cmd_demos,
     "experts": cmd_experts,
     "feasibility": cmd_feasibility,
     "train": cmd_train,
