@@ -27,6 +27,37 @@ def demonstration_path(root: Path, setting: str, demonstrator: str) -> Path:
     return Path(root) / setting / f"{demonstrator}.npz"
 
 
+def build_demonstrator(
+    setting: Setting,
+    name: str,
+    root: Path,
+    experts_root: Path | None = None,
+    count: int | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> Path:
+    """Roll one demonstrator's expert out into ``count`` (default: the setting's) demonstrations.
+
+    Point-mass demonstrators have scripted experts; MuJoCo ones load ``experts_root/<variant>``.
+    Demonstrator k's episodes are seeded from ``DEMO_SEED + 100000 k``: the files are reproducible.
+    """
+    k = [d.name for d in setting.demonstrators].index(name)
+    d = setting.demonstrators[k]
+    count = d.count if count is None else count
+    seed = DEMO_SEED + 100_000 * k
+    if "route" in d.expert:
+        env = d.variant.make()
+        ds = scripted_demonstrations(env, setting.name, d.name, d.expert["route"], count, seed=seed, progress=progress)
+        env.close()
+    else:
+        if experts_root is None:
+            raise ValueError(f"setting {setting.name!r} needs trained experts: give experts_root")
+        expert = ExpertPolicy(Path(experts_root) / d.variant.name)
+        ds = expert_demonstrations(d.variant.make, expert, setting.name, d.name, count, seed=seed, progress=progress)
+    path = demonstration_path(root, setting.name, d.name)
+    ds.save(path)
+    return path
+
+
 def build_demonstrations(
     setting: Setting,
     root: Path,
@@ -34,31 +65,11 @@ def build_demonstrations(
     counts: Mapping[str, int] | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> dict[str, Path]:
-    """Roll each demonstrator's expert out into its count of demonstrations; write one file each.
-
-    Point-mass demonstrators have scripted experts; MuJoCo ones load ``experts_root/<variant>``.
-    ``counts`` overrides the setting's counts (e.g. a small subset for CI).
-    """
-    paths = {}
-    for k, d in enumerate(setting.demonstrators):
-        count = (counts or {}).get(d.name, d.count)
-        seed = DEMO_SEED + 100_000 * k
-        if "route" in d.expert:
-            env = d.variant.make()
-            ds = scripted_demonstrations(
-                env, setting.name, d.name, d.expert["route"], count, seed=seed, progress=progress
-            )
-            env.close()
-        else:
-            if experts_root is None:
-                raise ValueError(f"setting {setting.name!r} needs trained experts: give experts_root")
-            expert = ExpertPolicy(Path(experts_root) / d.variant.name)
-            ds = expert_demonstrations(
-                d.variant.make, expert, setting.name, d.name, count, seed=seed, progress=progress
-            )
-        paths[d.name] = demonstration_path(root, setting.name, d.name)
-        ds.save(paths[d.name])
-    return paths
+    """Every demonstrator of ``setting``, one after another; ``counts`` overrides the setting's."""
+    return {
+        d.name: build_demonstrator(setting, d.name, root, experts_root, (counts or {}).get(d.name), progress)
+        for d in setting.demonstrators
+    }
 
 
 def load_demonstrations(

@@ -61,6 +61,8 @@ class Setting:
     imitator_expert: Mapping[str, Any] = field(default_factory=dict)
     defaults: Mapping[str, Any] = field(default_factory=dict)
     """Trial options that suit this setting's scale (budgets, gamma_f), over the paper's defaults."""
+    paper_demo_return: float | None = None
+    """Expected return of the demonstrations in the paper (appendix Table 4), for comparison."""
 
     def demonstrator(self, name: str) -> Demonstrator:
         for d in self.demonstrators:
@@ -170,12 +172,21 @@ def _hopper(g: float) -> Variant:
     return _mj("Hopper", f"gravity{g:g}", (("gravity", (), g),), gravity=g)
 
 
-def _mujoco_setting(name: str, env: str, imitator: Variant, rows: list[tuple[str, Variant, int]]) -> Setting:
+def _mujoco_setting(
+    name: str, env: str, imitator: Variant, rows: list[tuple[str, Variant, int]], paper_return: float
+) -> Setting:
     """Demonstrators i..iv in the order of appendix Table 1: i and ii nearest the imitator."""
     demonstrators = tuple(
         Demonstrator(label, variant, count, feasible=k < 2) for k, (label, variant, count) in enumerate(rows)
     )
-    return Setting(name=name, env=env, imitator=imitator, demonstrators=demonstrators, horizon=1000)
+    return Setting(
+        name=name,
+        env=env,
+        imitator=imitator,
+        demonstrators=demonstrators,
+        horizon=1000,
+        paper_demo_return=paper_return,
+    )
 
 
 # PAPER.md's settings table (the paper's code); counts are the full sets, the sweep picks percentages.
@@ -190,6 +201,7 @@ MUJOCO_SETTINGS = (
             ("default", _swimmer(100), 500),
             ("rot2_10", _swimmer(100, front=10), 500),
         ],
+        106.0,
     ),
     _mujoco_setting(
         "walker2d-first",
@@ -201,6 +213,7 @@ MUJOCO_SETTINGS = (
             ("friction0.9", _walker(0.9), 500),
             ("friction0.7", _walker(0.7), 500),
         ],
+        3098.0,
     ),
     _mujoco_setting(
         "walker2d-second",
@@ -212,6 +225,7 @@ MUJOCO_SETTINGS = (
             ("friction19.9", _walker(19.9), 500),
             ("friction29.9", _walker(29.9), 500),
         ],
+        3720.0,
     ),
     _mujoco_setting(
         "halfcheetah-first",
@@ -223,6 +237,7 @@ MUJOCO_SETTINGS = (
             ("back0.5", _cheetah("back", 0.5), 500),
             ("back0.05", _cheetah("back", 0.05), 500),
         ],
+        3229.0,
     ),
     _mujoco_setting(
         "halfcheetah-second",
@@ -234,6 +249,7 @@ MUJOCO_SETTINGS = (
             ("back0.05", _cheetah("back", 0.05), 500),
             ("back0.01", _cheetah("back", 0.01), 500),
         ],
+        3337.0,
     ),
     _mujoco_setting(
         "hopper",
@@ -245,6 +261,7 @@ MUJOCO_SETTINGS = (
             ("gravity2", _hopper(2.0), 500),
             ("gravity1", _hopper(1.0), 500),
         ],
+        3460.0,
     ),
 )
 

@@ -46,8 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     d = sub.add_parser("demos", help="demonstrations")
     dsub = d.add_subparsers(dest="demos_command", required=True, parser_class=_Parser)
-    b = dsub.add_parser("build", help="build a setting's demonstrations from its experts")
-    b.add_argument("setting")
+    b = dsub.add_parser("build", help="build settings' demonstrations from their experts")
+    b.add_argument("settings", nargs="+", metavar="SETTING", help="setting names, or 'all'")
     b.add_argument("--count", type=int, help="at most this many demonstrations per demonstrator (a quick subset)")
     im = dsub.add_parser("import", help="import a Minari dataset as one demonstrator's demonstrations")
     im.add_argument("setting")
@@ -149,28 +149,44 @@ def cmd_demos_import(args: argparse.Namespace) -> int:
 
 
 def cmd_demos_build(args: argparse.Namespace) -> int:
+    import time
+
     from tqdm import tqdm
 
-    from algos.pipeline import build_demonstrations
-    from envs import get_setting
+    from envs import SETTINGS, get_setting
     from harness import paths
-    from harness.config import make_trial_config
+    from harness.demos import build_many, return_table
     from harness.experts import experts_dir
+    from harness.sweep import init_ray
 
-    make_trial_config({"setting": args.setting})
-    setting = get_setting(args.setting)
+    names = list(SETTINGS) if args.settings == ["all"] else args.settings
+    for name in names:
+        try:
+            get_setting(name)
+        except KeyError as exc:
+            raise UsageError(str(exc.args[0])) from None
     if args.count is not None and args.count < 1:
         raise UsageError(f"--count must be >= 1, got {args.count}")
-    counts = {d.name: min(d.count, args.count or d.count) for d in setting.demonstrators}
-    for d in setting.demonstrators:
-        if "route" not in d.expert and not (experts_dir() / d.variant.name / "policy.zip").is_file():
-            raise UsageError(
-                f"no expert for {d.variant.name} in {experts_dir()} (run `harness experts train {setting.name}`)"
-            )
-    with tqdm(total=sum(counts.values()), desc=f"demonstrations of {setting.name}", unit="traj", disable=None) as bar:
-        written = build_demonstrations(setting, paths.data_dir(), experts_dir(), counts, progress=bar.update)
-    for name, path in written.items():
-        print(f"{name}: {path}")
+    settings = [get_setting(n) for n in names]
+    for s in settings:
+        for d in s.demonstrators:
+            if "route" not in d.expert and not (experts_dir() / d.variant.name / "policy.zip").is_file():
+                raise UsageError(
+                    f"no expert for {d.variant.name} in {experts_dir()} (run `harness experts train {s.name}`)"
+                )
+    init_ray(None)
+    started = time.perf_counter()
+    total = sum(len(s.demonstrators) for s in settings)
+    with tqdm(total=total, desc="demonstrators", unit="file", disable=None) as bar:
+        build_many(
+            settings,
+            paths.data_dir(),
+            experts_dir(),
+            args.count,
+            on_done=lambda s, d, p: (bar.update(1), print(f"{s}/{d}: {p}", flush=True)),
+        )
+    print(f"\nbuilt {total} demonstrators in {time.perf_counter() - started:.0f} s\n")
+    print(return_table(settings, paths.data_dir()))
     return 0
 
 

@@ -1,0 +1,72 @@
+"""Building demonstrations for several settings at once: one Ray task per demonstrator."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import ray
+
+from algos.demonstrations import DemonstrationSet
+from algos.pipeline import build_demonstrator
+from envs import Setting, get_setting
+
+
+@ray.remote(num_cpus=1)
+def _build(setting: str, demonstrator: str, root: str, experts_root: str, count: int | None) -> str:
+    import torch
+
+    torch.set_num_threads(1)
+    return str(build_demonstrator(get_setting(setting), demonstrator, Path(root), Path(experts_root), count))
+
+
+def build_many(
+    settings: list[Setting],
+    root: Path,
+    experts_root: Path,
+    count: int | None,
+    on_done: Callable[[str, str, Path], None] | None = None,
+) -> dict[tuple[str, str], Path]:
+    """Every demonstrator of every setting, in parallel on the Ray cluster (at most ``count`` each)."""
+    jobs = {}
+    for s in settings:
+        for d in s.demonstrators:
+            n = None if count is None else min(count, d.count)
+            jobs[_build.remote(s.name, d.name, str(root), str(experts_root), n)] = (s.name, d.name)
+    out = {}
+    pending = list(jobs)
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        key = jobs[done[0]]
+        out[key] = Path(ray.get(done[0]))
+        if on_done:
+            on_done(*key, out[key])
+    return out
+
+
+def return_table(settings: list[Setting], root: Path) -> str:
+    """Markdown: mean return of each demonstrator's demonstrations against the paper's Table 4."""
+    from algos.pipeline import demonstration_path
+
+    rows = [
+        "| setting | demonstrator | demonstrations | return (mean +- std) | paper Table 4 | ratio |",
+        "|---|---|---|---|---|---|",
+    ]
+    for s in settings:
+        for d in s.demonstrators:
+            path = demonstration_path(root, s.name, d.name)
+            if not path.exists():
+                continue
+            rets = np.array([t.ret for t in DemonstrationSet.load(path).trajectories])
+            paper = s.paper_demo_return
+            ratio = f"{rets.mean() / paper:.0%}" if paper else ""
+            rows.append(
+                f"| {s.name} | {d.name} | {len(rets)} | {rets.mean():.1f} +- {rets.std():.1f} | "
+                f"{paper if paper else ''} | {ratio} |"
+            )
+    return "\n".join(rows)
+
+
+__all__: list[Any] = ["build_many", "return_table"]
