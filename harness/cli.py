@@ -97,6 +97,16 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _setting(name: str) -> Any:
+    """The named setting, or a UsageError listing the known ones."""
+    from envs import get_setting
+
+    try:
+        return get_setting(name)
+    except KeyError as exc:
+        raise UsageError(str(exc.args[0])) from None
+
+
 def _drop_none(d: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in d.items() if v is not None}
 
@@ -123,13 +133,10 @@ def cmd_demos(args: argparse.Namespace) -> int:
 def cmd_demos_import(args: argparse.Namespace) -> int:
     from algos.minari_io import from_minari
     from algos.pipeline import demonstration_path
-    from envs import get_setting
     from envs.physics import get_state
     from harness import paths
-    from harness.config import make_trial_config
 
-    make_trial_config({"setting": args.setting})
-    setting = get_setting(args.setting)
+    setting = _setting(args.setting)
     try:
         d = setting.demonstrator(args.demonstrator)
     except KeyError as exc:
@@ -153,21 +160,16 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from envs import SETTINGS, get_setting
+    from envs import SETTINGS
     from harness import paths
     from harness.demos import build_many, return_table
     from harness.experts import experts_dir
     from harness.sweep import init_ray
 
     names = list(SETTINGS) if args.settings == ["all"] else args.settings
-    for name in names:
-        try:
-            get_setting(name)
-        except KeyError as exc:
-            raise UsageError(str(exc.args[0])) from None
+    settings = [_setting(n) for n in names]
     if args.count is not None and args.count < 1:
         raise UsageError(f"--count must be >= 1, got {args.count}")
-    settings = [get_setting(n) for n in names]
     for s in settings:
         for d in s.demonstrators:
             if "route" not in d.expert and not (experts_dir() / d.variant.name / "policy.zip").is_file():
@@ -191,15 +193,11 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
 
 
 def cmd_experts(args: argparse.Namespace) -> int:
-    from envs import get_setting
     from harness.experts import table, train_all, variants_of
     from harness.sweep import init_ray
 
     for name in args.settings:
-        try:
-            get_setting(name)
-        except KeyError as exc:
-            raise UsageError(str(exc.args[0])) from None
+        _setting(name)
     vs = variants_of(args.settings or None)
     if args.experts_command == "list":
         print(table(vs))
