@@ -214,7 +214,7 @@ def expert_demonstrations(
     demonstrator: str,
     count: int,
     seed: int,
-    batch: int = 16,
+    batch: int = 32,
     progress: Callable[[int], None] | None = None,
 ) -> DemonstrationSet:
     """``count`` deterministic episodes of ``expert``, episode i reset with seed ``seed + i``.

@@ -69,18 +69,28 @@ def train_all(
 
 
 def table(vs: list[Variant]) -> str:
-    """Markdown: each expert's budget and expected return (10 deterministic episodes)."""
+    """Markdown: each expert's role, budget and expected return beside the paper's Table 4."""
     import json
 
-    rows = ["| variant | settings | PPO steps | expected return (mean +- std, 10 episodes) |", "|---|---|---|---|"]
+    rows = [
+        "| variant | role in settings | PPO steps | expected return (mean +- std, 10 episodes) | paper Table 4 |",
+        "|---|---|---|---|---|",
+    ]
     for v in vs:
         meta_path = experts_dir() / v.name / "meta.json"
-        used = [s.name for s in SETTINGS.values() if v in (s.imitator, *(d.variant for d in s.demonstrators))]
+        roles, paper = [], []
+        for s in SETTINGS.values():
+            if v == s.imitator:
+                roles.append(f"{s.name} imitator")
+            for d in s.demonstrators:
+                if v == d.variant:
+                    roles.append(f"{s.name} {d.name}")
+                    if s.paper_demo_return:
+                        paper.append(f"{s.paper_demo_return:g}")
         if meta_path.is_file():
             m = json.loads(meta_path.read_text())
-            rows.append(
-                f"| {v.name} | {', '.join(used)} | {m['steps']:,} | {m['return_mean']:.1f} +- {m['return_std']:.1f} |"
-            )
+            trained = f"{m['steps']:,} | {m['return_mean']:.1f} +- {m['return_std']:.1f}"
         else:
-            rows.append(f"| {v.name} | {', '.join(used)} | not trained | |")
+            trained = "not trained | "
+        rows.append(f"| {v.name} | {', '.join(roles)} | {trained} | {' / '.join(dict.fromkeys(paper))} |")
     return "\n".join(rows)
