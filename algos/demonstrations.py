@@ -207,3 +207,8 @@ def rollout(env: Any, act: Callable[[np.ndarray], np.ndarray], seed: int) -> Tra
         np.asarray(actions, dtype=np.float64),
         np.asarray(rewards, dtype=np.float64),
     )
+
+
+def episode_returns(env: Any, act: Callable[[np.ndarray], np.ndarray], episodes: int, seed: int) -> list[float]:
+    """True returns of ``episodes`` episodes of ``act``, episode k reset with ``seed + k``."""
+    return [rollout(env, act, seed + k).ret for k in range(episodes)]

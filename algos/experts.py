@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from algos.demonstrations import DemonstrationSet, Trajectory, rollout
+from algos.demonstrations import DemonstrationSet, Trajectory, episode_returns, rollout
 from envs.physics import get_state
 from envs.pointmass import STEP_LENGTH
 
@@ -127,23 +127,6 @@ class ExpertPolicy:
         return action
 
 
-def evaluate_expert(
-    policy: Callable[[np.ndarray], np.ndarray], make_env: Callable[[], Any], episodes: int, seed: int
-) -> list[float]:
-    """Returns of ``episodes`` deterministic episodes (true reward)."""
-    env = make_env()
-    returns = []
-    for k in range(episodes):
-        obs, _ = env.reset(seed=seed + k)
-        done, total = False, 0.0
-        while not done:
-            obs, r, terminated, truncated, _ = env.step(policy(obs))
-            total += float(r)
-            done = terminated or truncated
-        returns.append(total)
-    return returns
-
-
 def train_expert(
     make_env: Callable[[], Any],
     folder: Path,
@@ -198,7 +181,7 @@ def train_expert(
     }
     (tmp / "meta.json").write_text(json.dumps(meta, indent=2))
     expert = ExpertPolicy(tmp)
-    returns = evaluate_expert(expert, make_env, config.eval_episodes, seed=50_000)
+    returns = episode_returns(make_env(), expert, config.eval_episodes, seed=50_000)
     meta.update({"return_mean": float(np.mean(returns)), "return_std": float(np.std(returns)), "returns": returns})
     (tmp / "meta.json").write_text(json.dumps(meta, indent=2))
     if folder.exists():

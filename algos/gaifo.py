@@ -22,7 +22,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 from torch import nn
 
 from algos.config import GaifoConfig
-from algos.demonstrations import DemonstrationSet
+from algos.demonstrations import DemonstrationSet, episode_returns
 from algos.feasibility import pair_probabilities
 from algos.rl import make_algorithm
 
@@ -117,16 +117,7 @@ class DiscriminatorReward(VecEnvWrapper):
 def evaluate(policy: BaseAlgorithm, make_env: EnvFactory, episodes: int, seed: int) -> float:
     """Mean true return of ``episodes`` deterministic episodes on a fresh imitator env."""
     env = make_env()
-    returns = []
-    for k in range(episodes):
-        obs, _ = env.reset(seed=seed + k)
-        done, total = False, 0.0
-        while not done:
-            action, _ = policy.predict(obs, deterministic=True)
-            obs, r, terminated, truncated, _ = env.step(action)
-            total += float(r)
-            done = terminated or truncated
-        returns.append(total)
+    returns = episode_returns(env, lambda obs: policy.predict(obs, deterministic=True)[0], episodes, seed)
     env.close()
     return float(np.mean(returns))
 
