@@ -66,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     et.add_argument("--steps", type=int, default=1_000_000, help="PPO steps per expert in this call")
     et.add_argument("--seed", type=int, default=0)
     et.add_argument("--fresh", action="store_true", help="start over instead of continuing")
+    et.add_argument("--variant", action="append", help="only this variant (repeatable), e.g. Hopper-gravity15")
     et.add_argument("--address", help="Ray cluster address (default: local 2-CPU Ray)")
     el = esub.add_parser("list", help="markdown table of every expert's budget and return")
     el.add_argument("settings", nargs="*")
@@ -199,6 +200,12 @@ def cmd_experts(args: argparse.Namespace) -> int:
     for name in args.settings:
         _setting(name)
     vs = variants_of(args.settings or None)
+    if getattr(args, "variant", None):
+        known = {v.name: v for v in vs}
+        unknown = [n for n in args.variant if n not in known]
+        if unknown:
+            raise UsageError(f"unknown variant {unknown[0]!r} (known: {', '.join(known)})")
+        vs = [known[n] for n in args.variant]
     if args.experts_command == "list":
         print(table(vs))
         return 0
