@@ -27,7 +27,7 @@ def test_expert_pairs_are_consecutive_states_with_p_w():
     first = s[0].trajectories[0]
     assert np.array_equal(pairs.s[0], first.observations[0])
     assert np.array_equal(pairs.s_next[0], first.observations[1])
-    assert pairs.p.sum() == np.float64(1.0) or abs(pairs.p.sum() - 1) < 1e-12
+    assert abs(pairs.p.sum() - 1) < 1e-12
     n_rot = sum(len(t) for t in s[0].trajectories)
     assert np.all(pairs.p[n_rot:] == 0)
 

@@ -69,23 +69,21 @@ def test_minari_without_state_or_with_wrong_width_is_refused(tmp_path):
         from_minari(tmp_path / "nothing", "hopper", DEMO.name, DEMO.variant.gym_id, state_dim=12)
 
 
-def test_cli_import_writes_the_projects_format(tmp_path):
-    write_minari(tmp_path / "mine")
-    proc = subprocess.run(
-        [sys.executable, "-m", "harness.cli", "demos", "import", "hopper", "gravity9.8", str(tmp_path / "mine")],
+def _import(source, home):
+    return subprocess.run(
+        [sys.executable, "-m", "harness.cli", "demos", "import", "hopper", "gravity9.8", str(source)],
         capture_output=True,
         text=True,
-        env=cli_env(tmp_path / "home"),
+        env=cli_env(home),
         timeout=120,
     )
+
+
+def test_cli_import_writes_the_projects_format(tmp_path):
+    write_minari(tmp_path / "mine")
+    proc = _import(tmp_path / "mine", tmp_path / "home")
     assert proc.returncode == 0, proc.stderr
     ds = DemonstrationSet.load(tmp_path / "home" / "data" / "hopper" / "gravity9.8.npz", expect_setting="hopper")
     assert len(ds) == 2
-    bad = subprocess.run(
-        [sys.executable, "-m", "harness.cli", "demos", "import", "hopper", "gravity9.8", str(tmp_path / "nope")],
-        capture_output=True,
-        text=True,
-        env=cli_env(tmp_path / "home2"),
-        timeout=120,
-    )
+    bad = _import(tmp_path / "nope", tmp_path / "home2")
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
