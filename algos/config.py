@@ -5,9 +5,13 @@ Defaults are the paper's where it states them (PAPER.md); budgets are the caller
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+AUTO_HORIZON_TAIL = 1e-3
+"""horizon 'auto' stops where gamma_f^t falls to this (the share of the discount mass left out)."""
 
 
 class _Strict(BaseModel):
@@ -46,12 +50,36 @@ class FmdpConfig(RLConfig):
     """Extra policy input: the demonstration's initial state (paper's code), its next state, or t/T."""
     prediscount: bool = True
     """Multiply the f-MDP reward by gamma_f^t, as the paper's code does."""
-    rl: Literal["trpo", "ppo"] = "trpo"
-    """RL algorithm for the f-MDP policy (appendix C.1: TRPO)."""
+    rl: Literal["trpo", "ppo", "sac"] = "trpo"
+    """RL algorithm for the f-MDP policy (appendix C.1: TRPO); SAC trains one gradient step per env step."""
+    horizon: int | Literal["auto", "full"] = "auto"
+    """f-MDP episodes and the sum D end after this many steps (or the demonstration's end). 'auto':
+    the first t with gamma_f^t <= 1e-3, so the dropped tail weighs under 0.1% of the discount mass
+    (66 steps for gamma_f 0.9, 688 for 0.99); 'full': the whole demonstration, as the paper's code."""
+    rollouts: int = Field(1, ge=1)
+    """K scoring rollouts per demonstration, D averaged over them (appendix A, stochastic dynamics)."""
+    score_batch: int = Field(64, ge=1)
+    """Demonstrations scored in lockstep, one batched policy forward per step."""
     steps: int = Field(500_000, ge=1)
     """Environment steps of f-MDP training (appendix C.1: about 5e5)."""
     batch_steps: int = Field(15_000, ge=8)
     """Environment steps per policy update, over all parallel envs (paper's code: 15000)."""
+
+    @field_validator("horizon")
+    @classmethod
+    def _horizon_positive(cls, v: int | str) -> int | str:
+        if isinstance(v, int) and v < 1:
+            raise ValueError("must be >= 1, 'auto' or 'full'")
+        return v
+
+    def horizon_steps(self, length: int) -> int:
+        """Steps of the f-MDP episode (and of D) for a demonstration of ``length`` transitions."""
+        if self.horizon == "full":
+            return length
+        if self.horizon == "auto":
+            h = length if self.gamma_f >= 1 else math.ceil(math.log(AUTO_HORIZON_TAIL) / math.log(self.gamma_f))
+            return max(1, min(length, h))
+        return min(length, self.horizon)
 
 
 class WeightConfig(_Strict):

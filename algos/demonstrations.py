@@ -12,6 +12,7 @@ File format (``.npz``, one file per demonstrator, format version 1):
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import tempfile
@@ -93,6 +94,16 @@ class DemonstrationSet:
     @property
     def obs_dim(self) -> int:
         return self.trajectories[0].observations.shape[1]
+
+    def content_hash(self) -> str:
+        """sha256 of every trajectory's observations, states and actions, in order (hex)."""
+        h = hashlib.sha256()
+        for tr in self.trajectories:
+            for arr in (tr.observations, tr.states, tr.actions):
+                a = np.ascontiguousarray(arr, dtype=np.float64)
+                h.update(str(a.shape).encode())
+                h.update(a.tobytes())
+        return h.hexdigest()
 
     def subset(self, fraction: float, seed: int) -> DemonstrationSet:
         """A deterministic-by-seed subset of round(fraction * N) trajectories (at least one)."""

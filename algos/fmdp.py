@@ -4,12 +4,14 @@ State, action space and dynamics are the imitator's. Reset picks a demonstration
 puts the imitator's simulator onto xi's first physics state; the policy sees the current state
 concatenated with a conditioning vector (xi's initial state, its next state, or t/T); the reward
 is -f_dis(s_{t+1}, s^d_{t+1}) (times gamma_f^t if pre-discounted); the episode lasts len(xi)
-steps with no early termination.
+steps (or the f-MDP horizon, if shorter) with no early termination: the imitator's own
+termination (an unhealthy Hopper) is ignored, its simulator goes on.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -41,7 +43,8 @@ def _conditioning(kind: str, demo_obs: np.ndarray, t: int) -> np.ndarray:
 class FeasibilityMDP(gym.Env):
     """f-MDP over an imitator env that ``envs.physics.set_state`` can put onto a stored state.
 
-    obs: (obs_dim + cond_dim,), the imitator's observation ++ the conditioning vector.
+    obs: (obs_dim + cond_dim,), the imitator's observation ++ the conditioning vector. An episode
+    lasts ``config.horizon_steps(len(xi))`` steps.
     """
 
     def __init__(self, make_imitator: EnvFactory, demos: DemonstrationSet, config: FmdpConfig) -> None:
@@ -54,18 +57,27 @@ class FeasibilityMDP(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, (obs_dim + cond_dim,), np.float64)
         self.action_space = self.env.action_space
         self._demo = demos.trajectories[0]
+        self._length = config.horizon_steps(len(self._demo))
         self._t = 0
         self._obs: np.ndarray = self._demo.observations[0]
+
+    @property
+    def current_observation(self) -> np.ndarray:
+        """The imitator's observation now (without the conditioning)."""
+        return self._obs
 
     def _full_obs(self) -> np.ndarray:
         cond = _conditioning(self.config.conditioning, self._demo.observations, self._t)
         return np.concatenate([self._obs, cond])
 
-    def reset_to(self, index: int) -> np.ndarray:
+    def reset_to(self, index: int, seed: int | None = None) -> np.ndarray:
         """Start on demonstration ``index`` (scoring uses this; reset draws it uniformly)."""
         self._demo = self.demos.trajectories[index]
+        self._length = self.config.horizon_steps(len(self._demo))
         self._t = 0
-        self.env.reset(seed=int(self.np_random.integers(2**31)))
+        if seed is None:
+            seed = int(self.np_random.integers(2**31))
+        self.env.reset(seed=seed)
         self._obs = set_state(self.env, self._demo.states[0])
         return self._full_obs()
 
@@ -81,7 +93,7 @@ class FeasibilityMDP(gym.Env):
         if self.config.prediscount:
             reward *= self.config.gamma_f**self._t
         self._t += 1
-        truncated = self._t >= len(self._demo)
+        truncated = self._t >= self._length
         return self._full_obs(), reward, False, truncated, {}
 
 
@@ -100,6 +112,22 @@ def train_fmdp(
     return model
 
 
+@dataclass(frozen=True)
+class Scores:
+    """What scoring one demonstrator gives.
+
+    distances: (N,) D per demonstration (mean over K rollouts); sim_steps: simulator steps taken;
+    example: index of the demonstration with the median D, its first rollout and its demonstration
+    over the scored horizon, each (H+1, obs_dim).
+    """
+
+    distances: np.ndarray
+    sim_steps: int
+    example_index: int
+    example_rollout: np.ndarray
+    example_demo: np.ndarray
+
+
 def rollout_all(
     policy: BaseAlgorithm,
     make_imitator: EnvFactory,
@@ -107,33 +135,40 @@ def rollout_all(
     config: FmdpConfig,
     seed: int = 0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Deterministic f-MDP rollouts from every demonstration's s^d_0, all in lockstep.
+    """Deterministic f-MDP rollouts from every demonstration's s^d_0, ``config.rollouts`` each.
 
-    One batched policy forward per time step for all N trajectories. Returns
-    (rollout obs (N, T_max+1, obs_dim), demo obs (N, T_max+1, obs_dim), mask (N, T_max+1)).
+    Jobs (demonstration i, rollout k) run ``config.score_batch`` at a time in lockstep, one batched
+    policy forward per step, on envs reused across batches. Rollout k of demonstration i resets its
+    simulator with seed ``seed + k * N + i`` (stochastic dynamics draw from it). Returns (rollout
+    obs (K, N, H+1, obs_dim), demo obs (N, H+1, obs_dim), mask (N, H+1)) with H the longest horizon.
     """
-    n = len(demos)
-    t_max = max(len(tr) for tr in demos.trajectories)
+    n, k_rollouts = len(demos), config.rollouts
+    lengths = np.array([config.horizon_steps(len(tr)) for tr in demos.trajectories])
+    h_max = int(lengths.max())
     obs_dim = demos.obs_dim
-    envs = [FeasibilityMDP(make_imitator, demos, config) for _ in range(n)]
-    rolled = np.zeros((n, t_max + 1, obs_dim))
-    target = np.zeros((n, t_max + 1, obs_dim))
-    mask = np.zeros((n, t_max + 1), dtype=bool)
-    obs = np.zeros((n, envs[0].observation_space.shape[0]))
-    for i, (env, tr) in enumerate(zip(envs, demos.trajectories)):
-        env.reset(seed=seed + i)
-        obs[i] = env.reset_to(i)
-        target[i, : len(tr) + 1] = tr.observations
-        mask[i, : len(tr) + 1] = True
-        rolled[i, 0] = env._obs
-    active = np.ones(n, dtype=bool)
-    for t in range(t_max):
-        actions, _ = policy.predict(obs, deterministic=True)
-        for i in np.flatnonzero(active):
-            obs[i], _, _, truncated, _ = envs[i].step(actions[i])
-            rolled[i, t + 1] = envs[i]._obs
-            if truncated:
-                active[i] = False
+    target = np.zeros((n, h_max + 1, obs_dim))
+    mask = np.zeros((n, h_max + 1), dtype=bool)
+    for i, tr in enumerate(demos.trajectories):
+        target[i, : lengths[i] + 1] = tr.observations[: lengths[i] + 1]
+        mask[i, : lengths[i] + 1] = True
+    rolled = np.zeros((k_rollouts, n, h_max + 1, obs_dim))
+    jobs = [(k, i) for k in range(k_rollouts) for i in range(n)]
+    envs = [FeasibilityMDP(make_imitator, demos, config) for _ in range(min(config.score_batch, len(jobs)))]
+    for start in range(0, len(jobs), len(envs)):
+        batch = jobs[start : start + len(envs)]
+        obs = np.stack([env.reset_to(i, seed=seed + k * n + i) for env, (k, i) in zip(envs, batch)])
+        for env, (k, i) in zip(envs, batch):
+            rolled[k, i, 0] = env.current_observation
+        active = np.ones(len(batch), dtype=bool)
+        for t in range(int(lengths[[i for _, i in batch]].max())):
+            actions, _ = policy.predict(obs, deterministic=True)
+            for b in np.flatnonzero(active):
+                k, i = batch[b]
+                obs[b], _, _, truncated, _ = envs[b].step(actions[b])
+                rolled[k, i, t + 1] = envs[b].current_observation
+                active[b] = not truncated
+    for env in envs:
+        env.env.close()
     return rolled, target, mask
 
 
@@ -143,7 +178,20 @@ def score_demonstrations(
     demos: DemonstrationSet,
     config: FmdpConfig,
     seed: int = 0,
-) -> np.ndarray:
-    """D(xi) for every demonstration xi of this demonstrator: (N,)."""
+) -> Scores:
+    """D(xi) for every demonstration xi of this demonstrator (mean over K rollouts), and an example."""
     rolled, target, mask = rollout_all(policy, make_imitator, demos, config, seed)
-    return discounted_distance(rolled, target, config.gamma_f, config.metric, mask)
+    per_rollout = np.stack(
+        [discounted_distance(r, target, config.gamma_f, config.metric, mask) for r in rolled]
+    )  # (K, N)
+    d = per_rollout.mean(axis=0)
+    order = np.argsort(d, kind="stable")
+    i = int(order[len(order) // 2])
+    h = int(mask[i].sum())
+    return Scores(
+        distances=d,
+        sim_steps=int((mask.sum() - len(demos)) * config.rollouts),
+        example_index=i,
+        example_rollout=rolled[0, i, :h].copy(),
+        example_demo=target[i, :h].copy(),
+    )

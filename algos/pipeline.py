@@ -10,12 +10,13 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
+from stable_baselines3.common.base_class import BaseAlgorithm
 
 from algos.config import FmdpConfig, GaifoConfig, WeightConfig
 from algos.demonstrations import DemonstrationError, DemonstrationSet
 from algos.experts import ExpertPolicy, expert_demonstrations, scripted_demonstrations
 from algos.feasibility import adaptive_sigma, feasibility_weights
-from algos.fmdp import score_demonstrations, train_fmdp
+from algos.fmdp import Scores, score_demonstrations, train_fmdp
 from algos.gaifo import ExpertPairs, ImitationResult, WeightedGaifo
 from envs import Setting
 
@@ -110,11 +111,11 @@ def score_demonstrator(
     demos: DemonstrationSet,
     config: FmdpConfig,
     seed: int,
-) -> np.ndarray:
-    """Train this demonstrator's f-MDP policy and return D(xi) for each of its demonstrations."""
+) -> tuple[Scores, BaseAlgorithm]:
+    """Train this demonstrator's f-MDP policy; return D(xi) for each of its demonstrations, and it."""
     make_imitator = setting.imitator.make
     policy = train_fmdp(make_imitator, demos, config, seed)
-    return score_demonstrations(policy, make_imitator, demos, config, seed)
+    return score_demonstrations(policy, make_imitator, demos, config, seed), policy
 
 
 def weights_from_scores(scores: Mapping[str, np.ndarray], config: WeightConfig) -> dict[str, np.ndarray]:

@@ -1,4 +1,8 @@
-"""The on-policy RL algorithms both stages use, built from one set of options (SB3 / sb3-contrib)."""
+"""The RL algorithms both stages use, built from one set of options (SB3 / sb3-contrib).
+
+TRPO and PPO are on-policy (``batch_steps`` per update); SAC (f-MDP only) is off-policy: one
+gradient step of batch 256 per environment step after ``min(1000, steps // 10)`` random steps.
+"""
 
 from __future__ import annotations
 
@@ -6,15 +10,29 @@ from typing import Any
 
 import torch
 from sb3_contrib import TRPO
-from stable_baselines3 import PPO
+from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from algos.config import RLConfig
 
 
 def make_algorithm(name: str, env: Any, config: RLConfig, seed: int) -> BaseAlgorithm:
-    """TRPO (max-KL 0.01, damping 0.1: the paper's) or PPO, MLP policy and value with tanh."""
+    """TRPO (max-KL 0.01, damping 0.1: the paper's), PPO or SAC; MLP policy and value with tanh."""
     n_envs = env.num_envs
+    if name == "sac":
+        return SAC(
+            "MlpPolicy",
+            env,
+            learning_rate=config.learning_rate,
+            buffer_size=max(1000, min(config.steps, 1_000_000)),
+            learning_starts=min(1000, config.steps // 10),
+            batch_size=256,
+            gamma=config.rl_gamma,
+            policy_kwargs={"net_arch": list(config.hidden), "activation_fn": torch.nn.Tanh},
+            seed=seed,
+            device="cpu",
+            verbose=0,
+        )
     n_steps = max(2, min(config.batch_steps, config.steps) // n_envs)
     policy_kwargs = {
         "net_arch": list(config.hidden),
@@ -38,4 +56,4 @@ def make_algorithm(name: str, env: Any, config: RLConfig, seed: int) -> BaseAlgo
         return TRPO(**common, target_kl=0.01, cg_damping=0.1, batch_size=min(batch, 512))
     if name == "ppo":
         return PPO(**common, batch_size=min(batch, 256), n_epochs=10)
-    raise ValueError(f"unknown RL algorithm {name!r} (known: trpo, ppo)")
+    raise ValueError(f"unknown RL algorithm {name!r} (known: trpo, ppo, sac)")

@@ -7,7 +7,9 @@ observation is exactly that state. Dynamics parameters a setting can change:
 - ``action_gain``: the action is scaled by this gain (a weaker or stronger motor); the scaled
   action is NOT clipped again, so a gain above 1 makes steps the imitator cannot take;
 - ``wall``: whether the wall between start and goal blocks the point (``False``: a point that
-  passes where the imitator is blocked).
+  passes where the imitator is blocked);
+- ``noise``: standard deviation of a Gaussian displacement added to every step, drawn from the
+  env's seeded generator (stochastic dynamics, for the f-MDP's K sampled rollouts).
 
 True reward: the progress made towards a goal far behind the wall, ||p_t - g|| - ||p_{t+1} - g||,
 so the return is how much closer to the goal the point ends (like the forward reward of the
@@ -50,15 +52,19 @@ class PointMassEnv(gym.Env):
         action_gain: float = 1.0,
         wall: bool = True,
         horizon: int = HORIZON,
+        noise: float = 0.0,
     ) -> None:
         if action_gain <= 0:
             raise ValueError(f"action_gain must be > 0, got {action_gain}")
+        if noise < 0:
+            raise ValueError(f"noise must be >= 0, got {noise}")
         if horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {horizon}")
         self.action_rotation = float(action_rotation)
         self.action_gain = float(action_gain)
         self.wall = bool(wall)
         self.horizon = int(horizon)
+        self.noise = float(noise)
         c, s = np.cos(self.action_rotation), np.sin(self.action_rotation)
         self._rotation = np.array([[c, -s], [s, c]])
         self.observation_space = spaces.Box(ARENA_LOW, ARENA_HIGH, dtype=np.float64)
@@ -109,7 +115,10 @@ class PointMassEnv(gym.Env):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         before = np.linalg.norm(self._pos - GOAL)
-        self._pos = self._move(self._pos, self.motion(action))
+        delta = self.motion(action)
+        if self.noise > 0:
+            delta = delta + self.np_random.normal(0.0, self.noise, size=2)
+        self._pos = self._move(self._pos, delta)
         self._t += 1
         reward = float(before - np.linalg.norm(self._pos - GOAL))
         return self._obs(), reward, False, self._t >= self.horizon, {}

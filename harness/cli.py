@@ -35,6 +35,15 @@ def _sigma(text: str) -> float | str:
         raise argparse.ArgumentTypeError(f"expected a number or 'adaptive', got {text!r}") from None
 
 
+def _horizon(text: str) -> int | str:
+    if text in ("auto", "full"):
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of steps, 'auto' or 'full', got {text!r}") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="harness", description="Feasibility-weighted imitation from demonstrators with other dynamics.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -78,6 +87,11 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--sigma", type=_sigma, help="weight temperature (> 0) or 'adaptive'")
     f.add_argument("--metric", help="distance: l2, l1 or cosine")
     f.add_argument("--conditioning", help="policy conditioning: initial, next or time")
+    f.add_argument("--rl", help="f-MDP RL algorithm: trpo, ppo or sac")
+    f.add_argument("--horizon", type=_horizon, help="f-MDP horizon: steps, 'auto' or 'full'")
+    f.add_argument("--rollouts", type=int, help="K scoring rollouts per demonstration (stochastic dynamics)")
+    f.add_argument("--percentage", type=float, help="demonstration percentage (subset by seed)")
+    f.add_argument("--no-cache", action="store_true", help="train every f-MDP even if the cache has it")
     f.add_argument("--seed", type=int, default=0)
     f.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
@@ -230,10 +244,12 @@ def cmd_experts(args: argparse.Namespace) -> int:
 
 def cmd_feasibility(args: argparse.Namespace) -> int:
     import numpy as np
+    from tqdm import tqdm
 
     from algos.pipeline import load_demonstrations, weights_from_scores
     from envs import get_setting
     from harness import paths
+    from harness.cache import FmdpCache
     from harness.config import make_trial_config
     from harness.stages import score_all
     from harness.sweep import init_ray
@@ -242,22 +258,38 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
         "setting": args.setting,
         "seed": args.seed,
         "fmdp": _drop_none(
-            {"steps": args.steps, "gamma_f": args.gamma_f, "metric": args.metric, "conditioning": args.conditioning}
+            {
+                "steps": args.steps,
+                "gamma_f": args.gamma_f,
+                "metric": args.metric,
+                "conditioning": args.conditioning,
+                "rl": args.rl,
+                "horizon": args.horizon,
+                "rollouts": args.rollouts,
+            }
         ),
         "weights": _drop_none({"sigma": args.sigma}),
     }
+    if args.percentage is not None:
+        raw["demo_percentage"] = args.percentage
     cfg = make_trial_config(raw)
     setting = get_setting(cfg.setting)
     demos = load_demonstrations(setting, paths.data_dir(), cfg.demo_percentage, cfg.seed)
     init_ray(None)
-    scores = score_all(
+    bar = tqdm(
+        total=len(demos), desc=f"f-MDPs of {cfg.setting}", unit="demonstrator", disable=True if args.json else None
+    )
+    results = score_all(
         cfg.setting,
         demos,
         cfg.fmdp,
         cfg.seed,
+        cache=None if args.no_cache else FmdpCache(paths.fmdp_cache_dir()),
         actor_cpus=0.5,
-        progress=None if args.json else (lambda n: print(f"scored {n}", file=sys.stderr)),
+        progress=lambda n: bar.update(1),
     )
+    bar.close()
+    scores = {n: r.scores.distances for n, r in results.items()}
     weights = weights_from_scores(scores, cfg.weights)
     out = {
         "setting": cfg.setting,
@@ -271,6 +303,7 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
                 "n_trajectories": len(demos[n]),
                 "mean_weight": float(np.mean(weights[n])),
                 "mean_distance": float(np.mean(scores[n])),
+                "cached": not results[n].trained,
             }
             for n in demos
         ],
@@ -311,7 +344,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         bar.update(r["env_steps"] - bar.n)
         bar.set_postfix(ret=f"{r['eval/return']:.2f}")
 
-    final = run_trial(cfg, paths.data_dir(), Resources(actor_cpus=0.5), report)
+    final = run_trial(cfg, paths.data_dir(), Resources(actor_cpus=0.5), report, paths.fmdp_cache_dir())
     bar.close()
     out = {
         "method": cfg.method,

@@ -34,3 +34,11 @@ def artifact_root() -> str:
 def tune_storage() -> Path:
     """Tune's storage (absolute): HARNESS_TUNE_STORAGE or <root>/mlruns/tune."""
     return Path(os.environ.get("HARNESS_TUNE_STORAGE", mlruns_dir() / "tune")).resolve()
+
+
+def fmdp_cache_dir() -> Path:
+    """Trained f-MDPs (harness.cache): HARNESS_FMDP_CACHE or the artifact store's fmdp-cache/.
+
+    On a cluster, point it at a file system every node shares.
+    """
+    return Path(os.environ.get("HARNESS_FMDP_CACHE", mlruns_dir() / "artifacts" / "fmdp-cache")).resolve()

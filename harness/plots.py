@@ -39,3 +39,40 @@ def summary_figure(outcomes: Sequence[TrialOutcome]) -> Figure:
     ax_w.set_title("weight per demonstrator")
     ax_w.legend()
     return fig
+
+
+def weight_histograms(weights: dict[str, Sequence[float]], feasible: dict[str, bool] | None = None) -> Figure:
+    """One histogram of log10 w per demonstrator (w in (0, 1]; the most feasible trajectory has 1)."""
+    names = list(weights)
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3), sharey=True, constrained_layout=True)
+    axes = np.atleast_1d(axes)
+    all_w = np.concatenate([np.asarray(weights[n], dtype=float) for n in names])
+    floor = np.log10(np.clip(all_w, 1e-300, None)).min()
+    bins = np.linspace(min(floor, -1.0), 0.0, 31)
+    for ax, n in zip(axes, names):
+        w = np.log10(np.clip(np.asarray(weights[n], dtype=float), 1e-300, None))
+        label = "" if feasible is None else (" (matching)" if feasible.get(n) else " (other)")
+        ax.hist(w, bins=bins, color="tab:green" if feasible and feasible.get(n) else "tab:gray")
+        ax.set_title(f"{n}{label}\nmean w = {np.mean(weights[n]):.3g}", fontsize=9)
+        ax.set_xlabel("log10 weight")
+    axes[0].set_ylabel("demonstrations")
+    return fig
+
+
+def fmdp_rollout(
+    name: str, rollout: Sequence[Sequence[float]], demo: Sequence[Sequence[float]], dims: int = 4
+) -> Figure:
+    """The f-MDP policy's rollout (dashed) against its demonstration (solid), the ``dims``
+    observation dimensions that vary most in the demonstration, over the scored horizon."""
+    r, d = np.asarray(rollout, dtype=float), np.asarray(demo, dtype=float)
+    pick = np.argsort(-d.std(axis=0), kind="stable")[: min(dims, d.shape[1])]
+    fig, axes = plt.subplots(len(pick), 1, figsize=(7, 1.6 * len(pick) + 0.6), sharex=True, constrained_layout=True)
+    axes = np.atleast_1d(axes)
+    for ax, j in zip(axes, pick):
+        ax.plot(d[:, j], color="black", label="demonstration")
+        ax.plot(r[:, j], "--", color="tab:blue", label="f-MDP rollout (imitator)")
+        ax.set_ylabel(f"obs[{j}]")
+    axes[0].legend(fontsize=8, loc="best")
+    axes[0].set_title(f"{name}: f-MDP rollout vs its demonstration")
+    axes[-1].set_xlabel("step t")
+    return fig

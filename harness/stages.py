@@ -1,15 +1,38 @@
-"""Stage 1 in parallel: one Ray actor per demonstrator trains its f-MDP and scores its trajectories."""
+"""Stage 1 in parallel: one Ray actor per demonstrator trains its f-MDP and scores its trajectories.
+
+With a cache (harness.cache), the driver reads every entry that exists before starting any actor;
+an actor takes the entry's lock, so two trials that miss the same key at once train it once.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
 
-import numpy as np
 import ray
 
 from algos.config import FmdpConfig
 from algos.demonstrations import DemonstrationSet
+from algos.fmdp import Scores
 from envs import get_setting
+from harness.cache import FmdpCache, fmdp_key, key_inputs
+
+
+@dataclass(frozen=True)
+class DemonstratorScores:
+    """Stage 1's outcome for one demonstrator."""
+
+    scores: Scores
+    key: str
+    trained: bool
+    """False when the cache had it."""
+
+
+def _train_and_score(setting: str, demos: DemonstrationSet, config: FmdpConfig, seed: int) -> tuple[Scores, object]:
+    from algos.pipeline import score_demonstrator
+
+    return score_demonstrator(get_setting(setting), demos, config, seed)
 
 
 @ray.remote
@@ -21,10 +44,27 @@ class FmdpActor:
 
         torch.set_num_threads(1)
 
-    def score(self, setting: str, demos: DemonstrationSet, config: FmdpConfig, seed: int) -> np.ndarray:
-        from algos.pipeline import score_demonstrator
+    def score(
+        self,
+        setting: str,
+        demos: DemonstrationSet,
+        config: FmdpConfig,
+        seed: int,
+        cache_root: str | None,
+        key: str,
+        inputs: dict,
+    ) -> tuple[Scores, bool]:
+        if cache_root is None:
+            scores, _ = _train_and_score(setting, demos, config, seed)
+            return scores, True
+        return FmdpCache(Path(cache_root)).get_or_train(
+            key, inputs, lambda: _train_and_score(setting, demos, config, seed)
+        )
 
-        return score_demonstrator(get_setting(setting), demos, config, seed)
+
+def demonstrator_seed(seed: int, k: int) -> int:
+    """The f-MDP seed of the k-th demonstrator of a trial with ``seed``."""
+    return seed * 1000 + k
 
 
 def score_all(
@@ -33,37 +73,52 @@ def score_all(
     config: FmdpConfig,
     seed: int,
     *,
+    cache: FmdpCache | None = None,
     actor_cpus: float = 0.5,
     max_actors: int = 4,
     progress: Callable[[str], None] | None = None,
-) -> dict[str, np.ndarray]:
-    """D per demonstrator, the demonstrators spread over at most ``max_actors`` actors.
+) -> dict[str, DemonstratorScores]:
+    """Stage 1 for every demonstrator, spread over at most ``max_actors`` actors.
 
     Inside a Tune trial the actors land in the trial's placement group (its bundles must hold
     them); outside one they take ``actor_cpus`` from the cluster. Demonstrator k trains with seed
     ``seed * 1000 + k``, so each f-MDP has its own stream and a trial's seed fixes them all.
     """
+    s = get_setting(setting)
     names = list(demos)
-    n_actors = max(1, min(max_actors, len(names)))
-    actors = [FmdpActor.options(num_cpus=actor_cpus).remote() for _ in range(n_actors)]
-    try:
-        pending = {}
-        queue = list(enumerate(names))
-        scores: dict[str, np.ndarray] = {}
-        free = list(actors)
-        while queue or pending:
-            while queue and free:
-                k, name = queue.pop(0)
-                actor = free.pop()
-                ref = actor.score.remote(setting, demos[name], config, seed * 1000 + k)
-                pending[ref] = (name, actor)
-            done, _ = ray.wait(list(pending), num_returns=1)
-            name, actor = pending.pop(done[0])
-            scores[name] = ray.get(done[0])
-            free.append(actor)
+    keys, inputs, out = {}, {}, {}
+    for k, name in enumerate(names):
+        inputs[name] = key_inputs(s, name, demos[name], config, demonstrator_seed(seed, k))
+        keys[name] = fmdp_key(inputs[name])
+        found = cache.get(keys[name]) if cache else None
+        if found is not None:
+            out[name] = DemonstratorScores(found, keys[name], trained=False)
             if progress:
                 progress(name)
-        return {n: scores[n] for n in names}
-    finally:
-        for a in actors:
-            ray.kill(a)
+    queue = [(k, n) for k, n in enumerate(names) if n not in out]
+    if queue:
+        n_actors = max(1, min(max_actors, len(queue)))
+        actors = [FmdpActor.options(num_cpus=actor_cpus).remote() for _ in range(n_actors)]
+        root = str(cache.root) if cache else None
+        try:
+            pending = {}
+            free = list(actors)
+            while queue or pending:
+                while queue and free:
+                    k, name = queue.pop(0)
+                    actor = free.pop()
+                    ref = actor.score.remote(
+                        setting, demos[name], config, demonstrator_seed(seed, k), root, keys[name], inputs[name]
+                    )
+                    pending[ref] = (name, actor)
+                done, _ = ray.wait(list(pending), num_returns=1)
+                name, actor = pending.pop(done[0])
+                scores, trained = ray.get(done[0])
+                out[name] = DemonstratorScores(scores, keys[name], trained)
+                free.append(actor)
+                if progress:
+                    progress(name)
+        finally:
+            for a in actors:
+                ray.kill(a)
+    return {n: out[n] for n in names}

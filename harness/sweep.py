@@ -51,9 +51,13 @@ def _trial_name(trial: Any) -> str:
 
 
 def run_sweep(
-    spec: SweepSpec, address: str | None = None, verbose: int = 1
+    spec: SweepSpec, address: str | None = None, verbose: int = 1, use_cache: bool = True
 ) -> tuple[list[TrialOutcome], dict[str, float], str]:
-    """Run every trial of ``spec``; returns the outcomes, the analysis metrics and its table."""
+    """Run every trial of ``spec``; returns the outcomes, the analysis metrics and its table.
+
+    ``use_cache``: read and fill the f-MDP cache (paths.fmdp_cache_dir()), so trials that differ
+    only in what comes after stage 1 (sigma, method options) train each f-MDP once.
+    """
     trials = spec.trials()
     for name in sorted({t.setting for t in trials}):  # build or validate once, before any trial
         load_demonstrations(get_setting(name), paths.data_dir())
@@ -63,6 +67,7 @@ def run_sweep(
     param_space: dict[str, Any] = {
         "trial": tune.grid_search([t.model_dump(mode="json") for t in trials]),
         "data_dir": str(paths.data_dir()),
+        "cache_dir": str(paths.fmdp_cache_dir()) if use_cache else None,
         "resources": spec.resources.model_dump(),
     }
     tuner = tune.Tuner(

@@ -71,6 +71,23 @@ class MlflowTrialLogger(Callback):
         if result.get("weights_json"):
             data = json.loads(result["weights_json"])
             self.client.log_dict(run_id, data, "feasibility.json")
+            self._log_feasibility_figures(run_id, data)
+
+    def _log_feasibility_figures(self, run_id: str, data: dict[str, Any]) -> None:
+        """Weights per demonstrator as histograms; one f-MDP rollout per demonstrator (ours only)."""
+        import matplotlib.pyplot as plt
+
+        from harness.plots import fmdp_rollout, weight_histograms
+
+        if data.get("distances") is None:
+            return
+        fig = weight_histograms(data["weights"], data.get("feasible"))
+        self.client.log_figure(run_id, fig, "feasibility/weights_histogram.png")
+        plt.close(fig)
+        for name, rec in (data.get("fmdp") or {}).items():
+            fig = fmdp_rollout(name, rec["example_rollout"], rec["example_demo"])
+            self.client.log_figure(run_id, fig, f"feasibility/rollout_{name}.png")
+            plt.close(fig)
 
     def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
         if trial.trial_id in self.run_ids:

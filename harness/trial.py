@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -11,8 +11,26 @@ import numpy as np
 
 from algos.pipeline import baseline_weights, imitate, load_demonstrations, weights_from_scores
 from envs import get_setting
+from harness.cache import FmdpCache
 from harness.config import METHODS_NEEDING_FEASIBILITY, Resources, TrialConfig
-from harness.stages import score_all
+from harness.stages import DemonstratorScores, score_all
+
+EXAMPLE_STEPS = 200
+"""Steps of the example f-MDP rollout a trial reports per demonstrator (for its plot)."""
+
+
+def stage1_record(results: Mapping[str, DemonstratorScores]) -> dict[str, Any]:
+    """What a trial reports of stage 1 beyond the weights: cache keys and one example rollout each."""
+    return {
+        n: {
+            "cache_key": r.key,
+            "trained": r.trained,
+            "example_index": r.scores.example_index,
+            "example_rollout": r.scores.example_rollout[: EXAMPLE_STEPS + 1].tolist(),
+            "example_demo": r.scores.example_demo[: EXAMPLE_STEPS + 1].tolist(),
+        }
+        for n, r in results.items()
+    }
 
 
 def run_trial(
@@ -20,24 +38,35 @@ def run_trial(
     data_dir: Path,
     resources: Resources,
     report: Callable[[dict[str, Any]], None],
+    cache_dir: Path | None = None,
 ) -> dict[str, Any]:
-    """Run one trial, calling ``report`` with each evaluation and once with the final summary."""
+    """Run one trial, calling ``report`` with each evaluation and once with the final summary.
+
+    ``cache_dir``: the f-MDP cache (harness.cache) to read and fill; None trains every f-MDP.
+    """
     setting = get_setting(cfg.setting)
     demos = load_demonstrations(setting, data_dir, cfg.demo_percentage, cfg.seed)
     scores: dict[str, np.ndarray] | None = None
+    stage1: dict[str, Any] | None = None
+    feas: dict[str, float] = {}
     if cfg.method in METHODS_NEEDING_FEASIBILITY:
-        scores = score_all(
+        results = score_all(
             cfg.setting,
             demos,
             cfg.fmdp,
             cfg.seed,
+            cache=FmdpCache(cache_dir) if cache_dir else None,
             actor_cpus=resources.actor_cpus,
             max_actors=resources.max_actors,
         )
+        scores = {n: r.scores.distances for n, r in results.items()}
         weights = weights_from_scores(scores, cfg.weights)
+        stage1 = stage1_record(results)
+        feas["feasibility/fmdp_trained"] = float(sum(r.trained for r in results.values()))
+        feas["feasibility/fmdp_cached"] = float(sum(not r.trained for r in results.values()))
     else:
         weights = baseline_weights(cfg.method, setting, demos)
-    feas = {f"feasibility/{n}/mean_weight": float(np.mean(w)) for n, w in weights.items()}
+    feas.update({f"feasibility/{n}/mean_weight": float(np.mean(w)) for n, w in weights.items()})
 
     def on_eval(steps: int, ret: float) -> None:
         report({"eval/return": ret, "env_steps": steps, **feas})
@@ -53,6 +82,8 @@ def run_trial(
             {
                 "weights": {n: w.tolist() for n, w in weights.items()},
                 "distances": {n: d.tolist() for n, d in scores.items()} if scores else None,
+                "feasible": {d.name: d.feasible for d in setting.demonstrators},
+                "fmdp": stage1,
                 "curve": result.curve,
             }
         ),
@@ -63,10 +94,17 @@ def run_trial(
 
 
 def tune_trainable(config: dict[str, Any]) -> None:
-    """Tune entry point: ``config`` holds the trial dict, the data folder and the resources."""
+    """Tune entry point: ``config`` holds the trial dict, the data folder, the f-MDP cache and the resources."""
     import torch
     from ray import tune
 
     torch.set_num_threads(1)
     cfg = TrialConfig.model_validate(config["trial"])
-    run_trial(cfg, Path(config["data_dir"]), Resources.model_validate(config["resources"]), tune.report)
+    cache = config.get("cache_dir")
+    run_trial(
+        cfg,
+        Path(config["data_dir"]),
+        Resources.model_validate(config["resources"]),
+        tune.report,
+        Path(cache) if cache else None,
+    )

@@ -34,6 +34,7 @@ def harness_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
     monkeypatch.setenv("HARNESS_DATA", str(tmp_path / "data"))
     monkeypatch.setenv("HARNESS_TUNE_STORAGE", str(tmp_path / "tune"))
+    monkeypatch.setenv("HARNESS_FMDP_CACHE", str(tmp_path / "fmdp-cache"))
     return tmp_path
 
 
@@ -46,6 +47,7 @@ def cli_env(home: Path) -> dict[str, str]:
             "HARNESS_HOME": str(home),
             "HARNESS_DATA": str(home / "data"),
             "HARNESS_TUNE_STORAGE": str(home / "tune"),
+            "HARNESS_FMDP_CACHE": str(home / "fmdp-cache"),
             "RAY_ADDRESS": "",
         }
     )

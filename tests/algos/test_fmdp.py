@@ -9,7 +9,7 @@ from algos.config import FmdpConfig
 from algos.experts import scripted_demonstrations
 from algos.fmdp import FeasibilityMDP, score_demonstrations
 from envs import get_setting
-from envs.pointmass import STEP_LENGTH
+from envs.pointmass import STEP_LENGTH, PointMassEnv
 
 SETTING = get_setting("pointmass")
 
@@ -97,7 +97,7 @@ def test_feasible_demonstrations_score_zero_under_replay_infeasible_do_not(monke
         demos = demos_of(name)
         made.clear()
         policy = _LazyReplay(made)
-        scores[name] = score_demonstrations(policy, SETTING.imitator.make, demos, cfg)
+        scores[name] = score_demonstrations(policy, SETTING.imitator.make, demos, cfg).distances
     assert np.allclose(scores["rotated"], 0.0, atol=1e-9)
     assert np.allclose(scores["weak"], 0.0, atol=1e-9)
     assert np.all(scores["fast"] > 1.0)
@@ -110,3 +110,84 @@ class _LazyReplay:
 
     def predict(self, obs, deterministic=True):
         return ReplayPolicy(self.made).predict(obs, deterministic)
+
+
+def _replay_scores(demos, cfg, make_imitator, seed=0, monkeypatch=None):
+    import algos.fmdp as fmdp
+
+    made = []
+    original = fmdp.FeasibilityMDP
+
+    class Recording(original):
+        def __init__(self, *a, **k):
+            super().__init__(*a, **k)
+            made.append(self)
+
+    monkeypatch.setattr(fmdp, "FeasibilityMDP", Recording)
+    try:
+        return score_demonstrations(_LazyReplay(made), make_imitator, demos, cfg, seed)
+    finally:
+        monkeypatch.setattr(fmdp, "FeasibilityMDP", original)
+
+
+def test_auto_horizon_drops_under_a_thousandth_of_the_discount_mass():
+    assert FmdpConfig(gamma_f=0.9).horizon_steps(1000) == 66
+    assert FmdpConfig(gamma_f=0.99).horizon_steps(1000) == 688
+    assert FmdpConfig(gamma_f=0.99).horizon_steps(50) == 50
+    assert FmdpConfig(gamma_f=1.0).horizon_steps(1000) == 1000
+    assert FmdpConfig(horizon="full").horizon_steps(1000) == 1000
+    assert FmdpConfig(horizon=7).horizon_steps(1000) == 7
+    for g in (0.9, 0.95, 0.99):
+        h = FmdpConfig(gamma_f=g).horizon_steps(10**6)
+        assert g**h <= 1e-3 < g ** (h - 1)
+
+
+def test_a_fixed_horizon_ends_the_episode_and_the_sum(monkeypatch):
+    demos = demos_of("ghost", 2)
+    cfg = FmdpConfig(horizon=5, prediscount=False)
+    env = FeasibilityMDP(SETTING.imitator.make, demos, cfg)
+    env.reset(seed=0)
+    steps = 0
+    while not env.step(np.zeros(2))[3]:
+        steps += 1
+    assert steps + 1 == 5
+    short = _replay_scores(demos, cfg, SETTING.imitator.make, monkeypatch=monkeypatch)
+    full = _replay_scores(
+        demos, FmdpConfig(horizon="full", prediscount=False), SETTING.imitator.make, monkeypatch=monkeypatch
+    )
+    assert short.sim_steps == 2 * 5 and short.example_rollout.shape == (6, 2)
+    assert np.all(short.distances < full.distances)
+
+
+def test_k_rollouts_average_out_stochastic_dynamics(monkeypatch):
+    """Under noisy dynamics D of one rollout depends on the draw; the mean of K draws much less."""
+    demos = demos_of("weak", 4)
+    noisy = lambda: PointMassEnv(noise=0.05)  # noqa: E731
+
+    def spread(k):
+        cfg = FmdpConfig(gamma_f=0.99, rollouts=k)
+        d = np.stack([_replay_scores(demos, cfg, noisy, seed=s, monkeypatch=monkeypatch).distances for s in range(6)])
+        return d.std(axis=0).mean(), d
+
+    s1, d1 = spread(1)
+    s16, d16 = spread(16)
+    assert s1 > 0 and s16 < 0.5 * s1
+    assert abs(d16.mean() - d1.mean()) < 3 * s1
+    # deterministic dynamics: K rollouts are K copies of one
+    det = [
+        _replay_scores(demos, FmdpConfig(rollouts=k), SETTING.imitator.make, monkeypatch=monkeypatch) for k in (1, 3)
+    ]
+    assert np.allclose(det[0].distances, det[1].distances) and det[1].sim_steps == 3 * det[0].sim_steps
+
+
+@pytest.mark.parametrize("rl", ["trpo", "ppo", "sac"])
+def test_each_rl_algorithm_trains_and_scores_an_fmdp(rl):
+    from algos.fmdp import train_fmdp
+
+    demos = demos_of("weak", 3)
+    cfg = FmdpConfig(rl=rl, steps=400, batch_steps=100, n_envs=2, gamma_f=0.99)
+    model = train_fmdp(SETTING.imitator.make, demos, cfg, seed=0)
+    assert model.num_timesteps >= 400
+    scores = score_demonstrations(model, SETTING.imitator.make, demos, cfg)
+    assert scores.distances.shape == (3,) and np.all(np.isfinite(scores.distances))
+    assert np.all(scores.distances >= 0)

@@ -23,8 +23,8 @@ def test_feasible_demonstrators_outweigh_infeasible_ones(ray_local, harness_home
     cfg = make_trial_config({"setting": "pointmass", "seed": seed})
     setting = get_setting("pointmass")
     demos = load_demonstrations(setting, paths.data_dir(), seed=seed)
-    scores = score_all("pointmass", demos, cfg.fmdp, seed, actor_cpus=0.5)
-    weights = weights_from_scores(scores, cfg.weights)
+    results = score_all("pointmass", demos, cfg.fmdp, seed, actor_cpus=0.5)
+    weights = weights_from_scores({n: r.scores.distances for n, r in results.items()}, cfg.weights)
     mean = {n: float(np.mean(w)) for n, w in weights.items()}
     feasible = [d.name for d in setting.demonstrators if d.feasible]
     infeasible = [d.name for d in setting.demonstrators if not d.feasible]
@@ -37,7 +37,11 @@ def test_same_seed_same_weights(ray_local, harness_home):
     a = score_all("pointmass", demos, cfg.fmdp, 4, actor_cpus=0.5)
     b = score_all("pointmass", demos, cfg.fmdp, 4, actor_cpus=0.5)
     for n in a:
-        assert np.array_equal(a[n], b[n])
+        assert a[n].trained and b[n].trained  # no cache: both trained from scratch
+        assert np.array_equal(a[n].scores.distances, b[n].scores.distances)
+    wa = weights_from_scores({n: r.scores.distances for n, r in a.items()}, cfg.weights)
+    wb = weights_from_scores({n: r.scores.distances for n, r in b.items()}, cfg.weights)
+    assert all(np.array_equal(wa[n], wb[n]) for n in wa)
 
 
 def test_cli_feasibility_json_format(tmp_path):
@@ -54,6 +58,7 @@ def test_cli_feasibility_json_format(tmp_path):
     names = [d["name"] for d in out["demonstrators"]]
     assert names == ["rotated", "weak", "fast", "ghost"]
     for d in out["demonstrators"]:
-        assert set(d) >= {"name", "feasible", "n_trajectories", "mean_weight", "mean_distance"}
+        assert set(d) >= {"name", "feasible", "n_trajectories", "mean_weight", "mean_distance", "cached"}
+        assert d["cached"] is False
         assert 0 < d["mean_weight"] <= 1 and d["mean_distance"] >= 0
     assert [d["n_trajectories"] for d in out["demonstrators"]] == [10, 10, 50, 50]

@@ -50,6 +50,16 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
         if params["method"] == "ours":
             assert len(art["distances"]["ghost"]) == 50
             assert max(max(w) for w in art["weights"].values()) == 1.0  # C = -min D
+            pngs = {a.path for a in client.list_artifacts(run.info.run_id, "feasibility")}
+            assert pngs == {"feasibility/weights_histogram.png"} | {
+                f"feasibility/rollout_{d}.png" for d in ("rotated", "weak", "fast", "ghost")
+            }
+            for path in pngs:
+                with open(client.download_artifacts(run.info.run_id, path), "rb") as f:
+                    assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+            ex = art["fmdp"]["ghost"]
+            assert len(ex["example_rollout"]) == len(ex["example_demo"]) >= 2
+            assert run.data.metrics["feasibility/fmdp_trained"] == 4
     analysis = parent[0].data.metrics
     assert analysis["summary/ours/return_mean"] == next(o.final_return for o in outcomes if o.method == "ours")
     # one seed per method: no Welch test is possible, so no p-value is logged (not a fake one)

@@ -1,0 +1,116 @@
+"""Stage 1 on the MuJoCo settings: does the f-MDP rank demonstrators i and ii above iii and iv?
+
+For every setting and seed, trains one f-MDP per demonstrator (4 Ray actors on the local 2 CPUs)
+on the full demonstration sets, scores every demonstration and prints the mean weight and mean D
+of each demonstrator. ``--vary`` reruns one setting with other budgets, conditionings or metrics.
+Trained f-MDPs go to the cache (HARNESS_FMDP_CACHE or the artifact store), so a rerun or an
+interrupted run continues where it was. Usage:
+
+    .venv/bin/python benchmarks/feasibility_ranking.py [--settings swimmer hopper ...]
+        [--seeds 0 1 2] [--steps 100000] [--vary budget conditioning metric --vary-setting hopper]
+        [--out results.jsonl]
+
+Needs ``harness demos build all`` first.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+
+from algos.pipeline import load_demonstrations, weights_from_scores
+from envs import MUJOCO_SETTINGS, get_setting
+from harness import paths
+from harness.cache import FmdpCache
+from harness.config import make_trial_config
+from harness.stages import score_all
+from harness.sweep import init_ray
+
+VARIATIONS: dict[str, list[dict[str, Any]]] = {
+    "budget": [{"steps": 25_000}, {"steps": 50_000}],
+    "conditioning": [{"conditioning": "next"}, {"conditioning": "time"}],
+    "metric": [{"metric": "l1"}, {"metric": "cosine"}],
+}
+
+
+def run_one(setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache) -> dict[str, Any]:
+    setting = get_setting(setting_name)
+    cfg = make_trial_config({"setting": setting_name, "seed": seed, "fmdp": fmdp})
+    demos = load_demonstrations(setting, paths.data_dir(), cfg.demo_percentage, seed)
+    t0 = time.perf_counter()
+    results = score_all(setting_name, demos, cfg.fmdp, seed, cache=cache, actor_cpus=0.5, max_actors=4)
+    seconds = time.perf_counter() - t0
+    weights = weights_from_scores({n: r.scores.distances for n, r in results.items()}, cfg.weights)
+    rows = {
+        n: {
+            "feasible": setting.demonstrator(n).feasible,
+            "n": len(demos[n]),
+            "mean_weight": float(np.mean(weights[n])),
+            "mean_distance": float(np.mean(results[n].scores.distances)),
+            "trained": results[n].trained,
+        }
+        for n in demos
+    }
+    feas = [r for r in rows.values() if r["feasible"]]
+    infeas = [r for r in rows.values() if not r["feasible"]]
+    return {
+        "setting": setting_name,
+        "seed": seed,
+        "fmdp": fmdp,
+        "horizon": cfg.fmdp.horizon_steps(1000),
+        "seconds": seconds,
+        "demonstrators": rows,
+        "ranked_by_weight": min(r["mean_weight"] for r in feas) > max(r["mean_weight"] for r in infeas),
+        "ranked_by_distance": max(r["mean_distance"] for r in feas) < min(r["mean_distance"] for r in infeas),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--settings", nargs="+", default=[s.name for s in MUJOCO_SETTINGS])
+    ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    ap.add_argument("--steps", type=int, default=100_000)
+    ap.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="other f-MDP options (YAML values)")
+    ap.add_argument("--vary", nargs="*", default=[], choices=sorted(VARIATIONS))
+    ap.add_argument("--vary-setting", default="hopper")
+    ap.add_argument("--skip-base", action="store_true", help="only the variations")
+    ap.add_argument("--out", help="append one JSON line per run here")
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    init_ray(None)
+    cache = FmdpCache(paths.fmdp_cache_dir())
+    base: dict[str, Any] = {"steps": args.steps}
+    for item in args.set:
+        field, _, value = item.partition("=")
+        base[field] = yaml.safe_load(value)
+    plan = [] if args.skip_base else [(s, seed, base) for s in args.settings for seed in args.seeds]
+    for v in args.vary:
+        plan += [(args.vary_setting, seed, {**base, **o}) for o in VARIATIONS[v] for seed in args.seeds]
+    for setting_name, seed, fmdp in plan:
+        row = run_one(setting_name, seed, fmdp, cache)
+        line = json.dumps(row)
+        print(line, flush=True)
+        if args.out:
+            with open(args.out, "a") as f:
+                f.write(line + "\n")
+        d = row["demonstrators"]
+        summary = "  ".join(
+            f"{n}{'*' if r['feasible'] else ''} w={r['mean_weight']:.3g} D={r['mean_distance']:.3g}"
+            for n, r in d.items()
+        )
+        print(
+            f"# {setting_name} seed {seed} {fmdp}: {summary}  ranked={row['ranked_by_weight']} ({row['seconds']:.0f} s)",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()

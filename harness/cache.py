@@ -1,0 +1,137 @@
+"""A content-addressed cache of trained f-MDPs in the artifact store.
+
+The key is the sha256 of everything that determines an f-MDP's policy and its scores: the cache
+format, the setting and its imitator's dynamics, the demonstrator, the content of its
+demonstration subset, every f-MDP and RL option (budget included) and the training seed. What only
+uses the scores (sigma, C, the GAIfO stage) is not in it, so a sweep over sigma trains each f-MDP
+once; a demonstration percentage changes the subset, hence the key.
+
+An entry ``<root>/<key>/`` holds ``scores.npz`` (D per demonstration and one example rollout),
+``policy.zip`` (the SB3 policy) and ``meta.json`` (the key's inputs, training time). It is written
+into a temporary folder and renamed into place, so a reader sees a whole entry or none. Whoever
+trains holds ``<root>/locks/<key>.lock`` (a file lock: valid across processes and, on a shared
+file system, across nodes), so concurrent trials asking for the same key train it once: the
+others wait and read the entry. Every training appends one line to ``<root>/trainings.jsonl``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import socket
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from filelock import FileLock
+
+from algos.config import FmdpConfig
+from algos.demonstrations import DemonstrationSet
+from algos.fmdp import Scores
+from envs import Setting
+
+CACHE_VERSION = 1
+NOT_IN_KEY = {"score_batch"}
+"""f-MDP options that change how fast scoring runs, not what it gives."""
+
+
+def key_inputs(
+    setting: Setting, demonstrator: str, demos: DemonstrationSet, config: FmdpConfig, seed: int
+) -> dict[str, Any]:
+    """Everything the key hashes, as JSON-able data (also stored in the entry's meta.json)."""
+    fmdp = {k: v for k, v in config.model_dump(mode="json").items() if k not in NOT_IN_KEY}
+    return {
+        "cache_version": CACHE_VERSION,
+        "setting": setting.name,
+        "imitator": {"gym_id": setting.imitator.gym_id, "params": dict(setting.imitator.params)},
+        "demonstrator": demonstrator,
+        "demonstrations": {"n": len(demos), "sha256": demos.content_hash()},
+        "fmdp": fmdp,
+        "seed": int(seed),
+    }
+
+
+def fmdp_key(inputs: dict[str, Any]) -> str:
+    return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
+
+
+class FmdpCache:
+    """See the module docstring. ``root`` must be shared by every process that uses the cache."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = Path(root)
+
+    def entry(self, key: str) -> Path:
+        return self.root / key
+
+    def get(self, key: str) -> Scores | None:
+        """The cached scores of ``key``, or None."""
+        path = self.entry(key) / "scores.npz"
+        if not path.exists():
+            return None
+        with np.load(path) as z:
+            return Scores(
+                distances=z["distances"],
+                sim_steps=int(z["sim_steps"]),
+                example_index=int(z["example_index"]),
+                example_rollout=z["example_rollout"],
+                example_demo=z["example_demo"],
+            )
+
+    def get_or_train(
+        self, key: str, inputs: dict[str, Any], train: Callable[[], tuple[Scores, Any]]
+    ) -> tuple[Scores, bool]:
+        """The entry of ``key``, trained by ``train`` (returning scores and an SB3 model) if absent.
+
+        Returns (scores, True if this call trained them).
+        """
+        found = self.get(key)
+        if found is not None:
+            return found, False
+        (self.root / "locks").mkdir(parents=True, exist_ok=True)
+        with FileLock(str(self.root / "locks" / f"{key}.lock")):
+            found = self.get(key)  # someone else may have trained it while we waited
+            if found is not None:
+                return found, False
+            t0 = time.time()
+            scores, model = train()
+            seconds = time.time() - t0
+            self._write(key, inputs, scores, model, seconds)
+            with open(self.root / "trainings.jsonl", "a") as f:
+                f.write(
+                    json.dumps({"key": key, "seconds": seconds, "host": socket.gethostname(), "pid": os.getpid()})
+                    + "\n"
+                )
+            return scores, True
+
+    def _write(self, key: str, inputs: dict[str, Any], scores: Scores, model: Any, seconds: float) -> None:
+        tmp = Path(tempfile.mkdtemp(dir=self.root, prefix=f".tmp-{key[:12]}-"))
+        try:
+            np.savez(
+                tmp / "scores.npz",
+                distances=scores.distances,
+                sim_steps=np.array(scores.sim_steps),
+                example_index=np.array(scores.example_index),
+                example_rollout=scores.example_rollout,
+                example_demo=scores.example_demo,
+            )
+            if model is not None:
+                model.save(tmp / "policy.zip")
+            meta = {"key": key, "inputs": inputs, "train_seconds": seconds, "created": time.time()}
+            (tmp / "meta.json").write_text(json.dumps(meta, indent=1))
+            os.replace(tmp, self.entry(key))
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+
+    def trainings(self) -> list[dict[str, Any]]:
+        """Every training this cache has recorded, oldest first."""
+        path = self.root / "trainings.jsonl"
+        if not path.exists():
+            return []
+        return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]

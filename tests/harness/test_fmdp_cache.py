@@ -1,0 +1,101 @@
+"""The f-MDP cache: keyed by content, trains a key once, also under concurrent trials (real Ray)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import ray
+from mlflow.tracking import MlflowClient
+
+from algos.config import FmdpConfig
+from algos.pipeline import load_demonstrations
+from envs import get_setting
+from harness import paths
+from harness.cache import FmdpCache, fmdp_key, key_inputs
+from harness.config import make_trial_config, sweep_spec_from_dict
+from harness.stages import FmdpActor, score_all
+from harness.sweep import run_sweep
+
+SETTING = get_setting("pointmass")
+TINY_FMDP = {"steps": 600, "batch_steps": 200, "n_envs": 2}
+
+
+def _key(demos, cfg, seed=0, name="rotated"):
+    return fmdp_key(key_inputs(SETTING, name, demos, cfg, seed))
+
+
+def test_key_changes_with_what_determines_the_fmdp_only(harness_home):
+    demos = load_demonstrations(SETTING, paths.data_dir())["rotated"]
+    cfg = FmdpConfig(**TINY_FMDP)
+    base = _key(demos, cfg)
+    assert base == _key(demos, FmdpConfig(**TINY_FMDP))
+    assert base == _key(demos, cfg.model_copy(update={"score_batch": 7}))  # speed only
+    for changed in (
+        _key(demos, cfg, seed=1),
+        _key(demos, cfg, name="weak"),
+        _key(demos, cfg.model_copy(update={"steps": 601})),
+        _key(demos, cfg.model_copy(update={"gamma_f": 0.95})),
+        _key(demos, cfg.model_copy(update={"rl": "ppo"})),
+        _key(demos, cfg.model_copy(update={"learning_rate": 3e-4})),
+        _key(demos.subset(0.5, seed=0), cfg),
+    ):
+        assert changed != base
+
+
+def test_second_identical_request_trains_nothing(ray_local, harness_home):
+    cfg = make_trial_config({"setting": "pointmass", "seed": 2, "fmdp": TINY_FMDP})
+    demos = load_demonstrations(SETTING, paths.data_dir(), seed=2)
+    cache = FmdpCache(paths.fmdp_cache_dir())
+    first = score_all("pointmass", demos, cfg.fmdp, 2, cache=cache, actor_cpus=0.5)
+    assert all(r.trained for r in first.values())
+    assert len(cache.trainings()) == 4
+    second = score_all("pointmass", demos, cfg.fmdp, 2, cache=cache, actor_cpus=0.5)
+    assert not any(r.trained for r in second.values())
+    assert len(cache.trainings()) == 4
+    for n in first:
+        assert first[n].key == second[n].key
+        assert np.array_equal(first[n].scores.distances, second[n].scores.distances)
+        entry = cache.entry(first[n].key)
+        assert {p.name for p in entry.iterdir()} == {"scores.npz", "policy.zip", "meta.json"}
+        meta = json.loads((entry / "meta.json").read_text())
+        assert meta["inputs"]["demonstrator"] == n and meta["inputs"]["fmdp"]["steps"] == 600
+    assert not [p for p in cache.root.iterdir() if p.name.startswith(".tmp")]
+
+
+def test_concurrent_requests_for_one_key_train_it_once(ray_local, harness_home):
+    demos = load_demonstrations(SETTING, paths.data_dir())["weak"]
+    cfg = FmdpConfig(**{**TINY_FMDP, "steps": 3000})
+    inputs = key_inputs(SETTING, "weak", demos, cfg, 5)
+    key = fmdp_key(inputs)
+    root = str(paths.fmdp_cache_dir())
+    actors = [FmdpActor.options(num_cpus=0.5).remote() for _ in range(2)]
+    out = ray.get([a.score.remote("pointmass", demos, cfg, 5, root, key, inputs) for a in actors])
+    assert sorted(trained for _, trained in out) == [False, True]
+    assert np.array_equal(out[0][0].distances, out[1][0].distances)
+    assert [t["key"] for t in FmdpCache(paths.fmdp_cache_dir()).trainings()] == [key]
+
+
+def test_sweep_of_sigmas_and_percentages_trains_each_fmdp_once(ray_local, harness_home):
+    spec = sweep_spec_from_dict(
+        {
+            "experiment": "cache-grid",
+            "base": {
+                "setting": "pointmass",
+                "seed": 1,
+                "fmdp": TINY_FMDP,
+                "gaifo": {"steps": 200, "batch_steps": 100, "n_envs": 1, "eval_every": 1, "eval_episodes": 1},
+            },
+            "grid": {"weights.sigma": [1.0, 5.0, "adaptive"], "demo_percentage": [50, 100]},
+        }
+    )
+    outcomes, metrics, _ = run_sweep(spec, verbose=0)
+    assert len(outcomes) == 6 and metrics["summary/trials_failed"] == 0
+    keys = [t["key"] for t in FmdpCache(paths.fmdp_cache_dir()).trainings()]
+    assert len(keys) == 2 * 4 and len(set(keys)) == 8  # 2 percentages x 4 demonstrators, once each
+    client = MlflowClient(paths.tracking_uri())
+    exp = client.get_experiment_by_name("cache-grid")
+    runs = [r for r in client.search_runs([exp.experiment_id]) if r.data.tags.get("role") != "analysis"]
+    assert len(runs) == 6
+    assert sum(r.data.metrics["feasibility/fmdp_trained"] for r in runs) == 8
+    assert sum(r.data.metrics["feasibility/fmdp_cached"] for r in runs) == 16
