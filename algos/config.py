@@ -117,3 +117,37 @@ class GaifoConfig(RLConfig):
     """Evaluate every this many policy iterations (paper's code: 5)."""
     eval_episodes: int = Field(10, ge=1)
     """Deterministic episodes per evaluation on the imitator, true reward (paper's code: 10)."""
+
+
+class IdFeasConfig(_Strict):
+    """The ID-Feas and RAL baselines (Cao & Sadigh, RA-L 2021; PAPER.md, baselines).
+
+    Where that paper is silent the choices are ours and are options: exploration starts from
+    demonstration states (random actions from the imitator's own reset state rarely reach the
+    states a locomotion demonstration visits); the tracking error is normalised by its maximum
+    over all demonstrations; the optimality score compares a demonstration's return with its
+    nearest neighbours by initial state.
+    """
+
+    explore_steps: int = Field(20_000, ge=100)
+    """Random-action steps of the imitator that the inverse-dynamics model is fitted on."""
+    explore_from: Literal["demonstrations", "reset"] = "demonstrations"
+    """Start each exploration segment on a random demonstration state, or on the env's reset."""
+    segment_steps: int = Field(10, ge=1)
+    """Random-action steps per exploration segment before the next start."""
+    hidden: tuple[int, ...] = (256, 256)
+    """Hidden layer sizes of the inverse-dynamics MLP g(s, s' - s) -> a (tanh)."""
+    epochs: int = Field(30, ge=1)
+    learning_rate: float = Field(1e-3, gt=0)
+    batch_size: int = Field(256, ge=1)
+    horizon: int | Literal["full"] = "full"
+    """Steps of each demonstration replayed through the inverse model ('full': all)."""
+    neighbours: int = Field(5, ge=1)
+    """RAL optimality: demonstrations (by initial state) a return is compared with."""
+
+    @field_validator("horizon")
+    @classmethod
+    def _horizon_positive(cls, v: int | str) -> int | str:
+        if isinstance(v, int) and v < 1:
+            raise ValueError("must be >= 1 or 'full'")
+        return v

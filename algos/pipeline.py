@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 
-from algos.config import FmdpConfig, GaifoConfig, WeightConfig
+from algos.baselines import id_feas_weights
+from algos.config import FmdpConfig, GaifoConfig, IdFeasConfig, WeightConfig
 from algos.demonstrations import DemonstrationError, DemonstrationSet
 from algos.experts import ExpertPolicy, expert_demonstrations, scripted_demonstrations
 from algos.feasibility import adaptive_sigma, feasibility_weights
@@ -131,13 +132,26 @@ def weights_from_scores(scores: Mapping[str, np.ndarray], config: WeightConfig) 
     return out
 
 
-def baseline_weights(method: str, setting: Setting, demos: Mapping[str, DemonstrationSet]) -> dict[str, np.ndarray]:
-    """Weights of the methods that need no f-MDP: gail (uniform) and oracle (setting's labels)."""
+BASELINES = ("gail", "oracle", "id_feas", "ral")
+
+
+def baseline_weights(
+    method: str,
+    setting: Setting,
+    demos: Mapping[str, DemonstrationSet],
+    id_feas: IdFeasConfig | None = None,
+    seed: int = 0,
+) -> dict[str, np.ndarray]:
+    """Weights of the methods without an f-MDP: gail (uniform), oracle (the setting's labels),
+    id_feas (inverse-dynamics feasibility) and ral (id_feas times optimality)."""
     if method == "gail":
         return {n: np.ones(len(ds)) for n, ds in demos.items()}
     if method == "oracle":
         return {n: np.full(len(ds), 1.0 if setting.demonstrator(n).feasible else 0.0) for n, ds in demos.items()}
-    raise ValueError(f"method {method!r} needs feasibility scores")
+    if method in ("id_feas", "ral"):
+        w, _ = id_feas_weights(setting.imitator.make, demos, id_feas or IdFeasConfig(), seed, method == "ral")
+        return w
+    raise ValueError(f"method {method!r} needs feasibility scores (baselines: {', '.join(BASELINES)})")
 
 
 def imitate(

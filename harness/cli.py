@@ -97,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("train", help="one trial: weights then weighted GAIfO")
     t.add_argument("setting")
-    t.add_argument("--method", default="ours", help="ours, gail or oracle")
+    t.add_argument("--method", default="ours", help="ours, gail, oracle, id_feas or ral")
     t.add_argument("--steps", type=int, help="GAIfO environment steps")
     t.add_argument("--fmdp-steps", type=int, help="f-MDP training steps per demonstrator")
     t.add_argument("--seed", type=int, default=0)

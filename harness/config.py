@@ -15,11 +15,11 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from algos.config import FmdpConfig, GaifoConfig, WeightConfig
+from algos.config import FmdpConfig, GaifoConfig, IdFeasConfig, WeightConfig
 from envs import SETTINGS, get_setting
 from harness.errors import UsageError, describe_validation_error
 
-Method = Literal["ours", "gail", "oracle"]
+Method = Literal["ours", "gail", "oracle", "id_feas", "ral"]
 METHODS_NEEDING_FEASIBILITY = {"ours"}
 
 
@@ -36,6 +36,8 @@ class TrialConfig(BaseModel):
     fmdp: FmdpConfig = FmdpConfig()
     weights: WeightConfig = WeightConfig()
     gaifo: GaifoConfig = GaifoConfig()
+    id_feas: IdFeasConfig = IdFeasConfig()
+    """Options of the id_feas and ral baselines (unused by the other methods)."""
 
     @field_validator("setting")
     @classmethod

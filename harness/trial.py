@@ -65,7 +65,7 @@ def run_trial(
         feas["feasibility/fmdp_trained"] = float(sum(r.trained for r in results.values()))
         feas["feasibility/fmdp_cached"] = float(sum(not r.trained for r in results.values()))
     else:
-        weights = baseline_weights(cfg.method, setting, demos)
+        weights = baseline_weights(cfg.method, setting, demos, cfg.id_feas, cfg.seed)
     feas.update({f"feasibility/{n}/mean_weight": float(np.mean(w)) for n, w in weights.items()})
 
     def on_eval(steps: int, ret: float) -> None:
