@@ -10,8 +10,10 @@ the generator is evaluated on the imitator with the true reward.
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -27,6 +29,8 @@ from algos.feasibility import pair_probabilities
 from algos.rl import make_algorithm
 
 EnvFactory = Callable[[], gym.Env]
+CHECKPOINT_GENERATOR = "generator.zip"
+CHECKPOINT_STATE = "discriminator.pt"
 
 
 def mlp(sizes: list[int]) -> nn.Sequential:
@@ -142,7 +146,6 @@ class _GaifoCallback(BaseCallback):
         super().__init__()
         self.trainer = trainer
         self.on_eval = on_eval
-        self.iteration = 0
 
     def _on_step(self) -> bool:
         return True
@@ -150,16 +153,28 @@ class _GaifoCallback(BaseCallback):
     def _on_rollout_end(self) -> None:
         t = self.trainer
         t.result.disc_loss.append(t.update_discriminator())
-        self.iteration += 1
-        if self.iteration % t.config.eval_every == 0:
+        t.iteration += 1
+        if t.iteration % t.config.eval_every == 0:
             t.record_eval(self.num_timesteps, self.on_eval)
 
 
 class WeightedGaifo:
     """GAIfO on the imitator from expert pairs with sampling probabilities p_w."""
 
-    def __init__(self, make_imitator: EnvFactory, expert: ExpertPairs, config: GaifoConfig, seed: int) -> None:
+    def __init__(
+        self,
+        make_imitator: EnvFactory,
+        expert: ExpertPairs,
+        config: GaifoConfig,
+        seed: int,
+        checkpoint_dir: Path | None = None,
+    ) -> None:
+        """``checkpoint_dir``: after every evaluation the generator, the discriminator, their
+        optimisers, the random states and the curve are saved there (replacing the last), and an
+        existing checkpoint there is resumed from."""
         self.make_imitator = make_imitator
+        self.checkpoint_dir = Path(checkpoint_dir) if checkpoint_dir else None
+        self.iteration = 0
         self.expert = expert
         self.config = config
         self.seed = seed
@@ -173,6 +188,49 @@ class WeightedGaifo:
         self.venv = DiscriminatorReward(venv, self.discriminator)
         self.model = make_algorithm(config.generator, self.venv, config, seed)
         self.result = ImitationResult()
+        if self.checkpoint_dir and (self.checkpoint_dir / CHECKPOINT_STATE).exists():
+            self.restore(self.checkpoint_dir)
+
+    # checkpoints -----------------------------------------------------------------------------
+    def save(self, path: Path) -> None:
+        """Write a checkpoint folder atomically (a crash leaves the previous one whole)."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        self.model.save(tmp / CHECKPOINT_GENERATOR)
+        torch.save(
+            {
+                "discriminator": self.discriminator.state_dict(),
+                "disc_opt": self.disc_opt.state_dict(),
+                "rng": self.rng.bit_generator.state,
+                "torch_rng": torch.get_rng_state(),
+                "iteration": self.iteration,
+                "curve": self.result.curve,
+                "disc_loss": self.result.disc_loss,
+                "num_timesteps": self.model.num_timesteps,
+            },
+            tmp / CHECKPOINT_STATE,
+        )
+        old = path.with_name(path.name + ".old")
+        shutil.rmtree(old, ignore_errors=True)
+        if path.exists():
+            path.rename(old)
+        tmp.rename(path)
+        shutil.rmtree(old, ignore_errors=True)
+
+    def restore(self, path: Path) -> None:
+        """Continue from a checkpoint folder written by ``save``."""
+        path = Path(path)
+        state = torch.load(path / CHECKPOINT_STATE, weights_only=False)
+        self.model = type(self.model).load(path / CHECKPOINT_GENERATOR, env=self.venv, device="cpu")
+        self.discriminator.load_state_dict(state["discriminator"])
+        self.disc_opt.load_state_dict(state["disc_opt"])
+        self.rng.bit_generator.state = state["rng"]
+        torch.set_rng_state(state["torch_rng"])
+        self.iteration = int(state["iteration"])
+        self.result = ImitationResult([tuple(c) for c in state["curve"]], list(state["disc_loss"]))
+        self.model.num_timesteps = int(state["num_timesteps"])
 
     def _expert_batch(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         e = self.expert
@@ -210,17 +268,23 @@ class WeightedGaifo:
     def record_eval(self, steps: int, on_eval: Callable[[int, float], None] | None = None) -> float:
         ret = evaluate(self.model, self.make_imitator, self.config.eval_episodes, seed=10_000 + self.seed)
         self.result.curve.append((int(steps), ret))
+        if self.checkpoint_dir:
+            self.save(self.checkpoint_dir)
         if on_eval:
             on_eval(int(steps), ret)
         return ret
 
     def learn(self, steps: int | None = None, on_eval: Callable[[int, float], None] | None = None) -> ImitationResult:
-        """Train for ``steps`` (default: the config's) more environment steps; returns the curve."""
+        """Train until ``steps`` (default: the config's) environment steps in all, resumed ones
+        included; returns the curve."""
         total = self.config.steps if steps is None else steps
         first = not self.result.curve
         if first:
             self.record_eval(0, on_eval)
-        self.model.learn(total_timesteps=total, callback=_GaifoCallback(self, on_eval), reset_num_timesteps=first)
+        remaining = total - self.model.num_timesteps
+        if remaining <= 0:
+            return self.result
+        self.model.learn(total_timesteps=remaining, callback=_GaifoCallback(self, on_eval), reset_num_timesteps=first)
         if self.result.curve[-1][0] != self.model.num_timesteps:
             self.record_eval(self.model.num_timesteps, on_eval)
         return self.result

@@ -161,8 +161,10 @@ def imitate(
     config: GaifoConfig,
     seed: int,
     on_eval: Callable[[int, float], None] | None = None,
+    checkpoint_dir: Path | None = None,
 ) -> ImitationResult:
-    """Weighted GAIfO on the imitator from the weighted demonstrations."""
+    """Weighted GAIfO on the imitator from the weighted demonstrations; with ``checkpoint_dir``,
+    checkpointed after every evaluation and resumed from a checkpoint found there."""
     names = list(demos)
     pairs = ExpertPairs.from_demonstrations([demos[n] for n in names], [weights[n] for n in names])
-    return WeightedGaifo(setting.imitator.make, pairs, config, seed).learn(on_eval=on_eval)
+    return WeightedGaifo(setting.imitator.make, pairs, config, seed, checkpoint_dir).learn(on_eval=on_eval)

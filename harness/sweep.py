@@ -79,6 +79,7 @@ def run_sweep(
             storage_path=str(paths.tune_storage()),
             callbacks=[MlflowTrialLogger(experiment_id, parent)],
             failure_config=tune.FailureConfig(max_failures=spec.resources.max_failures),
+            checkpoint_config=tune.CheckpointConfig(num_to_keep=2),
             verbose=verbose if sys.stdout.isatty() else 0,
         ),
     )

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import shutil
+import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -39,10 +41,13 @@ def run_trial(
     resources: Resources,
     report: Callable[[dict[str, Any]], None],
     cache_dir: Path | None = None,
+    checkpoint_dir: Path | None = None,
 ) -> dict[str, Any]:
     """Run one trial, calling ``report`` with each evaluation and once with the final summary.
 
     ``cache_dir``: the f-MDP cache (harness.cache) to read and fill; None trains every f-MDP.
+    ``checkpoint_dir``: GAIfO's checkpoint, written after every evaluation (before ``report``)
+    and resumed from if one is there; stage 1 is then read back from the cache.
     """
     setting = get_setting(cfg.setting)
     demos = load_demonstrations(setting, data_dir, cfg.demo_percentage, cfg.seed)
@@ -71,7 +76,7 @@ def run_trial(
     def on_eval(steps: int, ret: float) -> None:
         report({"eval/return": ret, "env_steps": steps, **feas})
 
-    result = imitate(setting, demos, weights, cfg.gaifo, cfg.seed, on_eval=on_eval)
+    result = imitate(setting, demos, weights, cfg.gaifo, cfg.seed, on_eval=on_eval, checkpoint_dir=checkpoint_dir)
     final = {
         "eval/return": result.final_return,
         "eval/final_return": result.final_return,
@@ -101,10 +106,27 @@ def tune_trainable(config: dict[str, Any]) -> None:
     torch.set_num_threads(1)
     cfg = TrialConfig.model_validate(config["trial"])
     cache = config.get("cache_dir")
-    run_trial(
-        cfg,
-        Path(config["data_dir"]),
-        Resources.model_validate(config["resources"]),
-        tune.report,
-        Path(cache) if cache else None,
-    )
+    local = Path(tempfile.mkdtemp(prefix="harness-trial-"))
+    checkpoint_dir = local / "gaifo"
+    restored = tune.get_checkpoint()
+    if restored is not None:  # a retried or resumed trial: continue GAIfO from its last checkpoint
+        with restored.as_directory() as d:
+            shutil.copytree(d, checkpoint_dir)
+
+    def report(metrics: dict[str, Any]) -> None:
+        if checkpoint_dir.exists() and not metrics.get("done"):
+            tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(str(checkpoint_dir)))
+        else:
+            tune.report(metrics)
+
+    try:
+        run_trial(
+            cfg,
+            Path(config["data_dir"]),
+            Resources.model_validate(config["resources"]),
+            report,
+            Path(cache) if cache else None,
+            checkpoint_dir,
+        )
+    finally:
+        shutil.rmtree(local, ignore_errors=True)

@@ -63,3 +63,46 @@ def test_discriminator_update_separates_policy_from_expert_pairs():
     g.update_discriminator()
     d: Discriminator = g.discriminator
     assert d.reward(pairs.s, pairs.s_next).mean() > 2 * d.reward(ps, pn).mean()
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_a_stopped_run_continues_from_its_checkpoint(tmp_path):
+    """Killed after its first checkpoint, a new trainer on the same folder resumes: same generator,
+    discriminator and curve as saved, no re-evaluation at step 0, and it ends at the full budget."""
+    s = sets()
+    pairs = ExpertPairs.from_demonstrations(s, [np.array([1.0, 1.0]), np.array([1.0, 1.0])])
+    cfg = GaifoConfig(steps=1200, batch_steps=200, n_envs=2, eval_every=2, eval_episodes=1)
+    ck = tmp_path / "ckpt"
+
+    def stop_after_first_checkpoint(steps, ret):
+        if steps > 0:
+            raise _Stop
+
+    first = WeightedGaifo(SETTING.imitator.make, pairs, cfg, seed=3, checkpoint_dir=ck)
+    try:
+        first.learn(on_eval=stop_after_first_checkpoint)
+    except _Stop:
+        pass
+    else:
+        raise AssertionError("the run was not stopped")
+    assert first.model.num_timesteps == 400
+    saved_curve = list(first.result.curve)
+    saved_policy = {k: v.clone() for k, v in first.model.policy.state_dict().items()}
+    saved_disc = {k: v.clone() for k, v in first.discriminator.state_dict().items()}
+    assert sorted(p.name for p in ck.iterdir()) == ["discriminator.pt", "generator.zip"]
+
+    resumed = WeightedGaifo(SETTING.imitator.make, pairs, cfg, seed=3, checkpoint_dir=ck)
+    assert resumed.model.num_timesteps == 400 and resumed.iteration == 2
+    assert resumed.result.curve == saved_curve
+    for k, v in resumed.model.policy.state_dict().items():
+        assert torch.equal(v, saved_policy[k])
+    for k, v in resumed.discriminator.state_dict().items():
+        assert torch.equal(v, saved_disc[k])
+    seen = []
+    result = resumed.learn(on_eval=lambda steps, ret: seen.append(steps))
+    assert seen and seen[0] == 800  # continues: the next evaluation, not step 0 again
+    assert result.curve[: len(saved_curve)] == saved_curve
+    assert result.curve[-1][0] == resumed.model.num_timesteps == 1200
