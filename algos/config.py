@@ -48,6 +48,9 @@ class FmdpConfig(RLConfig):
     """Distance f_dis between the imitator's state and the demonstration's (appendix D.5)."""
     conditioning: Literal["initial", "next", "time"] = "initial"
     """Extra policy input: the demonstration's initial state (paper's code), its next state, or t/T."""
+    normalize: bool = False
+    """Standardise the policy's input with the demonstrations' per-dimension mean and std (fixed,
+    so scoring sees what training saw); the reward uses raw states. Not in the paper's code."""
     prediscount: bool = True
     """Multiply the f-MDP reward by gamma_f^t, as the paper's code does."""
     rl: Literal["trpo", "ppo", "sac"] = "trpo"

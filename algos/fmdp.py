@@ -58,6 +58,15 @@ class FeasibilityMDP(gym.Env):
         self.action_space = self.env.action_space
         self._demo = demos.trajectories[0]
         self._length = config.horizon_steps(len(self._demo))
+        self._shift = np.zeros(obs_dim + cond_dim)
+        self._scale = np.ones(obs_dim + cond_dim)
+        if config.normalize:
+            all_obs = np.concatenate([tr.observations for tr in demos.trajectories])
+            mean, std = all_obs.mean(axis=0), all_obs.std(axis=0)
+            std = np.where(std > 1e-6, std, 1.0)
+            self._shift[:obs_dim], self._scale[:obs_dim] = mean, std
+            if config.conditioning != "time":
+                self._shift[obs_dim:], self._scale[obs_dim:] = mean, std
         self._t = 0
         self._obs: np.ndarray = self._demo.observations[0]
 
@@ -68,7 +77,7 @@ class FeasibilityMDP(gym.Env):
 
     def _full_obs(self) -> np.ndarray:
         cond = _conditioning(self.config.conditioning, self._demo.observations, self._t)
-        return np.concatenate([self._obs, cond])
+        return (np.concatenate([self._obs, cond]) - self._shift) / self._scale
 
     def reset_to(self, index: int, seed: int | None = None) -> np.ndarray:
         """Start on demonstration ``index`` (scoring uses this; reset draws it uniformly)."""

@@ -3,7 +3,10 @@
 Both runs happen in this one process, side by side, on the same demonstrations and options, so
 the ratio is meaningful on a shared, noisy machine. Usage:
 
-    .venv/bin/python benchmarks/feasibility_parallelism.py [--steps 30000] [--repeats 2]
+    .venv/bin/python benchmarks/feasibility_parallelism.py [--setting hopper] [--steps 100000]
+        [--repeats 2] [--set FIELD=VALUE ...]
+
+MuJoCo settings need ``harness demos build SETTING`` first. No cache is used: both runs train.
 """
 
 from __future__ import annotations
@@ -16,9 +19,11 @@ from pathlib import Path
 
 import ray
 import torch
+import yaml
 
 from algos.pipeline import load_demonstrations, score_demonstrator
 from envs import get_setting
+from harness import paths
 from harness.config import make_trial_config
 from harness.stages import score_all
 
@@ -28,12 +33,20 @@ def main() -> None:
     ap.add_argument("--setting", default="pointmass")
     ap.add_argument("--steps", type=int, default=30_000)
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="other f-MDP options (YAML values)")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    cfg = make_trial_config({"setting": args.setting, "fmdp": {"steps": args.steps}})
+    fmdp = {"steps": args.steps}
+    for item in args.set:
+        field, _, value = item.partition("=")
+        fmdp[field] = yaml.safe_load(value)
+    cfg = make_trial_config({"setting": args.setting, "fmdp": fmdp})
     setting = get_setting(args.setting)
-    with tempfile.TemporaryDirectory() as tmp:
-        demos = load_demonstrations(setting, Path(tmp))
+    if all("route" in d.expert for d in setting.demonstrators):
+        with tempfile.TemporaryDirectory() as tmp:
+            demos = load_demonstrations(setting, Path(tmp))
+    else:
+        demos = load_demonstrations(setting, paths.data_dir())
     ray.init(num_cpus=2, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
     rows = []
     for rep in range(args.repeats):
@@ -50,7 +63,7 @@ def main() -> None:
     ratios = [r["ratio"] for r in rows]
     print(
         f"{args.setting}: {len(demos)} f-MDPs x {args.steps} steps; parallel/sequential wall time "
-        f"{min(ratios):.2f}-{max(ratios):.2f} (2 CPUs, 4 actors)"
+        f"{min(ratios):.2f}-{max(ratios):.2f} (2 CPUs, 4 actors); options {fmdp}"
     )
 
 

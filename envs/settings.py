@@ -186,7 +186,20 @@ def _mujoco_setting(
         demonstrators=demonstrators,
         horizon=1000,
         paper_demo_return=paper_return,
+        defaults=MUJOCO_DEFAULTS,
     )
+
+
+MUJOCO_DEFAULTS = MappingProxyType(
+    {
+        # A fifth of the paper's 5e5 f-MDP steps (what fits 2 cores), so 2000 steps per TRPO
+        # update instead of 15000: 50 updates; 15000 would leave 6 and the ranking fails
+        # (BENCHMARKS.md). Everything else is the paper's (gamma_f 0.9, initial-state conditioning).
+        "fmdp": {"steps": 100_000, "batch_steps": 2_000, "n_envs": 4},
+        "gaifo": {"steps": 1_000_000, "n_envs": 4},
+    }
+)
+"""Trial options of the MuJoCo settings over the paper's defaults: local-scale budgets."""
 
 
 # PAPER.md's settings table (the paper's code); counts are the full sets, the sweep picks percentages.

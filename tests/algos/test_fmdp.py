@@ -30,22 +30,37 @@ class ReplayPolicy:
 
     def predict(self, obs, deterministic=True):
         actions = []
-        for env, o in zip(self.envs, obs):
+        for env, _ in zip(self.envs, obs):
             target = env._demo.observations[min(env._t + 1, len(env._demo))]
-            actions.append(np.clip((target - o[:2]) / STEP_LENGTH, -1, 1))
+            actions.append(np.clip((target - env.current_observation) / STEP_LENGTH, -1, 1))
         return np.array(actions), None
 
 
 @pytest.mark.parametrize("conditioning,width", [("initial", 4), ("next", 4), ("time", 3)])
 def test_reset_puts_the_imitator_on_the_demonstrations_first_state(conditioning, width):
     demos = demos_of("weak")
-    env = FeasibilityMDP(SETTING.imitator.make, demos, FmdpConfig(conditioning=conditioning))
+    env = FeasibilityMDP(SETTING.imitator.make, demos, FmdpConfig(conditioning=conditioning, normalize=False))
     obs, _ = env.reset(seed=0)
     assert obs.shape == (width,)
     starts = [tr.observations[0] for tr in demos.trajectories]
     assert any(np.array_equal(obs[:2], s) for s in starts)
     if conditioning == "initial":
         assert np.array_equal(obs[2:], obs[:2])
+
+
+def test_policy_input_is_standardised_by_the_demonstrations_statistics():
+    demos = demos_of("ghost", 3)
+    raw = FeasibilityMDP(SETTING.imitator.make, demos, FmdpConfig(normalize=False))
+    norm = FeasibilityMDP(SETTING.imitator.make, demos, FmdpConfig(normalize=True))
+    o_raw, _ = raw.reset(seed=4)
+    o_norm, _ = norm.reset(seed=4)
+    all_obs = np.concatenate([tr.observations for tr in demos.trajectories])
+    mean, std = all_obs.mean(0), all_obs.std(0)
+    assert np.allclose(o_norm, (o_raw - np.tile(mean, 2)) / np.tile(std, 2))
+    a = np.array([0.3, -0.2])
+    _, r_raw, *_ = raw.step(a)
+    _, r_norm, *_ = norm.step(a)
+    assert r_raw == r_norm  # the reward is on raw states
 
 
 def test_episode_lasts_the_demonstration_and_rewards_are_minus_distance():

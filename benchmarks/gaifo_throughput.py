@@ -1,0 +1,75 @@
+"""GAIfO training throughput vs the same SB3 algorithm on the true reward, side by side.
+
+Same imitator env, same RL options (the setting's GAIfO defaults unless overridden), one torch
+thread, runs alternating in this one process. GAIfO's periodic evaluation episodes are switched off
+for the ratio (they are not training steps); the discriminator's reward, the pair recording and
+the discriminator updates are all counted. Usage:
+
+    .venv/bin/python benchmarks/gaifo_throughput.py [--setting hopper] [--steps 50000] [--repeats 3]
+
+Needs ``harness demos build SETTING`` first (the expert pairs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+import torch
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from algos.gaifo import ExpertPairs, WeightedGaifo
+from algos.pipeline import load_demonstrations
+from algos.rl import make_algorithm
+from envs import get_setting
+from harness import paths
+from harness.config import make_trial_config
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--setting", default="hopper")
+    ap.add_argument("--steps", type=int, default=50_000)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--generator", choices=["trpo", "ppo"])
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    setting = get_setting(args.setting)
+    over = {"steps": args.steps, "eval_every": 10**9}
+    if args.generator:
+        over["generator"] = args.generator
+    cfg = make_trial_config({"setting": args.setting, "gaifo": over}).gaifo
+    demos = load_demonstrations(setting, paths.data_dir())
+    pairs = ExpertPairs.from_demonstrations(list(demos.values()), [np.ones(len(d)) for d in demos.values()])
+    rows = []
+    for rep in range(args.repeats):
+        venv = DummyVecEnv([setting.imitator.make for _ in range(cfg.n_envs)])
+        venv.seed(rep)
+        plain = make_algorithm(cfg.generator, venv, cfg, seed=rep)
+        t0 = time.perf_counter()
+        plain.learn(total_timesteps=cfg.steps)
+        sb3 = plain.num_timesteps / (time.perf_counter() - t0)
+        gaifo = WeightedGaifo(setting.imitator.make, pairs, cfg, seed=rep)
+        t0 = time.perf_counter()
+        gaifo.model.learn(total_timesteps=cfg.steps, callback=_callback(gaifo))
+        ours = gaifo.model.num_timesteps / (time.perf_counter() - t0)
+        rows.append({"repeat": rep, "sb3_steps_per_s": sb3, "gaifo_steps_per_s": ours, "ratio": ours / sb3})
+        print(json.dumps(rows[-1]), flush=True)
+    ratios = [r["ratio"] for r in rows]
+    print(
+        f"{args.setting}, {cfg.generator}, batch {cfg.batch_steps}, {cfg.n_envs} envs, {cfg.steps} steps: "
+        f"SB3 {np.median([r['sb3_steps_per_s'] for r in rows]):.0f} steps/s, GAIfO "
+        f"{np.median([r['gaifo_steps_per_s'] for r in rows]):.0f} steps/s, ratio {min(ratios):.2f}-{max(ratios):.2f}"
+    )
+
+
+def _callback(trainer: WeightedGaifo):
+    from algos.gaifo import _GaifoCallback
+
+    return _GaifoCallback(trainer, None)
+
+
+if __name__ == "__main__":
+    main()
