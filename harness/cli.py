@@ -311,11 +311,11 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(out))
     else:
-        print(f"{'demonstrator':<12} {'feasible':<9} {'n':>4} {'mean weight':>12} {'mean D':>9}")
+        print(f"{'demonstrator':<12} {'feasible':<9} {'n':>4} {'mean weight':>12} {'mean D':>9}  f-MDP")
         for d in out["demonstrators"]:
             print(
                 f"{d['name']:<12} {str(d['feasible']):<9} {d['n_trajectories']:>4} "
-                f"{d['mean_weight']:>12.4f} {d['mean_distance']:>9.3f}"
+                f"{d['mean_weight']:>12.4f} {d['mean_distance']:>9.3f}  {'cached' if d['cached'] else 'trained'}"
             )
     return 0
 

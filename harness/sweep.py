@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 from typing import Any
@@ -50,6 +51,18 @@ def _trial_name(trial: Any) -> str:
     return f"{trial.trial_id}-{t['method']}-seed{t['seed']}"
 
 
+def imitator_expert_returns(settings: list[str]) -> dict[str, float]:
+    """The committed expert's return on each setting's imitator (the ceiling), where there is one."""
+    from harness.experts import experts_dir
+
+    out = {}
+    for name in settings:
+        meta = experts_dir() / get_setting(name).imitator.name / "meta.json"
+        if meta.exists():
+            out[name] = float(json.loads(meta.read_text())["return_mean"])
+    return out
+
+
 def run_sweep(
     spec: SweepSpec, address: str | None = None, verbose: int = 1, use_cache: bool = True
 ) -> tuple[list[TrialOutcome], dict[str, float], str]:
@@ -90,5 +103,8 @@ def run_sweep(
             outcomes.append(outcome_from_result(result.config, result.metrics))
     metrics, table = summarise(outcomes)
     metrics["summary/trials_failed"] = float(len(trials) - len(outcomes))
+    for name, ret in imitator_expert_returns(sorted({t.setting for t in trials})).items():
+        metrics[f"summary/{name}/imitator_expert_return"] = ret
+        table += f"\n\nCeiling: the expert trained on {name}'s imitator itself returns {ret:.2f} (10 episodes)."
     log_analysis(parent, metrics, table, summary_figure(outcomes) if outcomes else None)
     return outcomes, metrics, table
