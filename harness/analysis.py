@@ -1,4 +1,6 @@
-"""The sweep's analysis: mean +- std per method over seeds, Welch p-values, mean weights per demonstrator."""
+"""The sweep's analysis: mean +- std per method over seeds, Welch p-values (Holm-corrected), IQM
+with stratified bootstrap CIs and the probability of improvement (Agarwal et al. 2021, the rliable
+definitions, computed here with numpy and scipy), mean weights per demonstrator."""
 
 from __future__ import annotations
 
@@ -26,6 +28,44 @@ def welch_p_value(a: Sequence[float], b: Sequence[float]) -> float:
     return float(stats.ttest_ind(np.asarray(a), np.asarray(b), equal_var=False).pvalue)
 
 
+def holm(p_values: dict[str, float]) -> dict[str, float]:
+    """Holm-Bonferroni adjusted p-values (step-down, monotone, capped at 1); nan stays nan."""
+    finite = sorted((v, k) for k, v in p_values.items() if np.isfinite(v))
+    m = len(finite)
+    out = {k: float("nan") for k in p_values}
+    running = 0.0
+    for i, (v, k) in enumerate(finite):
+        running = max(running, min(1.0, (m - i) * v))
+        out[k] = running
+    return out
+
+
+def iqm(x: Sequence[float]) -> float:
+    """Interquartile mean: the mean of the middle 50% (scipy's trim_mean with 25% cut each side)."""
+    return float(stats.trim_mean(np.asarray(x, dtype=np.float64), 0.25))
+
+
+def stratified_bootstrap_ci(
+    groups: Sequence[Sequence[float]], statistic=iqm, reps: int = 2000, seed: int = 0, level: float = 0.95
+) -> tuple[float, float]:
+    """Percentile CI of ``statistic`` over the pooled runs, resampling runs within each group
+    (a group: one setting's seeds) with replacement, as rliable's stratified bootstrap."""
+    rng = np.random.default_rng(seed)
+    arrays = [np.asarray(g, dtype=np.float64) for g in groups]
+    vals = np.empty(reps)
+    for r in range(reps):
+        vals[r] = statistic(np.concatenate([a[rng.integers(len(a), size=len(a))] for a in arrays]))
+    lo, hi = np.quantile(vals, [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)
+
+
+def probability_of_improvement(x: Sequence[float], y: Sequence[float]) -> float:
+    """P(X > Y) + P(X = Y) / 2 for one run of each: the Mann-Whitney U of x over y, / (n m)."""
+    x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    greater = (x[:, None] > y[None, :]).sum() + 0.5 * (x[:, None] == y[None, :]).sum()
+    return float(greater / (len(x) * len(y)))
+
+
 def summarise(outcomes: Sequence[TrialOutcome], reference: str = "ours") -> tuple[dict[str, float], str]:
     """Metrics for the parent run and a markdown table of returns and weights per method."""
     by_method: dict[str, list[TrialOutcome]] = defaultdict(list)
@@ -46,18 +86,40 @@ def summarise(outcomes: Sequence[TrialOutcome], reference: str = "ours") -> tupl
             metrics[f"summary/{method}/mean_weight/{d}"] = w
             cells.append(f"{w:.3f}")
         rows.append(cells)
+    for method, row in zip(sorted(by_method), rows):
+        rets = [o.final_return for o in by_method[method]]
+        metrics[f"summary/{method}/return_iqm"] = iqm(rets)
+        if len(rets) > 1:
+            lo, hi = stratified_bootstrap_ci([rets])
+            metrics[f"summary/{method}/return_iqm_ci_low"] = lo
+            metrics[f"summary/{method}/return_iqm_ci_high"] = hi
+            row.append(f"{iqm(rets):.2f} [{lo:.2f}, {hi:.2f}]")
+        else:
+            row.append(f"{iqm(rets):.2f}")
+    header.append("IQM [95% bootstrap CI]")
+    notes = []
     if reference in by_method:
         ref = [o.final_return for o in by_method[reference]]
+        raw = {}
         for method in sorted(by_method):
             if method != reference:
                 other = [o.final_return for o in by_method[method]]
-                metrics[f"stats/p_value/{reference}_vs_{method}"] = welch_p_value(ref, other)
+                raw[method] = welch_p_value(ref, other)
+                metrics[f"stats/p_value/{reference}_vs_{method}"] = raw[method]
+                pi = probability_of_improvement(ref, other) if min(len(ref), len(other)) > 1 else float("nan")
+                metrics[f"stats/prob_improvement/{reference}_vs_{method}"] = pi
+        for method, adj in holm(raw).items():
+            metrics[f"stats/p_value_holm/{reference}_vs_{method}"] = adj
+            notes.append(
+                f"{reference} vs {method}: Welch p = {raw[method]:.3g}, Holm-corrected {adj:.3g} "
+                f"({len(raw)} comparisons), P({reference} > {method}) = "
+                f"{metrics[f'stats/prob_improvement/{reference}_vs_{method}']:.2f}"
+            )
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
-    pvals = {k: v for k, v in metrics.items() if k.startswith("stats/p_value/")}
-    if pvals:
+    if notes:
         lines.append("")
-        lines += [f"Welch p-value {k.removeprefix('stats/p_value/')}: {v:.3g}" for k, v in pvals.items()]
+        lines += notes
     return metrics, "\n".join(lines)
 
 

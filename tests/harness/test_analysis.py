@@ -1,0 +1,66 @@
+"""The sweep statistics against values computed independently of the code under test."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from harness.analysis import (
+    TrialOutcome,
+    holm,
+    iqm,
+    probability_of_improvement,
+    stratified_bootstrap_ci,
+    summarise,
+    welch_p_value,
+)
+
+A = [74.1, 80.3, 69.8, 77.5, 72.0]
+B = [31.2, 55.0, 12.4, 40.8, 25.1]
+
+
+def test_welch_matches_the_textbook_formula():
+    a, b = np.array(A), np.array(B)
+    va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
+    t = (a.mean() - b.mean()) / math.sqrt(va + vb)
+    df = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
+    assert welch_p_value(A, B) == pytest.approx(2 * stats.t.sf(abs(t), df), rel=1e-12)
+    assert math.isnan(welch_p_value([1.0], B))
+
+
+def test_holm_on_fixed_p_values():
+    # sorted 0.005, 0.01, 0.03, 0.04 times 4, 3, 2, 1 = 0.02, 0.03, 0.06, 0.04 -> running max
+    adj = holm({"a": 0.01, "b": 0.04, "c": 0.03, "d": 0.005})
+    assert adj == pytest.approx({"a": 0.03, "b": 0.06, "c": 0.06, "d": 0.02})
+    assert holm({"a": 0.6, "b": 0.5}) == pytest.approx({"a": 1.0, "b": 1.0})
+    out = holm({"a": float("nan"), "b": 0.02})
+    assert math.isnan(out["a"]) and out["b"] == pytest.approx(0.02)
+
+
+def test_iqm_bootstrap_and_probability_of_improvement():
+    assert iqm([1, 2, 3, 4, 100, 5, 6, 7]) == pytest.approx(np.mean([3, 4, 5, 6]))
+    lo, hi = stratified_bootstrap_ci([A, B])
+    pooled = iqm(A + B)
+    assert lo < pooled < hi
+    lo2, hi2 = stratified_bootstrap_ci([A, B])
+    assert (lo, hi) == (lo2, hi2)  # seeded
+    assert probability_of_improvement(A, B) == 1.0
+    assert probability_of_improvement([1, 2], [2, 3]) == pytest.approx((0 + 0 + 0.5 + 0) / 4)
+
+
+def test_summary_logs_corrected_p_values_and_iqm():
+    outcomes = [TrialOutcome("ours", i, r, {}) for i, r in enumerate(A)]
+    outcomes += [TrialOutcome("gail", i, r, {}) for i, r in enumerate(B)]
+    outcomes += [TrialOutcome("oracle", i, r + 1.0, {}) for i, r in enumerate(A)]
+    metrics, table = summarise(outcomes)
+    raw = {m: welch_p_value(A, other) for m, other in (("gail", B), ("oracle", [r + 1 for r in A]))}
+    assert metrics["stats/p_value/ours_vs_gail"] == pytest.approx(raw["gail"])
+    assert metrics["stats/p_value_holm/ours_vs_gail"] == pytest.approx(holm(raw)["gail"])
+    assert metrics["stats/p_value_holm/ours_vs_oracle"] == pytest.approx(holm(raw)["oracle"])
+    assert metrics["summary/ours/return_iqm"] == pytest.approx(iqm(A))
+    assert metrics["summary/ours/return_iqm_ci_low"] <= iqm(A) <= metrics["summary/ours/return_iqm_ci_high"]
+    assert metrics["stats/prob_improvement/ours_vs_gail"] == 1.0
+    assert "Holm-corrected" in table and "IQM" in table
