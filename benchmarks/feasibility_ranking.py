@@ -9,6 +9,7 @@ interrupted run continues where it was. Usage:
     .venv/bin/python benchmarks/feasibility_ranking.py [--settings swimmer hopper ...]
         [--seeds 0 1 2] [--steps 100000] [--vary budget conditioning metric --vary-setting hopper]
         [--out results.jsonl]
+    .venv/bin/python benchmarks/feasibility_ranking.py --report results.jsonl   # markdown table
 
 Needs ``harness demos build all`` first.
 """
@@ -72,7 +73,34 @@ def run_one(setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache
     }
 
 
+def report(path: str) -> str:
+    """Markdown: per setting and f-MDP options, mean weight (and D) of each demonstrator over seeds."""
+    rows = [json.loads(line) for line in open(path) if line.strip()]
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["setting"], json.dumps(r["fmdp"], sort_keys=True)), []).append(r)
+    out = []
+    for (setting, fmdp), rs in groups.items():
+        names = list(rs[0]["demonstrators"])
+        ok = sum(r["ranked_by_weight"] for r in rs)
+        cells = []
+        for n in names:
+            w = [r["demonstrators"][n]["mean_weight"] for r in rs]
+            d = [r["demonstrators"][n]["mean_distance"] for r in rs]
+            star = "*" if rs[0]["demonstrators"][n]["feasible"] else ""
+            cells.append(f"{n}{star} {np.mean(w):.3g} (D {np.mean(d):.3g})")
+        opts = ", ".join(f"{k} {v}" for k, v in json.loads(fmdp).items())
+        out.append(
+            f"| {setting} | {opts} | {' / '.join(cells)} | {ok} of {len(rs)} ({', '.join(str(r['seed']) for r in rs)}) |"
+        )
+    head = "| setting | f-MDP options | mean weight (mean D) per demonstrator, * = i, ii | seeds ranked i, ii > iii, iv |\n|---|---|---|---|"
+    return head + "\n" + "\n".join(out)
+
+
 def main() -> None:
+    if len(sys.argv) == 3 and sys.argv[1] == "--report":
+        print(report(sys.argv[2]))
+        return
     ap = argparse.ArgumentParser()
     ap.add_argument("--settings", nargs="+", default=[s.name for s in MUJOCO_SETTINGS])
     ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])

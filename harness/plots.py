@@ -42,15 +42,17 @@ def summary_figure(outcomes: Sequence[TrialOutcome]) -> Figure:
 
 
 def weight_histograms(weights: dict[str, Sequence[float]], feasible: dict[str, bool] | None = None) -> Figure:
-    """One histogram of log10 w per demonstrator (w in (0, 1]; the most feasible trajectory has 1)."""
+    """One histogram of log10 w per demonstrator (w in [0, 1]; the most feasible trajectory has 1;
+    weights below 1e-12, zero included, are counted in the leftmost bin)."""
     names = list(weights)
     fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3), sharey=True, constrained_layout=True)
     axes = np.atleast_1d(axes)
     all_w = np.concatenate([np.asarray(weights[n], dtype=float) for n in names])
-    floor = np.log10(np.clip(all_w, 1e-300, None)).min()
-    bins = np.linspace(min(floor, -1.0), 0.0, 31)
+    top = max(0.0, float(np.log10(max(all_w.max(), 1e-12))))
+    floor = float(np.log10(np.clip(all_w, 1e-12, None)).min())
+    bins = np.linspace(min(floor, top - 1.0), top, 31)
     for ax, n in zip(axes, names):
-        w = np.log10(np.clip(np.asarray(weights[n], dtype=float), 1e-300, None))
+        w = np.log10(np.clip(np.asarray(weights[n], dtype=float), 1e-12, None))
         label = "" if feasible is None else (" (matching)" if feasible.get(n) else " (other)")
         ax.hist(w, bins=bins, color="tab:green" if feasible and feasible.get(n) else "tab:gray")
         ax.set_title(f"{n}{label}\nmean w = {np.mean(weights[n]):.3g}", fontsize=9)

@@ -74,12 +74,13 @@ class MlflowTrialLogger(Callback):
             self._log_feasibility_figures(run_id, data)
 
     def _log_feasibility_figures(self, run_id: str, data: dict[str, Any]) -> None:
-        """Weights per demonstrator as histograms; one f-MDP rollout per demonstrator (ours only)."""
+        """Weights per demonstrator as histograms (methods that score demonstrations); one f-MDP
+        rollout per demonstrator (ours)."""
         import matplotlib.pyplot as plt
 
         from harness.plots import fmdp_rollout, weight_histograms
 
-        if data.get("distances") is None:
+        if data.get("method") in ("gail", "oracle"):
             return
         fig = weight_histograms(data["weights"], data.get("feasible"))
         self.client.log_figure(run_id, fig, "feasibility/weights_histogram.png")

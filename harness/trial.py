@@ -87,6 +87,7 @@ def run_trial(
             {
                 "weights": {n: w.tolist() for n, w in weights.items()},
                 "distances": {n: d.tolist() for n, d in scores.items()} if scores else None,
+                "method": cfg.method,
                 "feasible": {d.name: d.feasible for d in setting.demonstrators},
                 "fmdp": stage1,
                 "curve": result.curve,
