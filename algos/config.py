@@ -61,6 +61,10 @@ class FmdpConfig(RLConfig):
     (66 steps for gamma_f 0.9, 688 for 0.99); 'full': the whole demonstration, as the paper's code."""
     rollouts: int = Field(1, ge=1)
     """K scoring rollouts per demonstration, D averaged over them (appendix A, stochastic dynamics)."""
+    train_on: Literal["all", "subset"] = "all"
+    """With a demonstration percentage below 100: train each f-MDP on all of its demonstrator's
+    demonstrations and use the scores of the subset ('all': one f-MDP per demonstrator for a
+    whole percentage sweep), or on the subset alone ('subset': as if only it existed)."""
     score_batch: int = Field(64, ge=1)
     """Demonstrations scored in lockstep, one batched policy forward per step."""
     steps: int = Field(500_000, ge=1)

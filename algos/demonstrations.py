@@ -105,12 +105,22 @@ class DemonstrationSet:
                 h.update(a.tobytes())
         return h.hexdigest()
 
-    def subset(self, fraction: float, seed: int) -> DemonstrationSet:
-        """A deterministic-by-seed subset of round(fraction * N) trajectories (at least one)."""
+    def subset_indices(self, fraction: float, seed: int) -> np.ndarray:
+        """Sorted indices of the deterministic-by-seed subset of round(fraction * N) trajectories
+        (at least one); every trajectory for fraction 1."""
         if not 0 < fraction <= 1:
             raise ValueError(f"fraction must be in (0, 1], got {fraction}")
+        if fraction == 1:
+            return np.arange(len(self))
         n = max(1, round(fraction * len(self)))
-        idx = np.sort(np.random.default_rng(seed).permutation(len(self))[:n])
+        return np.sort(np.random.default_rng(seed).permutation(len(self))[:n])
+
+    def subset(self, fraction: float, seed: int) -> DemonstrationSet:
+        """A deterministic-by-seed subset of round(fraction * N) trajectories (at least one)."""
+        return self.select(self.subset_indices(fraction, seed))
+
+    def select(self, idx: np.ndarray) -> DemonstrationSet:
+        """The trajectories at ``idx``, in that order."""
         return DemonstrationSet(
             self.setting,
             self.demonstrator,

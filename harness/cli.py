@@ -251,7 +251,7 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
     from harness import paths
     from harness.cache import FmdpCache
     from harness.config import make_trial_config
-    from harness.stages import score_all
+    from harness.stages import stage1
     from harness.sweep import init_ray
 
     raw = {
@@ -274,22 +274,22 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
         raw["demo_percentage"] = args.percentage
     cfg = make_trial_config(raw)
     setting = get_setting(cfg.setting)
-    demos = load_demonstrations(setting, paths.data_dir(), cfg.demo_percentage, cfg.seed)
+    full = load_demonstrations(setting, paths.data_dir())
     init_ray(None)
     bar = tqdm(
-        total=len(demos), desc=f"f-MDPs of {cfg.setting}", unit="demonstrator", disable=True if args.json else None
+        total=len(full), desc=f"f-MDPs of {cfg.setting}", unit="demonstrator", disable=True if args.json else None
     )
-    results = score_all(
+    scores, results = stage1(
         cfg.setting,
-        demos,
-        cfg.fmdp,
+        full,
+        cfg.demo_percentage / 100.0,
         cfg.seed,
+        cfg.fmdp,
         cache=None if args.no_cache else FmdpCache(paths.fmdp_cache_dir()),
         actor_cpus=0.5,
         progress=lambda n: bar.update(1),
     )
     bar.close()
-    scores = {n: r.scores.distances for n, r in results.items()}
     weights = weights_from_scores(scores, cfg.weights)
     out = {
         "setting": cfg.setting,
@@ -300,12 +300,12 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
             {
                 "name": n,
                 "feasible": setting.demonstrator(n).feasible,
-                "n_trajectories": len(demos[n]),
+                "n_trajectories": len(scores[n]),
                 "mean_weight": float(np.mean(weights[n])),
                 "mean_distance": float(np.mean(scores[n])),
                 "cached": not results[n].trained,
             }
-            for n in demos
+            for n in scores
         ],
     }
     if args.json:

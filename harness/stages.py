@@ -9,7 +9,9 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import ray
 
 from algos.config import FmdpConfig
@@ -122,3 +124,25 @@ def score_all(
             for a in actors:
                 ray.kill(a)
     return {n: out[n] for n in names}
+
+
+def stage1(
+    setting: str,
+    demos: Mapping[str, DemonstrationSet],
+    fraction: float,
+    seed: int,
+    config: FmdpConfig,
+    **kwargs: Any,
+) -> tuple[dict[str, np.ndarray], dict[str, DemonstratorScores]]:
+    """D of each demonstrator's seed-``seed`` subset of ``fraction`` of ``demos`` (the full sets).
+
+    ``config.train_on`` 'all' trains the f-MDPs on the full sets (their cache keys do not depend
+    on the fraction) and picks the subset's scores; 'subset' trains them on the subsets.
+    ``kwargs`` go to ``score_all``. Returns (D per demonstrator over its subset, stage-1 results).
+    """
+    idx = {n: ds.subset_indices(fraction, seed) for n, ds in demos.items()}
+    train_sets = dict(demos) if config.train_on == "all" else {n: ds.select(idx[n]) for n, ds in demos.items()}
+    results = score_all(setting, train_sets, config, seed, **kwargs)
+    if config.train_on == "all":
+        return {n: r.scores.distances[idx[n]] for n, r in results.items()}, results
+    return {n: r.scores.distances for n, r in results.items()}, results

@@ -15,7 +15,7 @@ from algos.pipeline import baseline_weights, imitate, load_demonstrations, weigh
 from envs import get_setting
 from harness.cache import FmdpCache
 from harness.config import METHODS_NEEDING_FEASIBILITY, Resources, TrialConfig
-from harness.stages import DemonstratorScores, score_all
+from harness.stages import DemonstratorScores, stage1
 
 EXAMPLE_STEPS = 200
 """Steps of the example f-MDP rollout a trial reports per demonstrator (for its plot)."""
@@ -50,23 +50,25 @@ def run_trial(
     and resumed from if one is there; stage 1 is then read back from the cache.
     """
     setting = get_setting(cfg.setting)
-    demos = load_demonstrations(setting, data_dir, cfg.demo_percentage, cfg.seed)
+    full = load_demonstrations(setting, data_dir)
+    fraction = cfg.demo_percentage / 100.0
+    demos = {n: ds.subset(fraction, cfg.seed) for n, ds in full.items()}
     scores: dict[str, np.ndarray] | None = None
-    stage1: dict[str, Any] | None = None
+    stage1_info: dict[str, Any] | None = None
     feas: dict[str, float] = {}
     if cfg.method in METHODS_NEEDING_FEASIBILITY:
-        results = score_all(
+        scores, results = stage1(
             cfg.setting,
-            demos,
-            cfg.fmdp,
+            full,
+            fraction,
             cfg.seed,
+            cfg.fmdp,
             cache=FmdpCache(cache_dir) if cache_dir else None,
             actor_cpus=resources.actor_cpus,
             max_actors=resources.max_actors,
         )
-        scores = {n: r.scores.distances for n, r in results.items()}
         weights = weights_from_scores(scores, cfg.weights)
-        stage1 = stage1_record(results)
+        stage1_info = stage1_record(results)
         feas["feasibility/fmdp_trained"] = float(sum(r.trained for r in results.values()))
         feas["feasibility/fmdp_cached"] = float(sum(not r.trained for r in results.values()))
     else:
@@ -89,7 +91,7 @@ def run_trial(
                 "distances": {n: d.tolist() for n, d in scores.items()} if scores else None,
                 "method": cfg.method,
                 "feasible": {d.name: d.feasible for d in setting.demonstrators},
-                "fmdp": stage1,
+                "fmdp": stage1_info,
                 "curve": result.curve,
             }
         ),

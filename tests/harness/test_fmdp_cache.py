@@ -14,7 +14,7 @@ from envs import get_setting
 from harness import paths
 from harness.cache import FmdpCache, fmdp_key, key_inputs
 from harness.config import make_trial_config, sweep_spec_from_dict
-from harness.stages import FmdpActor, score_all
+from harness.stages import FmdpActor, score_all, stage1
 from harness.sweep import run_sweep
 
 SETTING = get_setting("pointmass")
@@ -92,10 +92,30 @@ def test_sweep_of_sigmas_and_percentages_trains_each_fmdp_once(ray_local, harnes
     outcomes, metrics, _ = run_sweep(spec, verbose=0)
     assert len(outcomes) == 6 and metrics["summary/trials_failed"] == 0
     keys = [t["key"] for t in FmdpCache(paths.fmdp_cache_dir()).trainings()]
-    assert len(keys) == 2 * 4 and len(set(keys)) == 8  # 2 percentages x 4 demonstrators, once each
+    # train_on 'all': one f-MDP per demonstrator serves every percentage and every sigma
+    assert len(keys) == 4 and len(set(keys)) == 4
     client = MlflowClient(paths.tracking_uri())
     exp = client.get_experiment_by_name("cache-grid")
     runs = [r for r in client.search_runs([exp.experiment_id]) if r.data.tags.get("role") != "analysis"]
     assert len(runs) == 6
-    assert sum(r.data.metrics["feasibility/fmdp_trained"] for r in runs) == 8
-    assert sum(r.data.metrics["feasibility/fmdp_cached"] for r in runs) == 16
+    assert sum(r.data.metrics["feasibility/fmdp_trained"] for r in runs) == 4
+    assert sum(r.data.metrics["feasibility/fmdp_cached"] for r in runs) == 20
+    for r in runs:  # each trial weighs its own subset: 50% of 10 and 50 trajectories, or all
+        art = json.loads(open(client.download_artifacts(r.info.run_id, "feasibility.json")).read())
+        n = 5 if r.data.params["demo_percentage"] == "50.0" else 10
+        assert len(art["weights"]["rotated"]) == len(art["distances"]["rotated"]) == n
+
+
+def test_percentage_subsets_train_their_own_fmdps_with_train_on_subset(ray_local, harness_home):
+    cfg = make_trial_config({"setting": "pointmass", "fmdp": {**TINY_FMDP, "train_on": "subset"}})
+    full = load_demonstrations(SETTING, paths.data_dir())
+    cache = FmdpCache(paths.fmdp_cache_dir())
+    for fraction in (0.5, 1.0, 0.5):
+        d, results = stage1("pointmass", full, fraction, 0, cfg.fmdp, cache=cache, actor_cpus=0.5)
+        assert len(d["ghost"]) == (25 if fraction == 0.5 else 50)
+    assert len(cache.trainings()) == 8  # 2 subsets x 4 demonstrators; the repeated 50% is cached
+    all_cfg = cfg.fmdp.model_copy(update={"train_on": "all"})
+    d_all, _ = stage1("pointmass", full, 0.5, 0, all_cfg, cache=cache, actor_cpus=0.5)
+    d_full, _ = stage1("pointmass", full, 1.0, 0, all_cfg, cache=cache, actor_cpus=0.5)
+    idx = full["ghost"].subset_indices(0.5, 0)
+    assert np.array_equal(d_all["ghost"], d_full["ghost"][idx])  # the subset's scores, picked
