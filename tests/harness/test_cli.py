@@ -51,6 +51,13 @@ def test_demo_yaml_is_the_embedded_demo_spec():
     assert yaml.safe_load((ROOT / "sweeps" / "demo.yaml").read_text()) == DEMO_SPEC
 
 
+@pytest.mark.parametrize("spec", sorted(p.name for p in (ROOT / "sweeps").glob("*.yaml")))
+def test_every_committed_sweep_spec_validates(spec):
+    from harness.config import load_sweep_spec
+
+    assert load_sweep_spec(ROOT / "sweeps" / spec).trials()
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
