@@ -10,6 +10,7 @@ interrupted run continues where it was. Usage:
         [--seeds 0 1 2] [--steps 100000] [--vary budget conditioning metric --vary-setting hopper]
         [--out results.jsonl]
     .venv/bin/python benchmarks/feasibility_ranking.py --report results.jsonl   # markdown table
+    .venv/bin/python benchmarks/feasibility_ranking.py --demo-stats   # returns, speed per demonstrator
 
 Needs ``harness demos build all`` first.
 """
@@ -97,9 +98,27 @@ def report(path: str) -> str:
     return head + "\n" + "\n".join(out)
 
 
+def demonstration_stats(settings: list[str], steps: int = 66, first: int = 50) -> str:
+    """Markdown: per demonstrator, the mean return and how fast its demonstrations move (the mean
+    l2 change of the observation per step over the first ``steps``), over its first ``first``."""
+    lines = ["| setting | demonstrator | mean return | mean observation change per step |", "|---|---|---|---|"]
+    for name in settings:
+        setting = get_setting(name)
+        for n, ds in load_demonstrations(setting, paths.data_dir()).items():
+            trs = ds.trajectories[:first]
+            ret = np.mean([t.ret for t in trs])
+            move = np.mean([np.linalg.norm(np.diff(t.observations[: steps + 1], axis=0), axis=1).mean() for t in trs])
+            star = "*" if setting.demonstrator(n).feasible else ""
+            lines.append(f"| {name} | {n}{star} | {ret:.0f} | {move:.2f} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     if len(sys.argv) == 3 and sys.argv[1] == "--report":
         print(report(sys.argv[2]))
+        return
+    if len(sys.argv) == 2 and sys.argv[1] == "--demo-stats":
+        print(demonstration_stats([s.name for s in MUJOCO_SETTINGS]))
         return
     ap = argparse.ArgumentParser()
     ap.add_argument("--settings", nargs="+", default=[s.name for s in MUJOCO_SETTINGS])

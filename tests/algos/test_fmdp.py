@@ -95,24 +95,11 @@ def test_prediscount_scales_step_t_by_gamma_to_the_t():
 
 def test_feasible_demonstrations_score_zero_under_replay_infeasible_do_not(monkeypatch):
     """D = 0 exactly when the imitator can follow the demonstration; > 0 when it cannot."""
-    import algos.fmdp as fmdp
-
-    made = []
-    original = fmdp.FeasibilityMDP
-
-    class Recording(original):
-        def __init__(self, *a, **k):
-            super().__init__(*a, **k)
-            made.append(self)
-
-    monkeypatch.setattr(fmdp, "FeasibilityMDP", Recording)
     cfg = FmdpConfig(gamma_f=0.99)
-    scores = {}
-    for name in ("rotated", "weak", "fast", "ghost"):
-        demos = demos_of(name)
-        made.clear()
-        policy = _LazyReplay(made)
-        scores[name] = score_demonstrations(policy, SETTING.imitator.make, demos, cfg).distances
+    scores = {
+        name: _replay_scores(demos_of(name), cfg, SETTING.imitator.make, monkeypatch=monkeypatch).distances
+        for name in ("rotated", "weak", "fast", "ghost")
+    }
     assert np.allclose(scores["rotated"], 0.0, atol=1e-9)
     assert np.allclose(scores["weak"], 0.0, atol=1e-9)
     assert np.all(scores["fast"] > 1.0)
