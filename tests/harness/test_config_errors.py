@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
 
-from tests.conftest import cli_env
+from tests.conftest import run_cli as _run_cli
 
 CASES = [
     (["feasibility", "nowhere"], "unknown setting 'nowhere'"),
@@ -22,9 +19,7 @@ CASES = [
 
 
 def run_cli(args, home):
-    return subprocess.run(
-        [sys.executable, "-m", "harness.cli", *args], capture_output=True, text=True, env=cli_env(home), timeout=120
-    )
+    return _run_cli(args, home, timeout=120)
 
 
 @pytest.mark.parametrize("args,needle", CASES)

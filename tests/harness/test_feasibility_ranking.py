@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -14,7 +12,7 @@ from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
 from harness.stages import score_all
-from tests.conftest import cli_env
+from tests.conftest import run_cli
 
 
 @pytest.mark.expensive
@@ -45,13 +43,7 @@ def test_same_seed_same_weights(ray_local, harness_home):
 
 
 def test_cli_feasibility_json_format(tmp_path):
-    proc = subprocess.run(
-        [sys.executable, "-m", "harness.cli", "feasibility", "pointmass", "--steps", "2000", "--json"],
-        capture_output=True,
-        text=True,
-        env=cli_env(tmp_path),
-        timeout=600,
-    )
+    proc = run_cli(["feasibility", "pointmass", "--steps", "2000", "--json"], tmp_path)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     assert out["setting"] == "pointmass"

@@ -3,23 +3,15 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
-from tests.conftest import cli_env
+from tests.conftest import run_cli
 
 
 @pytest.mark.parametrize("method", ["id_feas", "ral"])
 def test_train_with_an_inverse_dynamics_baseline(tmp_path, method):
-    proc = subprocess.run(
-        [sys.executable, "-m", "harness.cli", "train", "pointmass", "--method", method, "--steps", "400", "--json"],
-        capture_output=True,
-        text=True,
-        env=cli_env(tmp_path),
-        timeout=600,
-    )
+    proc = run_cli(["train", "pointmass", "--method", method, "--steps", "400", "--json"], tmp_path)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     w = out["mean_weights"]
