@@ -106,6 +106,11 @@ def build_parser() -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", help="run a YAML sweep spec with Ray Tune")
     w.add_argument("spec")
     w.add_argument("--address", help="Ray cluster address (default: local 2-CPU Ray, or the job's cluster)")
+    w.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue this spec's interrupted sweep: finished trials are kept, the rest continue",
+    )
 
     u = sub.add_parser("ui", help="open the MLflow UI on 127.0.0.1")
     u.add_argument("--port", type=int, default=5000)
@@ -380,7 +385,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from harness.sweep import run_sweep
 
     spec = load_sweep_spec(args.spec)
-    _, _, table = run_sweep(spec, address=args.address)
+    _, _, table = run_sweep(spec, address=args.address, resume=args.resume)
     _print_sweep(spec.experiment, table)
     return 0
 

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import sys
+from pathlib import Path
 from typing import Any
 
 import ray
@@ -15,6 +17,7 @@ from envs import get_setting
 from harness import paths
 from harness.analysis import TrialOutcome, outcome_from_result, summarise
 from harness.config import Resources, SweepSpec
+from harness.errors import UsageError
 from harness.plots import summary_figure
 from harness.tracking import MlflowTrialLogger, ensure_experiment, log_analysis, start_parent_run
 from harness.trial import tune_trainable
@@ -63,39 +66,95 @@ def imitator_expert_returns(settings: list[str]) -> dict[str, float]:
     return out
 
 
+SWEEP_STATE = "harness-sweep.json"
+"""Beside Tune's experiment state: the spec and the MLflow parent run of the sweep (for --resume)."""
+DONE_DIR = "harness-done"
+"""Done markers of finished trials (harness.trial), so a resumed sweep never trains one twice."""
+
+
+def sweep_dir(experiment: str) -> Path:
+    """Tune's folder of the experiment (its trials, checkpoints and experiment state)."""
+    return paths.tune_storage() / experiment
+
+
+def _start_or_resume(spec: SweepSpec, n_trials: int, resume: bool) -> tuple[str, str]:
+    """(MLflow experiment id, parent run id): the interrupted sweep's on resume, else new ones."""
+    folder = sweep_dir(spec.experiment)
+    state_file = folder / SWEEP_STATE
+    spec_json = spec.model_dump(mode="json")
+    experiment_id = ensure_experiment(spec.experiment)
+    if resume:
+        if not state_file.exists() or not tune.Tuner.can_restore(str(folder)):
+            raise UsageError(
+                f"--resume: no interrupted sweep {spec.experiment!r} under {paths.tune_storage()} "
+                "(run it without --resume)"
+            )
+        state = json.loads(state_file.read_text())
+        if state["spec"] != spec_json:
+            raise UsageError(
+                f"--resume: the spec of {spec.experiment!r} changed since the interrupted run "
+                "(run it without --resume to start over)"
+            )
+        return experiment_id, state["parent_run_id"]
+    parent = start_parent_run(experiment_id, spec.experiment, {"n_trials": n_trials, "spec": spec.experiment})
+    shutil.rmtree(folder / DONE_DIR, ignore_errors=True)  # a fresh sweep reruns every trial
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = folder / f".{SWEEP_STATE}.tmp"
+    tmp.write_text(json.dumps({"spec": spec_json, "parent_run_id": parent, "experiment_id": experiment_id}))
+    tmp.replace(state_file)
+    return experiment_id, parent
+
+
 def run_sweep(
-    spec: SweepSpec, address: str | None = None, verbose: int = 1, use_cache: bool = True
+    spec: SweepSpec,
+    address: str | None = None,
+    verbose: int = 1,
+    use_cache: bool = True,
+    resume: bool = False,
 ) -> tuple[list[TrialOutcome], dict[str, float], str]:
     """Run every trial of ``spec``; returns the outcomes, the analysis metrics and its table.
 
     ``use_cache``: read and fill the f-MDP cache (paths.fmdp_cache_dir()), so trials that differ
     only in what comes after stage 1 (sigma, method options) train each f-MDP once.
+    ``resume``: continue the interrupted sweep of this experiment (same spec): finished trials
+    are not run again, unfinished and errored ones continue from their last GAIfO checkpoint,
+    and every trial keeps its one MLflow run under the same parent run.
     """
     trials = spec.trials()
     for name in sorted({t.setting for t in trials}):  # build or validate once, before any trial
         load_demonstrations(get_setting(name), paths.data_dir())
-    experiment_id = ensure_experiment(spec.experiment)
-    parent = start_parent_run(experiment_id, spec.experiment, {"n_trials": len(trials), "spec": spec.experiment})
+    experiment_id, parent = _start_or_resume(spec, len(trials), resume)
     init_ray(address)
     param_space: dict[str, Any] = {
         "trial": tune.grid_search([t.model_dump(mode="json") for t in trials]),
         "data_dir": str(paths.data_dir()),
         "cache_dir": str(paths.fmdp_cache_dir()) if use_cache else None,
+        "done_dir": str(sweep_dir(spec.experiment) / DONE_DIR),
         "resources": spec.resources.model_dump(),
     }
-    tuner = tune.Tuner(
-        tune.with_resources(tune_trainable, placement(spec.resources)),
-        param_space=param_space,
-        tune_config=tune.TuneConfig(trial_name_creator=_trial_name, trial_dirname_creator=_trial_name),
-        run_config=tune.RunConfig(
-            name=spec.experiment,
-            storage_path=str(paths.tune_storage()),
-            callbacks=[MlflowTrialLogger(experiment_id, parent)],
-            failure_config=tune.FailureConfig(max_failures=spec.resources.max_failures),
-            checkpoint_config=tune.CheckpointConfig(num_to_keep=2),
-            verbose=verbose if sys.stdout.isatty() else 0,
-        ),
-    )
+    trainable = tune.with_resources(tune_trainable, placement(spec.resources))
+    if resume:  # Tune restores the run config (callbacks included) it pickled at the start
+        tuner = tune.Tuner.restore(
+            str(sweep_dir(spec.experiment)),
+            trainable,
+            resume_unfinished=True,
+            resume_errored=True,
+            param_space=param_space,
+        )
+    else:
+        tuner = tune.Tuner(
+            trainable,
+            param_space=param_space,
+            tune_config=tune.TuneConfig(trial_name_creator=_trial_name, trial_dirname_creator=_trial_name),
+            run_config=tune.RunConfig(
+                name=spec.experiment,
+                storage_path=str(paths.tune_storage()),
+                callbacks=[MlflowTrialLogger(experiment_id, parent)],
+                failure_config=tune.FailureConfig(max_failures=spec.resources.max_failures),
+                checkpoint_config=tune.CheckpointConfig(num_to_keep=2),
+                verbose=verbose if sys.stdout.isatty() else 0,
+            ),
+        )
     grid = tuner.fit()
     outcomes = []
     for result in grid:

@@ -40,16 +40,51 @@ def trial_run_name(cfg: TrialConfig) -> str:
 
 
 class MlflowTrialLogger(Callback):
-    """Tune callback on the driver; see the module docstring."""
+    """Tune callback on the driver; see the module docstring.
+
+    Resumable: Tune pickles its callbacks with the experiment and restores them with
+    ``harness sweep --resume``. A trial that already has a run (its ``trial_id`` tag in this
+    experiment under this parent) gets that run back, never a second one; a run that is already
+    FINISHED is left as it is (its trial is replayed from its done marker, see harness.trial).
+    """
 
     def __init__(self, experiment_id: str, parent_run_id: str | None) -> None:
         self.experiment_id = experiment_id
         self.parent_run_id = parent_run_id
-        self.client = client()
         self.run_ids: dict[str, str] = {}
+        self.finished: set[str] = set()
+        self._client: MlflowClient | None = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        # Tune pickles callbacks into the experiment state; the client (an sqlite engine) stays out
+        return {"experiment_id": self.experiment_id, "parent_run_id": self.parent_run_id}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(state["experiment_id"], state["parent_run_id"])
+
+    @property
+    def client(self) -> MlflowClient:
+        if self._client is None:
+            self._client = client()
+        return self._client
+
+    def _existing_run(self, trial_id: str) -> Any:
+        query = f"tags.trial_id = '{trial_id}'"
+        if self.parent_run_id:
+            query += f" and tags.mlflow.parentRunId = '{self.parent_run_id}'"
+        runs = self.client.search_runs([self.experiment_id], filter_string=query, max_results=1)
+        return runs[0] if runs else None
 
     def on_trial_start(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
         if trial.trial_id in self.run_ids:
+            return
+        existing = self._existing_run(trial.trial_id)
+        if existing is not None:  # a resumed sweep: this trial's run exists already
+            self.run_ids[trial.trial_id] = existing.info.run_id
+            if existing.info.status == "FINISHED":
+                self.finished.add(trial.trial_id)
+            else:
+                self.client.update_run(existing.info.run_id, status="RUNNING")
             return
         cfg = TrialConfig.model_validate(trial.config["trial"])
         tags = {"trial_id": trial.trial_id, "setting": cfg.setting, "method": cfg.method}
@@ -62,7 +97,7 @@ class MlflowTrialLogger(Callback):
 
     def on_trial_result(self, iteration: int, trials: list, trial: Any, result: dict, **info: Any) -> None:
         run_id = self.run_ids.get(trial.trial_id)
-        if run_id is None:
+        if run_id is None or trial.trial_id in self.finished:
             return
         step = int(result.get("env_steps", 0))
         for key, value in result.items():
@@ -91,11 +126,11 @@ class MlflowTrialLogger(Callback):
             plt.close(fig)
 
     def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
-        if trial.trial_id in self.run_ids:
+        if trial.trial_id in self.run_ids and trial.trial_id not in self.finished:
             self.client.set_terminated(self.run_ids[trial.trial_id], "FINISHED")
 
     def on_trial_error(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
-        if trial.trial_id in self.run_ids:
+        if trial.trial_id in self.run_ids and trial.trial_id not in self.finished:
             self.client.set_terminated(self.run_ids[trial.trial_id], "FAILED")
 
 

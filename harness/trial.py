@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 import tempfile
@@ -79,8 +80,7 @@ def run_trial(
         report({"eval/return": ret, "env_steps": steps, **feas})
 
     result = imitate(setting, demos, weights, cfg.gaifo, cfg.seed, on_eval=on_eval, checkpoint_dir=checkpoint_dir)
-    final = {
-        "eval/return": result.final_return,
+    final = {  # the last evaluation was reported already (on_eval): its eval/return is not repeated
         "eval/final_return": result.final_return,
         "eval/best_return": result.best_return,
         "env_steps": result.curve[-1][0],
@@ -101,12 +101,35 @@ def run_trial(
     return final
 
 
+def trial_key(trial: Mapping[str, Any]) -> str:
+    """A name for one grid point: the sha256 of its trial config (canonical JSON), 16 hex digits."""
+    return hashlib.sha256(json.dumps(trial, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def write_done_marker(done_dir: Path, key: str, final: Mapping[str, Any]) -> None:
+    """The finished trial's final result, written atomically (a temp file renamed)."""
+    done_dir.mkdir(parents=True, exist_ok=True)
+    tmp = done_dir / f".{key}.json.tmp"
+    tmp.write_text(json.dumps(final))
+    tmp.replace(done_dir / f"{key}.json")
+
+
 def tune_trainable(config: dict[str, Any]) -> None:
-    """Tune entry point: ``config`` holds the trial dict, the data folder, the f-MDP cache and the resources."""
+    """Tune entry point: ``config`` holds the trial dict, the data folder, the f-MDP cache, the
+    resources and the sweep's done-marker folder.
+
+    A trial whose done marker exists (it finished, but the driver was killed before Tune saved
+    that) reports its stored final result again and trains nothing.
+    """
     import torch
     from ray import tune
 
     torch.set_num_threads(1)
+    done_dir = Path(config["done_dir"]) if config.get("done_dir") else None
+    key = trial_key(config["trial"])
+    if done_dir is not None and (done_dir / f"{key}.json").exists():
+        tune.report(json.loads((done_dir / f"{key}.json").read_text()))
+        return
     cfg = TrialConfig.model_validate(config["trial"])
     cache = config.get("cache_dir")
     local = Path(tempfile.mkdtemp(prefix="harness-trial-"))
@@ -117,6 +140,8 @@ def tune_trainable(config: dict[str, Any]) -> None:
             shutil.copytree(d, checkpoint_dir)
 
     def report(metrics: dict[str, Any]) -> None:
+        if metrics.get("done") and done_dir is not None:
+            write_done_marker(done_dir, key, metrics)
         if checkpoint_dir.exists() and not metrics.get("done"):
             tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(str(checkpoint_dir)))
         else:

@@ -1,0 +1,101 @@
+"""`harness sweep --resume`: kill a real sweep's driver midway, resume it, count the MLflow runs."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from mlflow.tracking import MlflowClient
+
+from tests.conftest import cli_env, run_cli
+
+SPEC = {
+    "experiment": "resume",
+    "base": {
+        "setting": "pointmass",
+        "method": "gail",
+        "gaifo": {"steps": 2400, "batch_steps": 200, "n_envs": 2, "eval_every": 1, "eval_episodes": 2},
+    },
+    "grid": {"seed": [0, 1, 2]},
+}
+
+
+def _trial_runs(client: MlflowClient) -> list:
+    exp = client.get_experiment_by_name("resume")
+    if exp is None:
+        return []
+    return [r for r in client.search_runs([exp.experiment_id]) if r.data.tags.get("role") != "analysis"]
+
+
+def _steps(client: MlflowClient, run_id: str, key: str) -> list[int]:
+    return [m.step for m in client.get_metric_history(run_id, key)]
+
+
+@pytest.mark.expensive
+def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
+    spec_file = tmp_path / "resume.yaml"
+    spec_file.write_text(yaml.safe_dump(SPEC))
+    assert run_cli(["demos", "build", "pointmass"], tmp_path).returncode == 0
+    client = MlflowClient(f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}")
+
+    # Before anything ran there is nothing to resume: one error line, exit 2.
+    nothing = run_cli(["sweep", str(spec_file), "--resume"], tmp_path)
+    assert nothing.returncode == 2 and "no interrupted sweep 'resume'" in nothing.stderr
+
+    driver = subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", "sweep", str(spec_file)],
+        env=cli_env(tmp_path),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    # Kill the driver (and its local Ray) once one trial has finished and another is midway.
+    deadline = time.monotonic() + 300
+    killed_at: dict[str, tuple[str, list[int]]] = {}
+    while time.monotonic() < deadline and driver.poll() is None:
+        time.sleep(0.5)
+        try:
+            runs = _trial_runs(client)
+        except Exception:  # the database is being created
+            continue
+        finished = [r for r in runs if r.info.status == "FINISHED"]
+        midway = [r for r in runs if r.info.status == "RUNNING" and _steps(client, r.info.run_id, "eval/return")]
+        if finished and midway:
+            os.killpg(driver.pid, signal.SIGKILL)
+            driver.wait()
+            for r in client.search_runs([runs[0].info.experiment_id]):
+                killed_at[r.info.run_id] = (r.info.status, _steps(client, r.info.run_id, "eval/return"))
+            break
+    assert killed_at, "the sweep ended before it could be killed midway"
+    finished_before = {k: v for k, v in killed_at.items() if v[0] == "FINISHED"}
+    end_times = {k: client.get_run(k).info.end_time for k in finished_before}
+
+    resumed = run_cli(["sweep", str(spec_file), "--resume"], tmp_path)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+
+    runs = _trial_runs(client)
+    assert len(runs) == 3  # exactly one MLflow run per trial
+    assert sorted(int(r.data.params["seed"]) for r in runs) == [0, 1, 2]
+    assert len({r.data.tags["trial_id"] for r in runs}) == 3
+    for r in runs:
+        assert r.info.status == "FINISHED"
+        steps = _steps(client, r.info.run_id, "eval/return")
+        assert steps == sorted(set(steps)) and steps[-1] == 2400  # no evaluation logged twice
+        assert len(_steps(client, r.info.run_id, "eval/final_return")) == 1
+    for run_id, (_, steps) in finished_before.items():  # finished trials were not run again
+        assert client.get_run(run_id).info.end_time == end_times[run_id]
+        assert _steps(client, run_id, "eval/return") == steps
+    for run_id, (status, steps) in killed_at.items():
+        if status == "RUNNING" and steps and run_id in {r.info.run_id for r in runs}:
+            after = _steps(client, run_id, "eval/return")
+            assert after[: len(steps)] == steps  # continued from its checkpoint, not restarted
+    parents = [r for r in client.search_runs([runs[0].info.experiment_id]) if r.data.tags.get("role") == "analysis"]
+    assert len(parents) == 1 and parents[0].info.status == "FINISHED"
+    assert parents[0].data.metrics["summary/trials_failed"] == 0
+    assert {r.data.tags["mlflow.parentRunId"] for r in runs} == {parents[0].info.run_id}
