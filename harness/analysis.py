@@ -19,6 +19,28 @@ class TrialOutcome:
     seed: int
     final_return: float
     mean_weights: dict[str, float]
+    setting: str = ""
+    config: str = "default"
+    """What else varies in the sweep besides method and seed (config_label), e.g. ``weights.sigma=5``."""
+
+
+GROUP_IGNORED = ("setting", "method", "seed")
+
+
+def config_labels(configs: Sequence[dict[str, Any]]) -> list[str]:
+    """One label per (flattened) trial config: the keys that vary across ``configs`` other than
+    setting, method and seed, as ``k=v, k=v`` (sorted), or ``default`` when none vary."""
+    keys = sorted(
+        k
+        for k in {k for c in configs for k in c}
+        if k not in GROUP_IGNORED and len({str(c.get(k)) for c in configs}) > 1
+    )
+    return [", ".join(f"{k}={c.get(k)}" for k in keys) or "default" for c in configs]
+
+
+def metric_safe(label: str) -> str:
+    """A config label as an MLflow metric-name part (alphanumerics, _ - . space : /)."""
+    return label.replace("=", ":").replace(", ", " ")
 
 
 def welch_p_value(a: Sequence[float], b: Sequence[float]) -> float:
@@ -67,7 +89,25 @@ def probability_of_improvement(x: Sequence[float], y: Sequence[float]) -> float:
 
 
 def summarise(outcomes: Sequence[TrialOutcome], reference: str = "ours") -> tuple[dict[str, float], str]:
-    """Metrics for the parent run and a markdown table of returns and weights per method."""
+    """Metrics for the parent run and markdown tables of returns and weights per method, one per
+    setting and config. With a single group the metrics are ``summary/<method>/...`` and
+    ``stats/.../<reference>_vs_<method>``; with several, ``<setting>/<config>/`` comes after
+    ``summary/`` and ``stats/<kind>/``. Holm's correction runs within each group."""
+    groups: dict[tuple[str, str], list[TrialOutcome]] = defaultdict(list)
+    for o in outcomes:
+        groups[(o.setting, o.config)].append(o)
+    if len(groups) <= 1:
+        return _summarise_group(outcomes, "", reference)
+    metrics: dict[str, float] = {}
+    parts = []
+    for (setting, config), group in sorted(groups.items()):
+        m, table = _summarise_group(group, f"{setting}/{metric_safe(config)}/", reference)
+        metrics.update(m)
+        parts.append(f"{setting}, {config}:\n\n{table}")
+    return metrics, "\n\n".join(parts)
+
+
+def _summarise_group(outcomes: Sequence[TrialOutcome], group: str, reference: str) -> tuple[dict[str, float], str]:
     by_method: dict[str, list[TrialOutcome]] = defaultdict(list)
     for o in outcomes:
         by_method[o.method].append(o)
@@ -78,21 +118,21 @@ def summarise(outcomes: Sequence[TrialOutcome], reference: str = "ours") -> tupl
     for method in sorted(by_method):
         rets = [o.final_return for o in by_method[method]]
         mean, std = float(np.mean(rets)), float(np.std(rets, ddof=1)) if len(rets) > 1 else 0.0
-        metrics[f"summary/{method}/return_mean"] = mean
-        metrics[f"summary/{method}/return_std"] = std
+        metrics[f"summary/{group}{method}/return_mean"] = mean
+        metrics[f"summary/{group}{method}/return_std"] = std
         cells = [method, str(len(rets)), f"{mean:.2f} +- {std:.2f}"]
         for d in demonstrators:
             w = float(np.mean([o.mean_weights.get(d, np.nan) for o in by_method[method]]))
-            metrics[f"summary/{method}/mean_weight/{d}"] = w
+            metrics[f"summary/{group}{method}/mean_weight/{d}"] = w
             cells.append(f"{w:.3f}")
         rows.append(cells)
     for method, row in zip(sorted(by_method), rows):
         rets = [o.final_return for o in by_method[method]]
-        metrics[f"summary/{method}/return_iqm"] = iqm(rets)
+        metrics[f"summary/{group}{method}/return_iqm"] = iqm(rets)
         if len(rets) > 1:
             lo, hi = stratified_bootstrap_ci([rets])
-            metrics[f"summary/{method}/return_iqm_ci_low"] = lo
-            metrics[f"summary/{method}/return_iqm_ci_high"] = hi
+            metrics[f"summary/{group}{method}/return_iqm_ci_low"] = lo
+            metrics[f"summary/{group}{method}/return_iqm_ci_high"] = hi
             row.append(f"{iqm(rets):.2f} [{lo:.2f}, {hi:.2f}]")
         else:
             row.append(f"{iqm(rets):.2f}")
@@ -105,15 +145,15 @@ def summarise(outcomes: Sequence[TrialOutcome], reference: str = "ours") -> tupl
             if method != reference:
                 other = [o.final_return for o in by_method[method]]
                 raw[method] = welch_p_value(ref, other)
-                metrics[f"stats/p_value/{reference}_vs_{method}"] = raw[method]
+                metrics[f"stats/p_value/{group}{reference}_vs_{method}"] = raw[method]
                 pi = probability_of_improvement(ref, other) if min(len(ref), len(other)) > 1 else float("nan")
-                metrics[f"stats/prob_improvement/{reference}_vs_{method}"] = pi
+                metrics[f"stats/prob_improvement/{group}{reference}_vs_{method}"] = pi
         for method, adj in holm(raw).items():
-            metrics[f"stats/p_value_holm/{reference}_vs_{method}"] = adj
+            metrics[f"stats/p_value_holm/{group}{reference}_vs_{method}"] = adj
             notes.append(
                 f"{reference} vs {method}: Welch p = {raw[method]:.3g}, Holm-corrected {adj:.3g} "
                 f"({len(raw)} comparisons), P({reference} > {method}) = "
-                f"{metrics[f'stats/prob_improvement/{reference}_vs_{method}']:.2f}"
+                f"{metrics[f'stats/prob_improvement/{group}{reference}_vs_{method}']:.2f}"
             )
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
@@ -123,11 +163,13 @@ def summarise(outcomes: Sequence[TrialOutcome], reference: str = "ours") -> tupl
     return metrics, "\n".join(lines)
 
 
-def outcome_from_result(config: dict[str, Any], metrics: dict[str, Any]) -> TrialOutcome:
+def outcome_from_result(config: dict[str, Any], metrics: dict[str, Any], label: str = "default") -> TrialOutcome:
     weights = {
         k.split("/")[1]: float(v)
         for k, v in metrics.items()
         if k.startswith("feasibility/") and k.endswith("/mean_weight")
     }
     trial = config["trial"]
-    return TrialOutcome(trial["method"], int(trial["seed"]), float(metrics["eval/final_return"]), weights)
+    return TrialOutcome(
+        trial["method"], int(trial["seed"]), float(metrics["eval/final_return"]), weights, trial["setting"], label
+    )

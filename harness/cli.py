@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 from algos.demonstrations import DemonstrationError
@@ -111,6 +112,11 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="continue this spec's interrupted sweep: finished trials are kept, the rest continue",
     )
+
+    r = sub.add_parser("report", help="markdown report with tables and plots of a sweep, from MLflow")
+    r.add_argument("experiment", help="the sweep's experiment name (its spec's `experiment`)")
+    r.add_argument("--out", help="folder for report.md and the PNGs (default: reports/EXPERIMENT)")
+    r.add_argument("--run-id", help="the analysis run to report (default: the experiment's latest)")
 
     u = sub.add_parser("ui", help="open the MLflow UI on 127.0.0.1")
     u.add_argument("--port", type=int, default=5000)
@@ -400,6 +406,17 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    from harness.report import build_report, write_report
+
+    report = build_report(args.experiment, args.run_id)
+    out = Path(args.out) if args.out else Path("reports") / args.experiment
+    written = write_report(report, out)
+    print(report.markdown)
+    print(f"\nWrote {', '.join(str(p) for p in written)}; also in MLflow run {report.parent_run_id} under report/")
+    return 0
+
+
 def cmd_ui(args: argparse.Namespace) -> int:
     import subprocess
 
@@ -431,6 +448,7 @@ COMMANDS = {
     "feasibility": cmd_feasibility,
     "train": cmd_train,
     "sweep": cmd_sweep,
+    "report": cmd_report,
     "ui": cmd_ui,
 }
 

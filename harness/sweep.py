@@ -15,12 +15,12 @@ from ray import tune
 from algos.pipeline import load_demonstrations
 from envs import get_setting
 from harness import paths
-from harness.analysis import TrialOutcome, outcome_from_result, summarise
-from harness.config import Resources, SweepSpec
+from harness.analysis import TrialOutcome, config_labels, outcome_from_result, summarise
+from harness.config import Resources, SweepSpec, flatten
 from harness.errors import UsageError
 from harness.plots import summary_figure
 from harness.tracking import MlflowTrialLogger, ensure_experiment, log_analysis, start_parent_run
-from harness.trial import tune_trainable
+from harness.trial import trial_key, tune_trainable
 
 LOCAL_CPUS = 2
 
@@ -156,10 +156,13 @@ def run_sweep(
             ),
         )
     grid = tuner.fit()
+    dumps = [t.model_dump(mode="json") for t in trials]
+    labels = {trial_key(d): label for d, label in zip(dumps, config_labels([flatten(d) for d in dumps]))}
     outcomes = []
     for result in grid:
         if result.error is None and result.metrics and "eval/final_return" in result.metrics:
-            outcomes.append(outcome_from_result(result.config, result.metrics))
+            label = labels.get(trial_key(result.config["trial"]), "default")
+            outcomes.append(outcome_from_result(result.config, result.metrics, label))
     metrics, table = summarise(outcomes)
     metrics["summary/trials_failed"] = float(len(trials) - len(outcomes))
     for name, ret in imitator_expert_returns(sorted({t.setting for t in trials})).items():

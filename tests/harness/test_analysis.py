@@ -10,6 +10,7 @@ from scipy import stats
 
 from harness.analysis import (
     TrialOutcome,
+    config_labels,
     holm,
     iqm,
     probability_of_improvement,
@@ -64,3 +65,33 @@ def test_summary_logs_corrected_p_values_and_iqm():
     assert metrics["summary/ours/return_iqm_ci_low"] <= iqm(A) <= metrics["summary/ours/return_iqm_ci_high"]
     assert metrics["stats/prob_improvement/ours_vs_gail"] == 1.0
     assert "Holm-corrected" in table and "IQM" in table
+
+
+def test_summarise_groups_by_setting_and_config_and_corrects_within_each():
+    outcomes = []
+    for config, shift in (("weights.sigma=1.0", 0.0), ("weights.sigma=5.0", 10.0)):
+        outcomes += [TrialOutcome("ours", i, r + shift, {}, "pointmass", config) for i, r in enumerate(A)]
+        outcomes += [TrialOutcome("gail", i, r, {}, "pointmass", config) for i, r in enumerate(B)]
+    metrics, table = summarise(outcomes)
+    g1, g5 = "pointmass/weights.sigma:1.0/", "pointmass/weights.sigma:5.0/"
+    assert metrics[f"summary/{g1}ours/return_mean"] == pytest.approx(np.mean(A))
+    assert metrics[f"summary/{g5}ours/return_mean"] == pytest.approx(np.mean(A) + 10.0)
+    assert metrics[f"summary/{g5}gail/return_mean"] == pytest.approx(np.mean(B))
+    for g, shift in ((g1, 0.0), (g5, 10.0)):
+        expected = stats.ttest_ind(np.add(A, shift), B, equal_var=False).pvalue
+        assert metrics[f"stats/p_value/{g}ours_vs_gail"] == pytest.approx(expected)
+        assert metrics[f"stats/p_value_holm/{g}ours_vs_gail"] == pytest.approx(expected)  # one comparison each
+    assert "summary/ours/return_mean" not in metrics
+    assert "pointmass, weights.sigma=1.0:" in table and "pointmass, weights.sigma=5.0:" in table
+
+
+def test_config_labels_name_only_what_varies():
+    configs = [
+        {"setting": "pointmass", "method": m, "seed": s, "weights.sigma": sig, "gaifo.steps": 100}
+        for m in ("ours", "gail")
+        for s in (0, 1)
+        for sig in (1.0, 5.0)
+    ]
+    labels = config_labels(configs)
+    assert set(labels) == {"weights.sigma=1.0", "weights.sigma=5.0"}
+    assert config_labels([{"method": "ours", "seed": 0}, {"method": "gail", "seed": 1}]) == ["default", "default"]

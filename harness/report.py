@@ -1,0 +1,307 @@
+"""`harness report EXPERIMENT`: a markdown report with the paper-style tables and PNG plots, read
+back from MLflow (the sweep's analysis parent run and its trial runs), written to a folder and
+logged as artifacts of the parent run under ``report/``.
+
+Groups: trials are grouped by setting, by "config" (the params that vary across the sweep's trial
+runs other than method and seed, e.g. ``weights.sigma=5``) and by method; a group's seeds are its
+samples. Statistics are harness.analysis's: mean +- std, IQM with a 95% stratified bootstrap CI,
+Welch p-values of ours against each baseline in the same setting and config (Holm-corrected over
+those comparisons) and the probability of improvement.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from scipy import stats  # noqa: E402
+
+from harness.analysis import (  # noqa: E402
+    config_labels,
+    holm,
+    iqm,
+    probability_of_improvement,
+    stratified_bootstrap_ci,
+    welch_p_value,
+)
+from harness.errors import UsageError  # noqa: E402
+from harness.tracking import client  # noqa: E402
+
+REFERENCE = "ours"
+
+
+@dataclass
+class TrialRun:
+    run_id: str
+    setting: str
+    method: str
+    seed: int
+    params: dict[str, str]
+    final_return: float
+    best_return: float
+    curve: list[tuple[int, float]]
+    weights: dict[str, float]
+    config: str = ""
+
+
+@dataclass
+class Report:
+    experiment: str
+    parent_run_id: str
+    markdown: str
+    figures: dict[str, Any] = field(default_factory=dict)
+    runs: list[TrialRun] = field(default_factory=list)
+
+
+def _fmt(x: float, digits: int = 2) -> str:
+    return "nan" if not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def load_runs(experiment: str, parent_run_id: str | None = None) -> tuple[str, list[TrialRun]]:
+    """The parent run (the latest analysis run, or ``parent_run_id``) and its finished trial runs."""
+    c = client()
+    exp = c.get_experiment_by_name(experiment)
+    if exp is None:
+        raise UsageError(f"no MLflow experiment {experiment!r} in {c.tracking_uri}")
+    if parent_run_id is None:
+        parents = c.search_runs(
+            [exp.experiment_id], "tags.role = 'analysis'", order_by=["attributes.start_time DESC"], max_results=1
+        )
+        if not parents:
+            raise UsageError(f"experiment {experiment!r} has no sweep analysis run")
+        parent_run_id = parents[0].info.run_id
+    children = c.search_runs([exp.experiment_id], f"tags.mlflow.parentRunId = '{parent_run_id}'", max_results=10000)
+    runs = []
+    for r in children:
+        m = r.data.metrics
+        if r.info.status != "FINISHED" or "eval/final_return" not in m:
+            continue
+        curve = [(h.step, h.value) for h in c.get_metric_history(r.info.run_id, "eval/return")]
+        weights = {
+            k.split("/")[1]: v for k, v in m.items() if k.startswith("feasibility/") and k.endswith("/mean_weight")
+        }
+        runs.append(
+            TrialRun(
+                r.info.run_id,
+                r.data.params.get("setting", r.data.tags.get("setting", "?")),
+                r.data.params.get("method", r.data.tags.get("method", "?")),
+                int(r.data.params.get("seed", 0)),
+                dict(r.data.params),
+                float(m["eval/final_return"]),
+                float(m.get("eval/best_return", m["eval/final_return"])),
+                sorted(curve),
+                weights,
+            )
+        )
+    if not runs:
+        raise UsageError(f"experiment {experiment!r}: the analysis run {parent_run_id} has no finished trial runs")
+    for r, label in zip(runs, config_labels([r.params for r in runs])):
+        r.config = label
+    return parent_run_id, sorted(runs, key=lambda r: (r.setting, r.config, r.method, r.seed))
+
+
+def _groups(runs: list[TrialRun]) -> dict[tuple[str, str, str], list[TrialRun]]:
+    out: dict[tuple[str, str, str], list[TrialRun]] = defaultdict(list)
+    for r in runs:
+        out[(r.setting, r.config, r.method)].append(r)
+    return dict(out)
+
+
+def returns_table(runs: list[TrialRun]) -> str:
+    lines = [
+        "| setting | config | method | seeds | final return (mean +- std) | IQM [95% CI] | best return (mean) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for (setting, config, method), rs in _groups(runs).items():
+        x = [r.final_return for r in rs]
+        std = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
+        ci = stratified_bootstrap_ci([x]) if len(x) > 1 else (math.nan, math.nan)
+        lines.append(
+            f"| {setting} | {config} | {method} | {len(x)} | {_fmt(float(np.mean(x)))} +- {_fmt(std)} | "
+            f"{_fmt(iqm(x))} [{_fmt(ci[0])}, {_fmt(ci[1])}] | {_fmt(float(np.mean([r.best_return for r in rs])))} |"
+        )
+    return "\n".join(lines)
+
+
+def stats_table(runs: list[TrialRun]) -> str:
+    """Ours against each baseline in the same setting and config."""
+    groups = _groups(runs)
+    lines = [
+        f"| setting | config | {REFERENCE} vs | Welch p | Holm-corrected p | P({REFERENCE} > other) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for setting, config in sorted({(s, c) for s, c, _ in groups}):
+        ref = groups.get((setting, config, REFERENCE))
+        if not ref:
+            continue
+        x = [r.final_return for r in ref]
+        raw, pi = {}, {}
+        for (s, c, method), rs in groups.items():
+            if (s, c) == (setting, config) and method != REFERENCE:
+                y = [r.final_return for r in rs]
+                raw[method] = welch_p_value(x, y)
+                pi[method] = probability_of_improvement(x, y)
+        for method, adj in sorted(holm(raw).items()):
+            lines.append(f"| {setting} | {config} | {method} | {raw[method]:.3g} | {adj:.3g} | {_fmt(pi[method])} |")
+    return "\n".join(lines) if len(lines) > 2 else "(no comparison: the sweep has no `ours` trials or no baseline)"
+
+
+def weights_table(runs: list[TrialRun]) -> str:
+    demonstrators = sorted({d for r in runs for d in r.weights})
+    if not demonstrators:
+        return "(no weights recorded)"
+    lines = [
+        "| setting | config | method | " + " | ".join(f"w({d})" for d in demonstrators) + " |",
+        "|---|---|---|" + "---|" * len(demonstrators),
+    ]
+    for (setting, config, method), rs in _groups(runs).items():
+        cells = [_fmt(float(np.mean([r.weights.get(d, np.nan) for r in rs])), 3) for d in demonstrators]
+        lines.append(f"| {setting} | {config} | {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def pivot_table(runs: list[TrialRun]) -> str | None:
+    """With exactly one varying config param (e.g. demo_percentage, as the paper's Table 2):
+    methods as rows, its values as columns, mean +- std of the final return."""
+    keys = {r.config.split("=")[0] for r in runs if r.config != "default" and "," not in r.config}
+    if len(keys) != 1 or any("," in r.config for r in runs):
+        return None
+    (key,) = keys
+    values = sorted({r.params[key] for r in runs}, key=lambda v: (_num(v), v))
+    lines = []
+    for setting in sorted({r.setting for r in runs}):
+        lines += [f"{setting}, final return by {key}:", ""]
+        lines += ["| method | " + " | ".join(values) + " |", "|---|" + "---|" * len(values)]
+        for method in sorted({r.method for r in runs if r.setting == setting}):
+            cells = []
+            for v in values:
+                x = [r.final_return for r in runs if (r.setting, r.method, r.params[key]) == (setting, method, v)]
+                sd = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
+                cells.append(f"{_fmt(float(np.mean(x)))} +- {_fmt(sd)}" if x else "-")
+            lines.append(f"| {method} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _num(v: str) -> float:
+    try:
+        return float(v)
+    except ValueError:
+        return math.inf
+
+
+def learning_curves(runs: list[TrialRun]) -> Any:
+    """Expected return against environment steps per setting: the mean over seeds of each method
+    and config, with a 95% t confidence band (seeds' curves interpolated onto common steps)."""
+    settings = sorted({r.setting for r in runs})
+    fig, axes = plt.subplots(1, len(settings), figsize=(6 * len(settings), 4), constrained_layout=True, squeeze=False)
+    for ax, setting in zip(axes[0], settings):
+        for (s, config, method), rs in _groups(runs).items():
+            if s != setting or not rs[0].curve:
+                continue
+            steps = np.array([p[0] for p in rs[0].curve], dtype=float)
+            ys = np.array([np.interp(steps, [p[0] for p in r.curve], [p[1] for p in r.curve]) for r in rs if r.curve])
+            mean = ys.mean(axis=0)
+            label = method if config == "default" else f"{method} ({config})"
+            (line,) = ax.plot(steps, mean, label=f"{label}, n={len(ys)}")
+            if len(ys) > 1:
+                half = stats.t.ppf(0.975, len(ys) - 1) * ys.std(axis=0, ddof=1) / np.sqrt(len(ys))
+                ax.fill_between(steps, mean - half, mean + half, color=line.get_color(), alpha=0.2)
+        ax.set_title(f"{setting}: learning curves (band: 95% CI over seeds)")
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel("expected return (deterministic episodes)")
+        ax.legend(fontsize=8)
+    return fig
+
+
+def returns_figure(runs: list[TrialRun]) -> Any:
+    groups = _groups(runs)
+    keys = list(groups)
+    fig, ax = plt.subplots(figsize=(max(5, 1.2 * len(keys)), 4), constrained_layout=True)
+    for i, k in enumerate(keys):
+        x = np.array([r.final_return for r in groups[k]])
+        ax.bar(i, x.mean(), yerr=x.std(ddof=1) if len(x) > 1 else 0, capsize=5, alpha=0.6)
+        ax.scatter(np.full(len(x), i), x, color="black", s=12, zorder=3)
+    ax.set_xticks(range(len(keys)), [m if c == "default" else f"{m}\n{c}" for _, c, m in keys], fontsize=8)
+    ax.set_ylabel("final expected return")
+    ax.set_title("return per method (bars: mean +- std; dots: seeds)")
+    return fig
+
+
+def weights_figure(runs: list[TrialRun]) -> Any:
+    groups = {k: v for k, v in _groups(runs).items() if any(r.weights for r in v)}
+    demonstrators = sorted({d for r in runs for d in r.weights})
+    fig, ax = plt.subplots(figsize=(max(5, 1.5 * len(demonstrators)), 4), constrained_layout=True)
+    width = 0.8 / max(1, len(groups))
+    for i, ((_, c, m), rs) in enumerate(groups.items()):
+        w = [np.mean([r.weights.get(d, np.nan) for r in rs]) for d in demonstrators]
+        ax.bar(np.arange(len(demonstrators)) + i * width, w, width, label=m if c == "default" else f"{m} ({c})")
+    ax.set_xticks(np.arange(len(demonstrators)) + width * (len(groups) - 1) / 2, demonstrators)
+    ax.set_ylabel("mean weight")
+    ax.set_title("weight per demonstrator")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def build_report(experiment: str, parent_run_id: str | None = None) -> Report:
+    parent, runs = load_runs(experiment, parent_run_id)
+    episodes = "/".join(sorted({r.params.get("gaifo.eval_episodes", "?") for r in runs}))
+    sections = [
+        f"# Report: {experiment}",
+        "",
+        f"MLflow analysis run `{parent}`; {len(runs)} finished trial runs. Final return: the last "
+        f"evaluation ({episodes} deterministic episodes on the imitator, true reward). Welch's t-test over seeds, "
+        "Holm-corrected over the comparisons within each setting and config.",
+        "",
+        "## Returns",
+        "",
+        returns_table(runs),
+        "",
+    ]
+    pivot = pivot_table(runs)
+    if pivot:
+        sections += ["## By the swept value", "", pivot]
+    sections += [
+        f"## {REFERENCE} against the baselines",
+        "",
+        stats_table(runs),
+        "",
+        "## Mean weight per demonstrator",
+        "",
+        weights_table(runs),
+        "",
+        "## Plots",
+        "",
+        "![learning curves](learning_curves.png)",
+        "",
+        "![returns](returns.png)",
+        "",
+        "![weights](weights.png)",
+        "",
+    ]
+    figures = {"learning_curves.png": learning_curves(runs), "returns.png": returns_figure(runs)}
+    figures["weights.png"] = weights_figure(runs)
+    return Report(experiment, parent, "\n".join(sections), figures, runs)
+
+
+def write_report(report: Report, out_dir: Path) -> list[Path]:
+    """report.md and the PNGs into ``out_dir``, and the same files to the parent run's report/."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = [out_dir / "report.md"]
+    (out_dir / "report.md").write_text(report.markdown)
+    for name, fig in report.figures.items():
+        fig.savefig(out_dir / name, dpi=110)
+        plt.close(fig)
+        written.append(out_dir / name)
+    c = client()
+    for path in written:
+        c.log_artifact(report.parent_run_id, str(path), "report")
+    return written
