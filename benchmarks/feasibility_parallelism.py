@@ -25,6 +25,7 @@ from algos.pipeline import load_demonstrations, score_demonstrator
 from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
+from harness.localray import init_local
 from harness.stages import score_all
 
 
@@ -47,7 +48,7 @@ def main() -> None:
             demos = load_demonstrations(setting, Path(tmp))
     else:
         demos = load_demonstrations(setting, paths.data_dir())
-    ray.init(num_cpus=2, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
+    init_local(2, log_to_driver=False)
     rows = []
     for rep in range(args.repeats):
         t0 = time.perf_counter()

@@ -18,6 +18,7 @@ from harness import paths
 from harness.analysis import TrialOutcome, config_labels, outcome_from_result, summarise
 from harness.config import Resources, SweepSpec, flatten
 from harness.errors import UsageError
+from harness.localray import init_local
 from harness.plots import summary_figure
 from harness.tracking import MlflowTrialLogger, ensure_experiment, log_analysis, start_parent_run
 from harness.trial import trial_key, tune_trainable
@@ -30,16 +31,14 @@ def init_ray(address: str | None) -> None:
     if ray.is_initialized():
         return
     env = {"env_vars": {"HARNESS_DATA": str(paths.data_dir()), "OMP_NUM_THREADS": "1"}}
+    job_config = os.environ.get("RAY_JOB_CONFIG_JSON_ENV_VAR")  # set in a `ray job submit` driver
+    if job_config:  # Ray refuses a key the job's runtime env sets already: the job's value stands
+        job_env = (json.loads(job_config).get("runtime_env") or {}).get("env_vars") or {}
+        env = {"env_vars": {k: v for k, v in env["env_vars"].items() if k not in job_env}}
     if address or os.environ.get("RAY_ADDRESS"):
         ray.init(address=address or os.environ["RAY_ADDRESS"], runtime_env=env, log_to_driver=False)
     else:
-        ray.init(
-            num_cpus=LOCAL_CPUS,
-            include_dashboard=False,
-            _node_ip_address="127.0.0.1",
-            runtime_env=env,
-            log_to_driver=False,
-        )
+        init_local(LOCAL_CPUS, runtime_env=env, log_to_driver=False)
 
 
 def placement(resources: Resources) -> tune.PlacementGroupFactory:

@@ -27,11 +27,15 @@ def client() -> MlflowClient:
 
 
 def ensure_experiment(name: str) -> str:
-    """The experiment's id, created once (before any worker starts) with artifacts under mlruns/."""
+    """The experiment's id, created once (before any worker starts). On the embedded sqlite store
+    its artifacts go under mlruns/artifacts; a tracking server (MLFLOW_TRACKING_URI http://...)
+    keeps them where the server says (its --artifacts-destination), reachable from every node."""
     c = client()
     exp = c.get_experiment_by_name(name)
     if exp is not None:
         return exp.experiment_id
+    if paths.tracking_uri().startswith(("http://", "https://")):
+        return c.create_experiment(name)
     return c.create_experiment(name, artifact_location=f"{paths.artifact_root()}/{name}")
 
 

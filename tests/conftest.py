@@ -14,13 +14,9 @@ os.environ.setdefault("PYTHONWARNINGS", "ignore::DeprecationWarning")
 def ray_local():
     import ray
 
-    ray.init(
-        num_cpus=2,
-        include_dashboard=False,
-        _node_ip_address="127.0.0.1",
-        log_to_driver=False,
-        runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}},
-    )
+    from harness.localray import init_local
+
+    init_local(2, log_to_driver=False, runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
     yield ray
     ray.shutdown()
 
