@@ -107,6 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", help="run a YAML sweep spec with Ray Tune")
     w.add_argument("spec")
     w.add_argument("--address", help="Ray cluster address (default: local 2-CPU Ray, or the job's cluster)")
+    w.add_argument("--profile", help="run the spec's named profile, e.g. local (2 cores)")
     w.add_argument(
         "--resume",
         action="store_true",
@@ -391,6 +392,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from harness.sweep import run_sweep
 
     spec = load_sweep_spec(args.spec)
+    if args.profile:
+        spec = spec.with_profile(args.profile)
     _, _, table = run_sweep(spec, address=args.address, resume=args.resume)
     _print_sweep(spec.experiment, table)
     return 0

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from algos.config import FmdpConfig, GaifoConfig, IdFeasConfig, WeightConfig
 from envs import SETTINGS, get_setting
@@ -111,8 +111,96 @@ class Resources(BaseModel):
     """Retries of a failed trial."""
 
 
+class Distribution(BaseModel):
+    """One continuous (or integer, or categorical) knob of an Optuna search."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    type: Literal["uniform", "loguniform", "randint", "choice"]
+    low: float | None = None
+    high: float | None = None
+    values: list[Any] | None = None
+
+    @model_validator(mode="after")
+    def _bounds(self) -> Distribution:
+        if self.type == "choice":
+            if not self.values:
+                raise ValueError("a choice needs a non-empty `values` list")
+        elif self.low is None or self.high is None or not self.low < self.high:
+            raise ValueError(f"{self.type} needs low < high")
+        elif self.type == "loguniform" and self.low <= 0:
+            raise ValueError("loguniform needs low > 0")
+        return self
+
+    def to_tune(self) -> Any:
+        from ray import tune
+
+        if self.type == "uniform":
+            return tune.uniform(self.low, self.high)
+        if self.type == "loguniform":
+            return tune.loguniform(self.low, self.high)
+        if self.type == "randint":
+            return tune.randint(int(self.low), int(self.high))  # high excluded
+        return tune.choice(list(self.values))
+
+    def corners(self) -> list[Any]:
+        """Values that bound what the search may sample (to validate the trial config up front)."""
+        if self.type == "choice":
+            return list(self.values)
+        if self.type == "randint":
+            return [int(self.low), int(self.high) - 1]
+        return [self.low, self.high]
+
+
+class Search(BaseModel):
+    """An Optuna search (TPE) over continuous knobs, instead of a grid (the two do not mix).
+
+    Optimises the final expected return (``eval/return`` of the trial's last result, maximised);
+    ``num_samples`` trials, at most ``max_concurrent`` at once (TPE learns from finished ones).
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    algorithm: Literal["optuna"] = "optuna"
+    space: dict[str, Distribution] = Field(min_length=1)
+    num_samples: int = Field(8, ge=1)
+    max_concurrent: int = Field(2, ge=1)
+    seed: int = Field(0, ge=0)
+    """Seed of Optuna's sampler (the trials' own seed is the base's ``seed`` field)."""
+
+
+class Scheduler(BaseModel):
+    """Early stopping of imitation trials: ASHA on ``eval/return`` against environment steps.
+
+    Rungs at ``grace_steps * reduction_factor**k`` GAIfO steps; at each rung a trial below the top
+    1/reduction_factor of those that reached it stops. Stopped trials are counted in the analysis
+    (``summary/trials_stopped_early``) and left out of its statistics.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    type: Literal["asha"] = "asha"
+    grace_steps: int = Field(gt=0)
+    reduction_factor: float = Field(3.0, gt=1)
+
+
+class Profile(BaseModel):
+    """A named variant of a spec (e.g. ``local``: budgets for 2 cores): ``base`` is merged over
+    the spec's base; ``grid``, ``search``, ``scheduler`` and ``resources`` replace the spec's."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    description: str = ""
+    base: dict[str, Any] = {}
+    grid: dict[str, list[Any]] | None = None
+    search: Search | None = None
+    scheduler: Scheduler | None = None
+    resources: Resources | None = None
+
+
 class SweepSpec(BaseModel):
-    """A YAML sweep: a base trial, a grid over dotted fields, resources."""
+    """A YAML sweep: a base trial, a grid over dotted fields (or an Optuna search), resources,
+    an optional early-stopping scheduler and named profiles."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -120,10 +208,54 @@ class SweepSpec(BaseModel):
     description: str = ""
     base: dict[str, Any]
     grid: dict[str, list[Any]] = {}
+    search: Search | None = None
+    scheduler: Scheduler | None = None
     resources: Resources = Resources()
+    profiles: dict[str, Profile] = {}
+
+    @model_validator(mode="after")
+    def _grid_or_search(self) -> SweepSpec:
+        if self.search is not None and self.grid:
+            raise ValueError("a spec has a grid or an Optuna search, not both")
+        return self
+
+    def with_profile(self, name: str) -> SweepSpec:
+        """This spec under profile ``name``; its experiment is named ``<experiment>-<name>`` so
+        its runs stay apart from the full-scale ones."""
+        if name not in self.profiles:
+            known = ", ".join(sorted(self.profiles)) or "none"
+            raise UsageError(f"sweep spec {self.experiment!r} has no profile {name!r} (profiles: {known})")
+        prof = self.profiles[name]
+        data = self.model_dump(mode="json", exclude={"profiles"})
+        data["experiment"] = f"{self.experiment}-{name}"
+        data["description"] = prof.description or self.description
+        data["base"] = deep_merge(self.base, prof.base)
+        if prof.grid is not None:
+            data["grid"], data["search"] = prof.grid, None
+        if prof.search is not None:
+            data["search"], data["grid"] = prof.search.model_dump(mode="json"), {}
+        for key in ("scheduler", "resources"):
+            if getattr(prof, key) is not None:
+                data[key] = getattr(prof, key).model_dump(mode="json")
+        try:
+            return SweepSpec.model_validate(data)
+        except ValidationError as exc:
+            raise UsageError(describe_validation_error(exc)) from None
+
+    def n_trials(self) -> int:
+        return self.search.num_samples if self.search else len(self.trials())
 
     def trials(self) -> list[TrialConfig]:
-        """Every grid point as a validated trial config, in grid order."""
+        """Every grid point as a validated trial config, in grid order. For a search: the base
+        with each knob at each of its bounds (what validation needs; the trials are sampled)."""
+        if self.search is not None:
+            out = []
+            for key, dist in self.search.space.items():
+                for value in dist.corners():
+                    raw = copy.deepcopy(self.base)
+                    set_dotted(raw, key, value)
+                    out.append(make_trial_config(raw, prefix=""))
+            return out
         keys = list(self.grid)
         out = []
         for values in itertools.product(*(self.grid[k] for k in keys)):
@@ -132,6 +264,17 @@ class SweepSpec(BaseModel):
                 set_dotted(raw, k, v)
             out.append(make_trial_config(raw, prefix=""))
         return out
+
+
+def resolve_trial(config: dict[str, Any]) -> dict[str, Any]:
+    """The trial config (JSON dict) of one Tune trial: the grid point, or for a search the base
+    with the sampled values (``config["search"]``) set, validated like any trial."""
+    if not config.get("search"):
+        return config["trial"]
+    raw = copy.deepcopy(config["trial"])
+    for key, value in config["search"].items():
+        set_dotted(raw, key, value)
+    return make_trial_config(raw).model_dump(mode="json")
 
 
 def load_sweep_spec(path: str | Path) -> SweepSpec:
@@ -157,5 +300,14 @@ def sweep_spec_from_dict(data: Any, source: str = "sweep spec") -> SweepSpec:
     for key, values in spec.grid.items():
         if not values:
             raise UsageError(f"{source}: grid field {key} has no values")
+    for name, prof in spec.profiles.items():
+        for key, values in (prof.grid or {}).items():
+            if not values:
+                raise UsageError(f"{source}: profile {name}: grid field {key} has no values")
     spec.trials()  # validates every grid point now, before anything starts
+    for name in spec.profiles:
+        try:
+            spec.with_profile(name).trials()
+        except UsageError as exc:
+            raise UsageError(f"{source}: profile {name}: {exc}") from None
     return spec

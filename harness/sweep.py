@@ -16,12 +16,12 @@ from algos.pipeline import load_demonstrations
 from envs import get_setting
 from harness import paths
 from harness.analysis import TrialOutcome, config_labels, outcome_from_result, summarise
-from harness.config import Resources, SweepSpec, flatten
+from harness.config import Resources, SweepSpec, flatten, resolve_trial
 from harness.errors import UsageError
 from harness.localray import init_local
 from harness.plots import summary_figure
 from harness.tracking import MlflowTrialLogger, ensure_experiment, log_analysis, start_parent_run
-from harness.trial import trial_key, tune_trainable
+from harness.trial import tune_trainable
 
 LOCAL_CPUS = 2
 
@@ -49,8 +49,23 @@ def placement(resources: Resources) -> tune.PlacementGroupFactory:
 
 
 def _trial_name(trial: Any) -> str:
-    t = trial.config["trial"]
+    t = resolve_trial(trial.config)
     return f"{trial.trial_id}-{t['method']}-seed{t['seed']}"
+
+
+def make_scheduler(spec: SweepSpec, trials: list[Any]) -> Any:
+    """ASHA on eval/return against env_steps, up to the largest GAIfO budget of the spec."""
+    from ray.tune.schedulers import ASHAScheduler
+
+    sch = spec.scheduler
+    return ASHAScheduler(
+        time_attr="env_steps",
+        metric="eval/return",
+        mode="max",
+        max_t=max(t.gaifo.steps for t in trials),  # a trial's last result is its final one (harness.trial)
+        grace_period=sch.grace_steps,
+        reduction_factor=sch.reduction_factor,
+    )
 
 
 def imitator_expert_returns(settings: list[str]) -> dict[str, float]:
@@ -122,15 +137,28 @@ def run_sweep(
     trials = spec.trials()
     for name in sorted({t.setting for t in trials}):  # build or validate once, before any trial
         load_demonstrations(get_setting(name), paths.data_dir())
-    experiment_id, parent = _start_or_resume(spec, len(trials), resume)
+    experiment_id, parent = _start_or_resume(spec, spec.n_trials(), resume)
     init_ray(address)
     param_space: dict[str, Any] = {
-        "trial": tune.grid_search([t.model_dump(mode="json") for t in trials]),
         "data_dir": str(paths.data_dir()),
         "cache_dir": str(paths.fmdp_cache_dir()) if use_cache else None,
         "done_dir": str(sweep_dir(spec.experiment) / DONE_DIR),
         "resources": spec.resources.model_dump(),
     }
+    tune_config: dict[str, Any] = {}
+    if spec.search is None:
+        param_space["trial"] = tune.grid_search([t.model_dump(mode="json") for t in trials])
+    else:  # Optuna samples the knobs; each trial is the base with them set (harness.config.resolve_trial)
+        from ray.tune.search import ConcurrencyLimiter
+        from ray.tune.search.optuna import OptunaSearch
+
+        param_space["trial"] = spec.base
+        param_space["search"] = {k: d.to_tune() for k, d in spec.search.space.items()}
+        searcher = OptunaSearch(metric="eval/return", mode="max", seed=spec.search.seed)
+        tune_config["search_alg"] = ConcurrencyLimiter(searcher, max_concurrent=spec.search.max_concurrent)
+        tune_config["num_samples"] = spec.search.num_samples
+    if spec.scheduler is not None:
+        tune_config["scheduler"] = make_scheduler(spec, trials)
     trainable = tune.with_resources(tune_trainable, placement(spec.resources))
     if resume:  # Tune restores the run config (callbacks included) it pickled at the start
         tuner = tune.Tuner.restore(
@@ -144,7 +172,9 @@ def run_sweep(
         tuner = tune.Tuner(
             trainable,
             param_space=param_space,
-            tune_config=tune.TuneConfig(trial_name_creator=_trial_name, trial_dirname_creator=_trial_name),
+            tune_config=tune.TuneConfig(
+                trial_name_creator=_trial_name, trial_dirname_creator=_trial_name, **tune_config
+            ),
             run_config=tune.RunConfig(
                 name=spec.experiment,
                 storage_path=str(paths.tune_storage()),
@@ -155,15 +185,17 @@ def run_sweep(
             ),
         )
     grid = tuner.fit()
-    dumps = [t.model_dump(mode="json") for t in trials]
-    labels = {trial_key(d): label for d, label in zip(dumps, config_labels([flatten(d) for d in dumps]))}
-    outcomes = []
+    finished, stopped = [], 0
     for result in grid:
         if result.error is None and result.metrics and "eval/final_return" in result.metrics:
-            label = labels.get(trial_key(result.config["trial"]), "default")
-            outcomes.append(outcome_from_result(result.config, result.metrics, label))
+            finished.append((resolve_trial(result.config), result.metrics))
+        elif result.error is None and result.metrics and "eval/return" in result.metrics:
+            stopped += 1  # ended by the scheduler before its budget
+    labels = config_labels([flatten(t) for t, _ in finished])
+    outcomes = [outcome_from_result({"trial": t}, m, lab) for (t, m), lab in zip(finished, labels)]
     metrics, table = summarise(outcomes)
-    metrics["summary/trials_failed"] = float(len(trials) - len(outcomes))
+    metrics["summary/trials_failed"] = float(len(grid) - len(outcomes) - stopped)
+    metrics["summary/trials_stopped_early"] = float(stopped)
     for name, ret in imitator_expert_returns(sorted({t.setting for t in trials})).items():
         metrics[f"summary/{name}/imitator_expert_return"] = ret
         table += f"\n\nCeiling: the expert trained on {name}'s imitator itself returns {ret:.2f} (10 episodes)."

@@ -17,7 +17,7 @@ from mlflow.tracking import MlflowClient
 from ray.tune import Callback
 
 from harness import paths
-from harness.config import TrialConfig, flatten
+from harness.config import TrialConfig, flatten, resolve_trial
 
 METRIC_PREFIXES = ("eval/", "feasibility/")
 
@@ -90,7 +90,7 @@ class MlflowTrialLogger(Callback):
             else:
                 self.client.update_run(existing.info.run_id, status="RUNNING")
             return
-        cfg = TrialConfig.model_validate(trial.config["trial"])
+        cfg = TrialConfig.model_validate(resolve_trial(trial.config))
         tags = {"trial_id": trial.trial_id, "setting": cfg.setting, "method": cfg.method}
         if self.parent_run_id:
             tags["mlflow.parentRunId"] = self.parent_run_id
@@ -103,6 +103,8 @@ class MlflowTrialLogger(Callback):
         run_id = self.run_ids.get(trial.trial_id)
         if run_id is None or trial.trial_id in self.finished:
             return
+        if result.get("replayed") and "eval/final_return" in self.client.get_run(run_id).data.metrics:
+            return  # a finished trial's stored result, logged already before the driver died
         step = int(result.get("env_steps", 0))
         for key, value in result.items():
             if key.startswith(METRIC_PREFIXES) and isinstance(value, (int, float)) and math.isfinite(value):

@@ -15,7 +15,7 @@ import numpy as np
 from algos.pipeline import baseline_weights, imitate, load_demonstrations, weights_from_scores
 from envs import get_setting
 from harness.cache import FmdpCache
-from harness.config import METHODS_NEEDING_FEASIBILITY, Resources, TrialConfig
+from harness.config import METHODS_NEEDING_FEASIBILITY, Resources, TrialConfig, resolve_trial
 from harness.stages import DemonstratorScores, stage1
 
 EXAMPLE_STEPS = 200
@@ -77,10 +77,12 @@ def run_trial(
     feas.update({f"feasibility/{n}/mean_weight": float(np.mean(w)) for n, w in weights.items()})
 
     def on_eval(steps: int, ret: float) -> None:
-        report({"eval/return": ret, "env_steps": steps, **feas})
+        if steps < cfg.gaifo.steps:  # the last evaluation is reported with the final result below, as one
+            report({"eval/return": ret, "env_steps": steps, **feas})
 
     result = imitate(setting, demos, weights, cfg.gaifo, cfg.seed, on_eval=on_eval, checkpoint_dir=checkpoint_dir)
-    final = {  # the last evaluation was reported already (on_eval): its eval/return is not repeated
+    final = {  # the last evaluation and the trial's summary in one result (a scheduler may stop here)
+        "eval/return": result.final_return,
         "eval/final_return": result.final_return,
         "eval/best_return": result.best_return,
         "env_steps": result.curve[-1][0],
@@ -126,11 +128,12 @@ def tune_trainable(config: dict[str, Any]) -> None:
 
     torch.set_num_threads(1)
     done_dir = Path(config["done_dir"]) if config.get("done_dir") else None
-    key = trial_key(config["trial"])
+    trial = resolve_trial(config)
+    key = trial_key(trial)
     if done_dir is not None and (done_dir / f"{key}.json").exists():
-        tune.report(json.loads((done_dir / f"{key}.json").read_text()))
+        tune.report({**json.loads((done_dir / f"{key}.json").read_text()), "replayed": True})
         return
-    cfg = TrialConfig.model_validate(config["trial"])
+    cfg = TrialConfig.model_validate(trial)
     cache = config.get("cache_dir")
     local = Path(tempfile.mkdtemp(prefix="harness-trial-"))
     checkpoint_dir = local / "gaifo"

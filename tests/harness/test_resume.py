@@ -86,7 +86,8 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     for r in runs:
         assert r.info.status == "FINISHED"
         steps = _steps(client, r.info.run_id, "eval/return")
-        assert steps == sorted(set(steps)) and steps[-1] == 2400  # no evaluation logged twice
+        before = killed_at.get(r.info.run_id)
+        assert steps == sorted(set(steps)) and steps[-1] == 2400, (steps, before)  # no evaluation logged twice
         assert len(_steps(client, r.info.run_id, "eval/final_return")) == 1
     for run_id, (_, steps) in finished_before.items():  # finished trials were not run again
         assert client.get_run(run_id).info.end_time == end_times[run_id]
