@@ -1,0 +1,65 @@
+"""The README's scale plan, computed from the sweep specs and measured throughput.
+
+    .venv/bin/python benchmarks/scale_plan.py [--gaifo-rate 1100] [--fmdp-rate 2400] [--cpus 64]
+
+For each spec under sweeps/ (at its full scale): trials, GAIfO CPU-hours (trial budgets / the
+GAIfO rate per CPU), distinct f-MDPs (one per setting, demonstrator, seed and f-MDP options: what
+the cache trains) and their CPU-hours, and the wall time on --cpus CPUs with one CPU per trial
+(trials run in waves; a trial is one process, so its own length bounds the wall time). Rates are
+environment steps per second per CPU, measured (README, BENCHMARKS.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from envs import get_setting
+from harness.config import load_sweep_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def plan(path: Path, gaifo_rate: float, fmdp_rate: float, cpus: int) -> dict:
+    spec = load_sweep_spec(path)
+    trials = spec.trials() if spec.search is None else spec.trials()[:1] * spec.search.num_samples
+    gaifo_h = [t.gaifo.steps / gaifo_rate / 3600 for t in trials]
+    fmdps: dict[str, int] = {}
+    for t in trials:
+        if t.method == "ours":
+            key = json.dumps([t.setting, t.seed, t.fmdp.model_dump(mode="json")], sort_keys=True)
+            fmdps[key] = t.fmdp.steps * len(get_setting(t.setting).demonstrators)
+    waves = math.ceil(len(trials) / cpus)
+    return {
+        "spec": path.stem,
+        "trials": len(trials),
+        "gaifo_cpu_h": sum(gaifo_h),
+        "fmdps": sum(len(get_setting(json.loads(k)[0]).demonstrators) for k in fmdps),
+        "fmdp_cpu_h": sum(fmdps.values()) / fmdp_rate / 3600,
+        "wall_h": waves * max(gaifo_h),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--gaifo-rate", type=float, default=1100.0)
+    ap.add_argument("--fmdp-rate", type=float, default=2400.0)
+    ap.add_argument("--cpus", type=int, default=64)
+    args = ap.parse_args()
+    print("| spec | trials | GAIfO CPU-h | f-MDPs trained | f-MDP CPU-h | wall on", args.cpus, "CPUs |")
+    print("|---|---|---|---|---|---|")
+    total = 0.0
+    for path in sorted((ROOT / "sweeps").glob("*.yaml")):
+        p = plan(path, args.gaifo_rate, args.fmdp_rate, args.cpus)
+        total += p["gaifo_cpu_h"] + p["fmdp_cpu_h"]
+        print(
+            f"| {p['spec']} | {p['trials']} | {p['gaifo_cpu_h']:,.1f} | {p['fmdps']} | "
+            f"{p['fmdp_cpu_h']:,.1f} | {p['wall_h']:,.1f} h |"
+        )
+    print(f"\nAll specs: {total:,.0f} CPU-hours")
+
+
+if __name__ == "__main__":
+    main()
