@@ -158,3 +158,14 @@ class IdFeasConfig(_Strict):
         if isinstance(v, int) and v < 1:
             raise ValueError("must be >= 1 or 'full'")
         return v
+
+
+class AcquisitionConfig(_Strict):
+    """Acquiring demonstrations under a budget (appendix D.2; harness.acquisition)."""
+
+    initial: int = Field(1, ge=1)
+    """Demonstrations of each demonstrator to start with."""
+    budget: int = Field(0, ge=0)
+    """Further demonstrations to acquire, over all demonstrators."""
+    mode: Literal["feasibility", "uniform"] = "feasibility"
+    """Spend the budget in proportion to each demonstrator's estimated feasibility, or evenly."""

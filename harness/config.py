@@ -15,7 +15,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from algos.config import FmdpConfig, GaifoConfig, IdFeasConfig, WeightConfig
+from algos.config import AcquisitionConfig, FmdpConfig, GaifoConfig, IdFeasConfig, WeightConfig
 from envs import SETTINGS, get_setting
 from harness.errors import UsageError, describe_validation_error
 
@@ -38,6 +38,14 @@ class TrialConfig(BaseModel):
     gaifo: GaifoConfig = GaifoConfig()
     id_feas: IdFeasConfig = IdFeasConfig()
     """Options of the id_feas and ral baselines (unused by the other methods)."""
+    acquisition: AcquisitionConfig | None = None
+    """Start from a few demonstrations per demonstrator and acquire more under a budget (D.2)."""
+
+    @model_validator(mode="after")
+    def _acquisition_uses_every_demonstration(self) -> TrialConfig:
+        if self.acquisition is not None and self.demo_percentage != 100:
+            raise ValueError("acquisition chooses its own demonstrations: leave demo_percentage at 100")
+        return self
 
     @field_validator("setting")
     @classmethod

@@ -14,6 +14,7 @@ import numpy as np
 
 from algos.pipeline import baseline_weights, imitate, load_demonstrations, weights_from_scores
 from envs import get_setting
+from harness.acquisition import acquire
 from harness.cache import FmdpCache
 from harness.config import METHODS_NEEDING_FEASIBILITY, Resources, TrialConfig, resolve_trial
 from harness.stages import DemonstratorScores, stage1
@@ -36,6 +37,26 @@ def stage1_record(results: Mapping[str, DemonstratorScores]) -> dict[str, Any]:
     }
 
 
+def _feasibility_estimate(
+    cfg: TrialConfig, setting: Any, stage1_kw: dict[str, Any]
+) -> Callable[[dict[str, Any]], dict[str, float]] | None:
+    """Mean weight per demonstrator of a few demonstrations, by the trial's own method (for the
+    acquisition); None for methods that define no feasibility (gail, oracle)."""
+    if cfg.method in METHODS_NEEDING_FEASIBILITY:
+
+        def ours(initial: dict[str, Any]) -> dict[str, float]:
+            scores, _ = stage1(cfg.setting, initial, 1.0, cfg.seed, cfg.fmdp, **stage1_kw)
+            return {n: float(np.mean(w)) for n, w in weights_from_scores(scores, cfg.weights).items()}
+
+        return ours
+    if cfg.method in ("id_feas", "ral"):
+        return lambda initial: {
+            n: float(np.mean(w))
+            for n, w in baseline_weights(cfg.method, setting, initial, cfg.id_feas, cfg.seed).items()
+        }
+    return None
+
+
 def run_trial(
     cfg: TrialConfig,
     data_dir: Path,
@@ -52,22 +73,23 @@ def run_trial(
     """
     setting = get_setting(cfg.setting)
     full = load_demonstrations(setting, data_dir)
+    stage1_kw: dict[str, Any] = {
+        "cache": FmdpCache(cache_dir) if cache_dir else None,
+        "actor_cpus": resources.actor_cpus,
+        "max_actors": resources.max_actors,
+    }
+    acquisition: dict[str, Any] | None = None
+    if cfg.acquisition is not None:  # from here on the acquired sets are all the trial has
+        full, acquisition = acquire(full, cfg.acquisition, cfg.seed, _feasibility_estimate(cfg, setting, stage1_kw))
     fraction = cfg.demo_percentage / 100.0
     demos = {n: ds.subset(fraction, cfg.seed) for n, ds in full.items()}
     scores: dict[str, np.ndarray] | None = None
     stage1_info: dict[str, Any] | None = None
     feas: dict[str, float] = {}
+    if acquisition is not None:
+        feas.update({f"feasibility/{n}/acquired": float(c) for n, c in acquisition["acquired_total"].items()})
     if cfg.method in METHODS_NEEDING_FEASIBILITY:
-        scores, results = stage1(
-            cfg.setting,
-            full,
-            fraction,
-            cfg.seed,
-            cfg.fmdp,
-            cache=FmdpCache(cache_dir) if cache_dir else None,
-            actor_cpus=resources.actor_cpus,
-            max_actors=resources.max_actors,
-        )
+        scores, results = stage1(cfg.setting, full, fraction, cfg.seed, cfg.fmdp, **stage1_kw)
         weights = weights_from_scores(scores, cfg.weights)
         stage1_info = stage1_record(results)
         feas["feasibility/fmdp_trained"] = float(sum(r.trained for r in results.values()))
@@ -94,6 +116,7 @@ def run_trial(
                 "method": cfg.method,
                 "feasible": {d.name: d.feasible for d in setting.demonstrators},
                 "fmdp": stage1_info,
+                "acquisition": acquisition,
                 "curve": result.curve,
             }
         ),
