@@ -29,8 +29,13 @@ def plan(path: Path, gaifo_rate: float, fmdp_rate: float, cpus: int) -> dict:
     fmdps: dict[str, int] = {}
     for t in trials:
         if t.method == "ours":
-            key = json.dumps([t.setting, t.seed, t.fmdp.model_dump(mode="json")], sort_keys=True)
-            fmdps[key] = t.fmdp.steps * len(get_setting(t.setting).demonstrators)
+            key = [t.setting, t.seed, t.fmdp.model_dump(mode="json")]
+            steps = t.fmdp.steps * len(get_setting(t.setting).demonstrators)
+            if t.acquisition is None:
+                fmdps[json.dumps(key, sort_keys=True)] = steps
+            else:  # D.2: f-MDPs on the initial sets (shared by budgets and modes), then on the acquired ones
+                fmdps[json.dumps(key + [t.acquisition.initial], sort_keys=True)] = steps
+                fmdps[json.dumps(key + [t.acquisition.model_dump(mode="json")], sort_keys=True)] = steps
     waves = math.ceil(len(trials) / cpus)
     return {
         "spec": path.stem,
