@@ -21,7 +21,7 @@ from harness.errors import UsageError
 from harness.localray import init_local
 from harness.plots import summary_figure
 from harness.tracking import MlflowTrialLogger, ensure_experiment, log_analysis, start_parent_run
-from harness.trial import tune_trainable
+from harness.trial import trial_key, tune_trainable
 
 LOCAL_CPUS = 2
 
@@ -146,7 +146,10 @@ def run_sweep(
         "resources": spec.resources.model_dump(),
     }
     tune_config: dict[str, Any] = {}
+    labels: dict[str, str] = {}
     if spec.search is None:
+        dumps = [t.model_dump(mode="json") for t in trials]
+        labels = {trial_key(d): lab for d, lab in zip(dumps, config_labels([flatten(d) for d in dumps]))}
         param_space["trial"] = tune.grid_search([t.model_dump(mode="json") for t in trials])
     else:  # Optuna samples the knobs; each trial is the base with them set (harness.config.resolve_trial)
         from ray.tune.search import ConcurrencyLimiter
@@ -178,7 +181,7 @@ def run_sweep(
             run_config=tune.RunConfig(
                 name=spec.experiment,
                 storage_path=str(paths.tune_storage()),
-                callbacks=[MlflowTrialLogger(experiment_id, parent)],
+                callbacks=[MlflowTrialLogger(experiment_id, parent, labels)],
                 failure_config=tune.FailureConfig(max_failures=spec.resources.max_failures),
                 checkpoint_config=tune.CheckpointConfig(num_to_keep=2),
                 verbose=verbose if sys.stdout.isatty() else 0,
@@ -191,8 +194,11 @@ def run_sweep(
             finished.append((resolve_trial(result.config), result.metrics))
         elif result.error is None and result.metrics and "eval/return" in result.metrics:
             stopped += 1  # ended by the scheduler before its budget
-    labels = config_labels([flatten(t) for t, _ in finished])
-    outcomes = [outcome_from_result({"trial": t}, m, lab) for (t, m), lab in zip(finished, labels)]
+    if labels:  # a grid: what varies across the whole grid, as the MLflow runs are named
+        names = [labels.get(trial_key(t), "default") for t, _ in finished]
+    else:  # a search: what varies across the finished samples
+        names = config_labels([flatten(t) for t, _ in finished])
+    outcomes = [outcome_from_result({"trial": t}, m, lab) for (t, m), lab in zip(finished, names)]
     metrics, table = summarise(outcomes)
     metrics["summary/trials_failed"] = float(len(grid) - len(outcomes) - stopped)
     metrics["summary/trials_stopped_early"] = float(stopped)

@@ -39,8 +39,17 @@ def ensure_experiment(name: str) -> str:
     return c.create_experiment(name, artifact_location=f"{paths.artifact_root()}/{name}")
 
 
-def trial_run_name(cfg: TrialConfig) -> str:
-    return f"{cfg.setting}-{cfg.method}-seed{cfg.seed}"
+def trial_run_name(cfg: TrialConfig, label: str = "default") -> str:
+    """``<setting>-<method>[-<what else varies>]-seed<k>``, so runs differ by name in the UI."""
+    middle = "" if label == "default" else f"-{label.replace(', ', '-')}"
+    return f"{cfg.setting}-{cfg.method}{middle}-seed{cfg.seed}"
+
+
+def search_label(config: dict[str, Any]) -> str:
+    """The sampled knobs of a search trial, as a config label."""
+    return ", ".join(
+        f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in sorted(config.get("search", {}).items())
+    )
 
 
 class MlflowTrialLogger(Callback):
@@ -52,19 +61,21 @@ class MlflowTrialLogger(Callback):
     FINISHED is left as it is (its trial is replayed from its done marker, see harness.trial).
     """
 
-    def __init__(self, experiment_id: str, parent_run_id: str | None) -> None:
+    def __init__(self, experiment_id: str, parent_run_id: str | None, labels: dict[str, str] | None = None) -> None:
         self.experiment_id = experiment_id
         self.parent_run_id = parent_run_id
+        self.labels = dict(labels or {})
+        """Grid sweeps: the config label of each trial (by harness.trial.trial_key)."""
         self.run_ids: dict[str, str] = {}
         self.finished: set[str] = set()
         self._client: MlflowClient | None = None
 
     def __getstate__(self) -> dict[str, Any]:
         # Tune pickles callbacks into the experiment state; the client (an sqlite engine) stays out
-        return {"experiment_id": self.experiment_id, "parent_run_id": self.parent_run_id}
+        return {"experiment_id": self.experiment_id, "parent_run_id": self.parent_run_id, "labels": self.labels}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__init__(state["experiment_id"], state["parent_run_id"])
+        self.__init__(state["experiment_id"], state["parent_run_id"], state.get("labels"))
 
     @property
     def client(self) -> MlflowClient:
@@ -90,11 +101,15 @@ class MlflowTrialLogger(Callback):
             else:
                 self.client.update_run(existing.info.run_id, status="RUNNING")
             return
-        cfg = TrialConfig.model_validate(resolve_trial(trial.config))
-        tags = {"trial_id": trial.trial_id, "setting": cfg.setting, "method": cfg.method}
+        from harness.trial import trial_key
+
+        resolved = resolve_trial(trial.config)
+        cfg = TrialConfig.model_validate(resolved)
+        label = search_label(trial.config) or self.labels.get(trial_key(resolved), "default")
+        tags = {"trial_id": trial.trial_id, "setting": cfg.setting, "method": cfg.method, "config": label}
         if self.parent_run_id:
             tags["mlflow.parentRunId"] = self.parent_run_id
-        run = self.client.create_run(self.experiment_id, run_name=trial_run_name(cfg), tags=tags)
+        run = self.client.create_run(self.experiment_id, run_name=trial_run_name(cfg, label), tags=tags)
         self.run_ids[trial.trial_id] = run.info.run_id
         for key, value in flatten(cfg.model_dump(mode="json")).items():
             self.client.log_param(run.info.run_id, key, value)
