@@ -59,6 +59,8 @@ class MlflowTrialLogger(Callback):
     ``harness sweep --resume``. A trial that already has a run (its ``trial_id`` tag in this
     experiment under this parent) gets that run back, never a second one; a run that is already
     FINISHED is left as it is (its trial is replayed from its done marker, see harness.trial).
+    A resumed run gets no evaluation it has already (Tune restores from the checkpoint its last
+    snapshot knew, which may be a few evaluations back) and a ``resumed_at_step`` tag.
     """
 
     def __init__(self, experiment_id: str, parent_run_id: str | None, labels: dict[str, str] | None = None) -> None:
@@ -68,6 +70,8 @@ class MlflowTrialLogger(Callback):
         """Grid sweeps: the config label of each trial (by harness.trial.trial_key)."""
         self.run_ids: dict[str, str] = {}
         self.finished: set[str] = set()
+        self.logged_until: dict[str, int] = {}
+        self.resumed_at: dict[str, int] = {}
         self._client: MlflowClient | None = None
 
     def __getstate__(self) -> dict[str, Any]:
@@ -100,6 +104,10 @@ class MlflowTrialLogger(Callback):
                 self.finished.add(trial.trial_id)
             else:
                 self.client.update_run(existing.info.run_id, status="RUNNING")
+                # Tune restores from the checkpoint its last snapshot knew, which may be a few
+                # evaluations before what was logged: those are not logged a second time
+                history = self.client.get_metric_history(existing.info.run_id, "eval/return")
+                self.logged_until[trial.trial_id] = max((m.step for m in history), default=-1)
             return
         from harness.trial import trial_key
 
@@ -120,6 +128,12 @@ class MlflowTrialLogger(Callback):
             return
         if result.get("replayed") and "eval/final_return" in self.client.get_run(run_id).data.metrics:
             return  # a finished trial's stored result, logged already before the driver died
+        if trial.trial_id in self.logged_until and trial.trial_id not in self.resumed_at:
+            # the first result after a resume: > 0 when the trial continued from a checkpoint
+            self.resumed_at[trial.trial_id] = int(result.get("env_steps", 0))
+            self.client.set_tag(run_id, "resumed_at_step", str(self.resumed_at[trial.trial_id]))
+        if not result.get("done") and int(result.get("env_steps", 0)) <= self.logged_until.get(trial.trial_id, -1):
+            return
         step = int(result.get("env_steps", 0))
         for key, value in result.items():
             if key.startswith(METRIC_PREFIXES) and isinstance(value, (int, float)) and math.isfinite(value):

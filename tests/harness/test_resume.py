@@ -95,7 +95,9 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     for run_id, (status, steps) in killed_at.items():
         if status == "RUNNING" and steps and run_id in {r.info.run_id for r in runs}:
             after = _steps(client, run_id, "eval/return")
-            assert after[: len(steps)] == steps  # continued from its checkpoint, not restarted
+            assert after[: len(steps)] == steps
+            # continued from a GAIfO checkpoint (a restart would report step 0 first)
+            assert 0 < int(client.get_run(run_id).data.tags["resumed_at_step"]) <= steps[-1] + 200
     parents = [r for r in client.search_runs([runs[0].info.experiment_id]) if r.data.tags.get("role") == "analysis"]
     assert len(parents) == 1 and parents[0].info.status == "FINISHED"
     assert parents[0].data.metrics["summary/trials_failed"] == 0
