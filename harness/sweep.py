@@ -163,13 +163,9 @@ def run_sweep(
     if spec.scheduler is not None:
         tune_config["scheduler"] = make_scheduler(spec, trials)
     trainable = tune.with_resources(tune_trainable, placement(spec.resources))
-    if resume:  # Tune restores the run config (callbacks included) it pickled at the start
+    if resume:  # Tune restores the trials, the searcher and the run config (callbacks included)
         tuner = tune.Tuner.restore(
-            str(sweep_dir(spec.experiment)),
-            trainable,
-            resume_unfinished=True,
-            resume_errored=True,
-            param_space=param_space,
+            str(sweep_dir(spec.experiment)), trainable, resume_unfinished=True, resume_errored=True
         )
     else:
         tuner = tune.Tuner(
