@@ -122,11 +122,14 @@ def returns_table(runs: list[TrialRun]) -> str:
     ]
     for (setting, config, method), rs in _groups(runs).items():
         x = [r.final_return for r in rs]
-        std = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
-        ci = stratified_bootstrap_ci([x]) if len(x) > 1 else (math.nan, math.nan)
+        if len(x) > 1:  # one seed has no spread and no CI: say so rather than print +- 0
+            lo, hi = stratified_bootstrap_ci([x])
+            ret, ci = f"{_fmt(float(np.mean(x)))} +- {_fmt(float(np.std(x, ddof=1)))}", f" [{_fmt(lo)}, {_fmt(hi)}]"
+        else:
+            ret, ci = f"{_fmt(x[0])} (one seed)", ""
         lines.append(
-            f"| {setting} | {config} | {method} | {len(x)} | {_fmt(float(np.mean(x)))} +- {_fmt(std)} | "
-            f"{_fmt(iqm(x))} [{_fmt(ci[0])}, {_fmt(ci[1])}] | {_fmt(float(np.mean([r.best_return for r in rs])))} |"
+            f"| {setting} | {config} | {method} | {len(x)} | {ret} | {_fmt(iqm(x))}{ci} | "
+            f"{_fmt(float(np.mean([r.best_return for r in rs])))} |"
         )
     return "\n".join(lines)
 
@@ -184,8 +187,10 @@ def pivot_table(runs: list[TrialRun]) -> str | None:
             cells = []
             for v in values:
                 x = [r.final_return for r in runs if (r.setting, r.method, r.params[key]) == (setting, method, v)]
-                sd = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
-                cells.append(f"{_fmt(float(np.mean(x)))} +- {_fmt(sd)}" if x else "-")
+                if len(x) > 1:
+                    cells.append(f"{_fmt(float(np.mean(x)))} +- {_fmt(float(np.std(x, ddof=1)))}")
+                else:
+                    cells.append(_fmt(x[0]) if x else "-")
             lines.append(f"| {method} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
