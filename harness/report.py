@@ -174,8 +174,10 @@ def weights_table(runs: list[TrialRun]) -> str:
 def pivot_table(runs: list[TrialRun]) -> str | None:
     """With exactly one varying config param (e.g. demo_percentage, as the paper's Table 2):
     methods as rows, its values as columns, mean +- std of the final return."""
-    keys = {r.config.split("=")[0] for r in runs if r.config != "default" and "," not in r.config}
-    if len(keys) != 1 or any("," in r.config for r in runs):
+    if any(r.config == "default" or "," in r.config for r in runs):
+        return None  # nothing varies, or more than one thing does
+    keys = {r.config.split("=")[0] for r in runs}
+    if len(keys) != 1:
         return None
     (key,) = keys
     values = sorted({r.params[key] for r in runs}, key=lambda v: (_num(v), v))
