@@ -1,0 +1,19 @@
+# Stage 2's measured result on Walker2d first (the paper's largest gap: Table 2, 100 % column,
+# GAIL 261.1 against ours 3144.3), ours against gail, 5 seeds, 1e6 GAIfO steps per trial (the
+# weighted-GAIfO issue's budget). The paper's f-MDP options (conditioning on s^d_0), 1e5 f-MDP steps:
+# the ranking holds there for 2 of 3 seeds with weights that put ~70 % of p_w on the two feasible
+# demonstrators (BENCHMARKS.md). 10 trials, about 1.5 h on 2 cores.
+experiment: walker2d-methods
+description: ours vs gail on Walker2d first, 5 seeds, 1e6 GAIfO steps
+base:
+  setting: walker2d-first
+  gaifo: {steps: 1000000}
+grid:
+  method: [ours, gail]
+  seed: [0, 1, 2, 3, 4]
+profiles:
+  oracle:
+    description: the oracle and id_feas on the same trials (10 more trials)
+    grid:
+      method: [oracle, id_feas]
+      seed: [0, 1, 2, 3, 4]
