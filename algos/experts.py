@@ -139,10 +139,12 @@ def train_expert(
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
+    from algos.rl import quiet
+
     folder = Path(folder)
     venv = VecNormalize(DummyVecEnv([make_env for _ in range(config.n_envs)]), gamma=config.gamma)
     venv.seed(seed)
-    model = PPO(
+    model = quiet(PPO(
         "MlpPolicy",
         venv,
         n_steps=config.n_steps,
@@ -155,7 +157,7 @@ def train_expert(
         seed=seed,
         device="cpu",
         verbose=0,
-    )
+    ))
     previous = 0
     if resume and (folder / "policy.zip").is_file():
         old = ExpertPolicy(folder)

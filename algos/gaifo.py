@@ -26,7 +26,7 @@ from torch import nn
 from algos.config import GaifoConfig
 from algos.demonstrations import DemonstrationSet, episode_returns
 from algos.feasibility import pair_probabilities
-from algos.rl import make_algorithm
+from algos.rl import make_algorithm, quiet
 
 EnvFactory = Callable[[], gym.Env]
 CHECKPOINT_GENERATOR = "generator.zip"
@@ -223,7 +223,7 @@ class WeightedGaifo:
         """Continue from a checkpoint folder written by ``save``."""
         path = Path(path)
         state = torch.load(path / CHECKPOINT_STATE, weights_only=False)
-        self.model = type(self.model).load(path / CHECKPOINT_GENERATOR, env=self.venv, device="cpu")
+        self.model = quiet(type(self.model).load(path / CHECKPOINT_GENERATOR, env=self.venv, device="cpu"))
         self.discriminator.load_state_dict(state["discriminator"])
         self.disc_opt.load_state_dict(state["disc_opt"])
         self.rng.bit_generator.state = state["rng"]

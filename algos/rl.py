@@ -12,12 +12,27 @@ import torch
 from sb3_contrib import TRPO
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.logger import Logger
 
 from algos.config import RLConfig
 
 
+def quiet(model: BaseAlgorithm) -> BaseAlgorithm:
+    """Give ``model`` a logger that writes nowhere, and return it.
+
+    Without one, every ``learn()`` of an SB3 model with verbose 0 creates an empty ``SB3-<date>``
+    folder in the temporary directory (``configure(None, [""])``): thousands of them per sweep.
+    """
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
+
+
 def make_algorithm(name: str, env: Any, config: RLConfig, seed: int) -> BaseAlgorithm:
     """TRPO (max-KL 0.01, damping 0.1: the paper's), PPO or SAC; MLP policy and value with tanh."""
+    return quiet(_make_algorithm(name, env, config, seed))
+
+
+def _make_algorithm(name: str, env: Any, config: RLConfig, seed: int) -> BaseAlgorithm:
     n_envs = env.num_envs
     if name == "sac":
         return SAC(

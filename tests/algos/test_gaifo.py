@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import tempfile
+
 import numpy as np
 import torch
 
@@ -69,9 +71,14 @@ class _Stop(Exception):
     pass
 
 
-def test_a_stopped_run_continues_from_its_checkpoint(tmp_path):
+def test_a_stopped_run_continues_from_its_checkpoint(tmp_path, monkeypatch):
     """Killed after its first checkpoint, a new trainer on the same folder resumes: same generator,
-    discriminator and curve as saved, no re-evaluation at step 0, and it ends at the full budget."""
+    discriminator and curve as saved, no re-evaluation at step 0, and it ends at the full budget.
+    Neither the new nor the loaded generator leaves an SB3 log folder in the temporary directory."""
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
     s = sets()
     pairs = ExpertPairs.from_demonstrations(s, [np.array([1.0, 1.0]), np.array([1.0, 1.0])])
     cfg = GaifoConfig(steps=1200, batch_steps=200, n_envs=2, eval_every=2, eval_episodes=1)
@@ -106,3 +113,4 @@ def test_a_stopped_run_continues_from_its_checkpoint(tmp_path):
     assert seen and seen[0] == 800  # continues: the next evaluation, not step 0 again
     assert result.curve[: len(saved_curve)] == saved_curve
     assert result.curve[-1][0] == resumed.model.num_timesteps == 1200
+    assert list(scratch.iterdir()) == []
