@@ -48,6 +48,11 @@ class FmdpConfig(RLConfig):
     """Distance f_dis between the imitator's state and the demonstration's (appendix D.5)."""
     conditioning: Literal["initial", "next", "time"] = "initial"
     """Extra policy input: the demonstration's initial state (paper's code), its next state, or t/T."""
+    root_position: Literal["count", "ignore"] = "count"
+    """'ignore': leave the root's horizontal position (rootx; Swimmer's x and y) out of f_dis (the
+    policy still sees it). Nothing of these bodies' dynamics depends on it, while a tracker that
+    falls behind a fast demonstration otherwise adds its growing lag to every later step's
+    distance. 'count': the full state, as the paper's code. No effect on the point mass."""
     normalize: bool = False
     """Standardise the policy's input with the demonstrations' per-dimension mean and std (fixed,
     so scoring sees what training saw); the reward uses raw states. Not in the paper's code."""

@@ -144,20 +144,22 @@ def train_expert(
     folder = Path(folder)
     venv = VecNormalize(DummyVecEnv([make_env for _ in range(config.n_envs)]), gamma=config.gamma)
     venv.seed(seed)
-    model = quiet(PPO(
-        "MlpPolicy",
-        venv,
-        n_steps=config.n_steps,
-        batch_size=config.batch_size,
-        n_epochs=config.n_epochs,
-        learning_rate=config.learning_rate,
-        gamma=config.gamma,
-        gae_lambda=config.gae_lambda,
-        policy_kwargs={"net_arch": list(config.hidden), "activation_fn": torch.nn.Tanh},
-        seed=seed,
-        device="cpu",
-        verbose=0,
-    ))
+    model = quiet(
+        PPO(
+            "MlpPolicy",
+            venv,
+            n_steps=config.n_steps,
+            batch_size=config.batch_size,
+            n_epochs=config.n_epochs,
+            learning_rate=config.learning_rate,
+            gamma=config.gamma,
+            gae_lambda=config.gae_lambda,
+            policy_kwargs={"net_arch": list(config.hidden), "activation_fn": torch.nn.Tanh},
+            seed=seed,
+            device="cpu",
+            verbose=0,
+        )
+    )
     previous = 0
     if resume and (folder / "policy.zip").is_file():
         old = ExpertPolicy(folder)

@@ -25,7 +25,7 @@ from algos.demonstrations import DemonstrationSet
 from algos.distances import get_metric
 from algos.feasibility import discounted_distance
 from algos.rl import make_algorithm
-from envs.physics import set_state
+from envs.physics import horizontal_root_dims, set_state
 
 EnvFactory = Callable[[], gym.Env]
 
@@ -38,6 +38,12 @@ def _conditioning(kind: str, demo_obs: np.ndarray, t: int) -> np.ndarray:
     if kind == "time":
         return np.array([t / (len(demo_obs) - 1)])
     raise ValueError(f"unknown conditioning {kind!r} (known: initial, next, time)")
+
+
+def distance_dims(env: gym.Env, obs_dim: int, config: FmdpConfig) -> np.ndarray:
+    """Indices of the observation that f_dis compares (all, or all but the horizontal root)."""
+    drop = horizontal_root_dims(env) if config.root_position == "ignore" else ()
+    return np.array([i for i in range(obs_dim) if i not in drop], dtype=np.int64)
 
 
 class FeasibilityMDP(gym.Env):
@@ -53,6 +59,7 @@ class FeasibilityMDP(gym.Env):
         self.config = config
         self._distance = get_metric(config.metric)
         obs_dim = demos.obs_dim
+        self.distance_dims = distance_dims(self.env, obs_dim, config)
         cond_dim = 1 if config.conditioning == "time" else obs_dim
         self.observation_space = spaces.Box(-np.inf, np.inf, (obs_dim + cond_dim,), np.float64)
         self.action_space = self.env.action_space
@@ -98,7 +105,8 @@ class FeasibilityMDP(gym.Env):
         obs, _, _, _, _ = self.env.step(action)  # the imitator's own reward and end are ignored
         self._obs = np.asarray(obs, dtype=np.float64)
         target = self._demo.observations[self._t + 1]
-        reward = -float(self._distance(self._obs, target))
+        keep = self.distance_dims
+        reward = -float(self._distance(self._obs[keep], target[keep]))
         if self.config.prediscount:
             reward *= self.config.gamma_f**self._t
         self._t += 1
@@ -190,8 +198,11 @@ def score_demonstrations(
 ) -> Scores:
     """D(xi) for every demonstration xi of this demonstrator (mean over K rollouts), and an example."""
     rolled, target, mask = rollout_all(policy, make_imitator, demos, config, seed)
+    probe = make_imitator()
+    keep = distance_dims(probe, demos.obs_dim, config)
+    probe.close()
     per_rollout = np.stack(
-        [discounted_distance(r, target, config.gamma_f, config.metric, mask) for r in rolled]
+        [discounted_distance(r[..., keep], target[..., keep], config.gamma_f, config.metric, mask) for r in rolled]
     )  # (K, N)
     d = per_rollout.mean(axis=0)
     order = np.argsort(d, kind="stable")

@@ -31,3 +31,29 @@ def set_state(env: Any, state: np.ndarray) -> np.ndarray:
         raise ValueError(f"MuJoCo state must have shape ({nq + nv},) = qpos ({nq}) ++ qvel ({nv}), got {state.shape}")
     u.set_state(state[:nq], state[nq:])
     return np.asarray(u._get_obs(), dtype=np.float64)
+
+
+def horizontal_root_dims(env: Any) -> tuple[int, ...]:
+    """Observation indices of the root's horizontal position (Hopper, Walker2d and HalfCheetah's
+    rootx; Swimmer's x and y): the root body's slide joints whose axis has no vertical component.
+
+    On flat ground nothing of these bodies' dynamics depends on them. The observation of this
+    project's MuJoCo envs starts with qpos, so a joint's qpos address is its observation index.
+    The point mass (not MuJoCo: its position is what it is judged on) has none.
+    """
+    import mujoco
+
+    u = env.unwrapped
+    model = getattr(u, "model", None)
+    if not isinstance(model, mujoco.MjModel):
+        return ()
+    dims = []
+    for j in range(model.njnt):
+        body = model.jnt_bodyid[j]
+        if (
+            model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE
+            and model.body_parentid[body] == 0
+            and abs(model.jnt_axis[j][2]) < 1e-9
+        ):
+            dims.append(int(model.jnt_qposadr[j]))
+    return tuple(sorted(dims))

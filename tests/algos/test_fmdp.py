@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -193,3 +194,70 @@ def test_each_rl_algorithm_trains_and_scores_an_fmdp(rl):
     scores = score_demonstrations(model, SETTING.imitator.make, demos, cfg)
     assert scores.distances.shape == (3,) and np.all(np.isfinite(scores.distances))
     assert np.all(scores.distances >= 0)
+
+
+class _ActionReplay:
+    """Plays each f-MDP env's demonstration actions open loop (the demonstrator's own actions)."""
+
+    def __init__(self, made):
+        self.made = made
+
+    def predict(self, obs, deterministic=True):
+        return np.stack([env._demo.actions[env._t] for env, _ in zip(self.made, obs)]), None
+
+
+@pytest.mark.parametrize("setting,dropped", [("halfcheetah-first", (0,)), ("swimmer", (0, 1))])
+def test_root_position_ignore_drops_only_the_horizontal_root_from_the_distance(setting, dropped, monkeypatch):
+    """Real MuJoCo: a demonstration recorded on the imitator, whose observations then lag behind in
+    the horizontal root position alone, costs exactly that lag under 'count' and nothing under
+    'ignore'; a lag in any other coordinate costs the same under both."""
+    import algos.fmdp as fmdp
+    from algos.demonstrations import DemonstrationSet, Trajectory, rollout
+    from envs.physics import horizontal_root_dims
+
+    imitator = get_setting(setting).imitator
+    env = imitator.make()
+    assert horizontal_root_dims(env) == dropped
+    rng = np.random.default_rng(0)
+    tr = rollout(
+        gym.wrappers.TimeLimit(env, max_episode_steps=30),
+        lambda obs: rng.uniform(-1, 1, env.action_space.shape),
+        seed=0,
+    )
+    lag = 0.1 * np.arange(len(tr.observations))
+
+    def lagged(dim):
+        obs = tr.observations.copy()
+        obs[:, dim] -= lag
+        return DemonstrationSet(
+            setting, "lagged", imitator.gym_id, (Trajectory(obs, tr.states, tr.actions, tr.rewards),)
+        )
+
+    def score(demos, mode):
+        made = []
+        original = fmdp.FeasibilityMDP
+
+        class Recording(original):
+            def __init__(self, *a, **k):
+                super().__init__(*a, **k)
+                made.append(self)
+
+        monkeypatch.setattr(fmdp, "FeasibilityMDP", Recording)
+        try:
+            cfg = FmdpConfig(gamma_f=0.9, horizon="full", root_position=mode)
+            return score_demonstrations(_ActionReplay(made), imitator.make, demos, cfg).distances[0]
+        finally:
+            monkeypatch.setattr(fmdp, "FeasibilityMDP", original)
+
+    discounted_lag = float((lag * 0.9 ** np.arange(len(lag))).sum())
+    for dim in dropped:
+        assert score(lagged(dim), "ignore") == pytest.approx(0.0, abs=1e-9)
+        assert score(lagged(dim), "count") == pytest.approx(discounted_lag, rel=1e-9)
+    other = max(dropped) + 1  # rootz (HalfCheetah) or the body's angle (Swimmer)
+    assert score(lagged(other), "ignore") == pytest.approx(discounted_lag, rel=1e-9)
+    assert score(lagged(other), "count") == pytest.approx(discounted_lag, rel=1e-9)
+    # and the f-MDP's own reward agrees: the lag alone, counted or not
+    for mode, expected in (("count", lag[1]), ("ignore", 0.0)):
+        f = FeasibilityMDP(imitator.make, lagged(dropped[0]), FmdpConfig(root_position=mode, prediscount=False))
+        f.reset_to(0, seed=0)
+        assert -f.step(tr.actions[0])[1] == pytest.approx(expected, abs=1e-9)

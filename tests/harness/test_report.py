@@ -26,9 +26,7 @@ def run(method: str, seed: int, ret: float, **params: str) -> TrialRun:
 def test_one_swept_value_gives_methods_by_value_with_mean_and_std():
     returns = {("ours", "20"): [1.0, 3.0], ("ours", "100"): [10.0, 14.0, 12.0], ("gail", "20"): [5.0]}
     runs = [
-        run(method, seed, r, demo_percentage=pct)
-        for (method, pct), rs in returns.items()
-        for seed, r in enumerate(rs)
+        run(method, seed, r, demo_percentage=pct) for (method, pct), rs in returns.items() for seed, r in enumerate(rs)
     ]
     table = pivot_table(runs)
     assert table is not None
