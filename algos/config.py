@@ -53,6 +53,9 @@ class FmdpConfig(RLConfig):
     policy still sees it). Nothing of these bodies' dynamics depends on it, while a tracker that
     falls behind a fast demonstration otherwise adds its growing lag to every later step's
     distance. 'count': the full state, as the paper's code. No effect on the point mass."""
+    velocities: Literal["count", "ignore"] = "count"
+    """'ignore': f_dis compares positions (qpos) only, not the velocities (the policy still sees
+    them). 'count': the full state, as the paper's code. No effect on the point mass."""
     normalize: bool = False
     """Standardise the policy's input with the demonstrations' per-dimension mean and std (fixed,
     so scoring sees what training saw); the reward uses raw states. Not in the paper's code."""

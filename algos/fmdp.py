@@ -25,7 +25,7 @@ from algos.demonstrations import DemonstrationSet
 from algos.distances import get_metric
 from algos.feasibility import discounted_distance
 from algos.rl import make_algorithm
-from envs.physics import horizontal_root_dims, set_state
+from envs.physics import horizontal_root_dims, set_state, velocity_dims
 
 EnvFactory = Callable[[], gym.Env]
 
@@ -41,8 +41,10 @@ def _conditioning(kind: str, demo_obs: np.ndarray, t: int) -> np.ndarray:
 
 
 def distance_dims(env: gym.Env, obs_dim: int, config: FmdpConfig) -> np.ndarray:
-    """Indices of the observation that f_dis compares (all, or all but the horizontal root)."""
-    drop = horizontal_root_dims(env) if config.root_position == "ignore" else ()
+    """Indices of the observation that f_dis compares (all, or without the horizontal root
+    position and / or the velocities)."""
+    drop = set(horizontal_root_dims(env) if config.root_position == "ignore" else ())
+    drop |= set(velocity_dims(env) if config.velocities == "ignore" else ())
     return np.array([i for i in range(obs_dim) if i not in drop], dtype=np.int64)
 
 

@@ -57,3 +57,13 @@ def horizontal_root_dims(env: Any) -> tuple[int, ...]:
         ):
             dims.append(int(model.jnt_qposadr[j]))
     return tuple(sorted(dims))
+
+
+def velocity_dims(env: Any) -> tuple[int, ...]:
+    """Observation indices of qvel (they follow qpos in this project's MuJoCo observations)."""
+    import mujoco
+
+    model = getattr(env.unwrapped, "model", None)
+    if not isinstance(model, mujoco.MjModel):
+        return ()
+    return tuple(range(model.nq, model.nq + model.nv))
