@@ -206,18 +206,27 @@ class _ActionReplay:
         return np.stack([env._demo.actions[env._t] for env, _ in zip(self.made, obs)]), None
 
 
-@pytest.mark.parametrize("setting,dropped", [("halfcheetah-first", (0,)), ("swimmer", (0, 1))])
-def test_root_position_ignore_drops_only_the_horizontal_root_from_the_distance(setting, dropped, monkeypatch):
+@pytest.mark.parametrize(
+    "setting,option,dropped,kept",
+    [
+        ("halfcheetah-first", "root_position", (0,), 1),
+        ("swimmer", "root_position", (0, 1), 2),
+        ("halfcheetah-first", "velocities", tuple(range(9, 18)), 0),
+        ("hopper", "velocities", tuple(range(6, 12)), 1),
+    ],
+)
+def test_ignored_coordinates_leave_the_distance_and_nothing_else_does(setting, option, dropped, kept, monkeypatch):
     """Real MuJoCo: a demonstration recorded on the imitator, whose observations then lag behind in
-    the horizontal root position alone, costs exactly that lag under 'count' and nothing under
-    'ignore'; a lag in any other coordinate costs the same under both."""
+    one coordinate alone, costs exactly that lag under 'count' and nothing under 'ignore' when the
+    option drops that coordinate (the horizontal root position; the velocities); a lag in a kept
+    coordinate costs the same under both."""
     import algos.fmdp as fmdp
     from algos.demonstrations import DemonstrationSet, Trajectory, rollout
-    from envs.physics import horizontal_root_dims
+    from envs.physics import horizontal_root_dims, velocity_dims
 
     imitator = get_setting(setting).imitator
     env = imitator.make()
-    assert horizontal_root_dims(env) == dropped
+    assert {"root_position": horizontal_root_dims, "velocities": velocity_dims}[option](env) == dropped
     rng = np.random.default_rng(0)
     tr = rollout(
         gym.wrappers.TimeLimit(env, max_episode_steps=30),
@@ -244,7 +253,7 @@ def test_root_position_ignore_drops_only_the_horizontal_root_from_the_distance(s
 
         monkeypatch.setattr(fmdp, "FeasibilityMDP", Recording)
         try:
-            cfg = FmdpConfig(gamma_f=0.9, horizon="full", root_position=mode)
+            cfg = FmdpConfig(gamma_f=0.9, horizon="full", **{option: mode})
             return score_demonstrations(_ActionReplay(made), imitator.make, demos, cfg).distances[0]
         finally:
             monkeypatch.setattr(fmdp, "FeasibilityMDP", original)
@@ -253,11 +262,10 @@ def test_root_position_ignore_drops_only_the_horizontal_root_from_the_distance(s
     for dim in dropped:
         assert score(lagged(dim), "ignore") == pytest.approx(0.0, abs=1e-9)
         assert score(lagged(dim), "count") == pytest.approx(discounted_lag, rel=1e-9)
-    other = max(dropped) + 1  # rootz (HalfCheetah) or the body's angle (Swimmer)
-    assert score(lagged(other), "ignore") == pytest.approx(discounted_lag, rel=1e-9)
-    assert score(lagged(other), "count") == pytest.approx(discounted_lag, rel=1e-9)
+    assert score(lagged(kept), "ignore") == pytest.approx(discounted_lag, rel=1e-9)
+    assert score(lagged(kept), "count") == pytest.approx(discounted_lag, rel=1e-9)
     # and the f-MDP's own reward agrees: the lag alone, counted or not
     for mode, expected in (("count", lag[1]), ("ignore", 0.0)):
-        f = FeasibilityMDP(imitator.make, lagged(dropped[0]), FmdpConfig(root_position=mode, prediscount=False))
+        f = FeasibilityMDP(imitator.make, lagged(dropped[0]), FmdpConfig(prediscount=False, **{option: mode}))
         f.reset_to(0, seed=0)
         assert -f.step(tr.actions[0])[1] == pytest.approx(expected, abs=1e-9)
