@@ -13,7 +13,12 @@ grid:
   seed: [0, 1, 2, 3, 4]
 profiles:
   oracle:
-    description: the oracle and id_feas on the same trials (10 more trials)
+    description: the oracle (only the two feasible demonstrators) on the same seeds (5 trials)
     grid:
-      method: [oracle, id_feas]
+      method: [oracle]
+      seed: [0, 1, 2, 3, 4]
+  id_feas:
+    description: the inverse-dynamics baseline on the same seeds (5 trials)
+    grid:
+      method: [id_feas]
       seed: [0, 1, 2, 3, 4]
