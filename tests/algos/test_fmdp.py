@@ -115,7 +115,8 @@ class _LazyReplay:
         return ReplayPolicy(self.made).predict(obs, deterministic)
 
 
-def _replay_scores(demos, cfg, make_imitator, seed=0, monkeypatch=None):
+def _replay_scores(demos, cfg, make_imitator, seed=0, monkeypatch=None, policy=_LazyReplay):
+    """Scores with ``policy(envs)`` acting on the f-MDP envs that scoring creates."""
     import algos.fmdp as fmdp
 
     made = []
@@ -128,7 +129,7 @@ def _replay_scores(demos, cfg, make_imitator, seed=0, monkeypatch=None):
 
     monkeypatch.setattr(fmdp, "FeasibilityMDP", Recording)
     try:
-        return score_demonstrations(_LazyReplay(made), make_imitator, demos, cfg, seed)
+        return score_demonstrations(policy(made), make_imitator, demos, cfg, seed)
     finally:
         monkeypatch.setattr(fmdp, "FeasibilityMDP", original)
 
@@ -220,7 +221,6 @@ def test_ignored_coordinates_leave_the_distance_and_nothing_else_does(setting, o
     one coordinate alone, costs exactly that lag under 'count' and nothing under 'ignore' when the
     option drops that coordinate (the horizontal root position; the velocities); a lag in a kept
     coordinate costs the same under both."""
-    import algos.fmdp as fmdp
     from algos.demonstrations import DemonstrationSet, Trajectory, rollout
     from envs.physics import horizontal_root_dims, velocity_dims
 
@@ -243,20 +243,8 @@ def test_ignored_coordinates_leave_the_distance_and_nothing_else_does(setting, o
         )
 
     def score(demos, mode):
-        made = []
-        original = fmdp.FeasibilityMDP
-
-        class Recording(original):
-            def __init__(self, *a, **k):
-                super().__init__(*a, **k)
-                made.append(self)
-
-        monkeypatch.setattr(fmdp, "FeasibilityMDP", Recording)
-        try:
-            cfg = FmdpConfig(gamma_f=0.9, horizon="full", **{option: mode})
-            return score_demonstrations(_ActionReplay(made), imitator.make, demos, cfg).distances[0]
-        finally:
-            monkeypatch.setattr(fmdp, "FeasibilityMDP", original)
+        cfg = FmdpConfig(gamma_f=0.9, horizon="full", **{option: mode})
+        return _replay_scores(demos, cfg, imitator.make, monkeypatch=monkeypatch, policy=_ActionReplay).distances[0]
 
     discounted_lag = float((lag * 0.9 ** np.arange(len(lag))).sum())
     for dim in dropped:
