@@ -1,8 +1,8 @@
 # Stage 2's measured result on Walker2d first (the paper's largest gap: Table 2, 100 % column,
 # GAIL 261.1 against ours 3144.3), ours against gail, 5 seeds, 1e6 GAIfO steps per trial (the
-# weighted-GAIfO issue's budget). The paper's f-MDP options (conditioning on s^d_0), 1e5 f-MDP steps:
-# the ranking holds there for 2 of 3 seeds with weights that put ~70 % of p_w on the two feasible
-# demonstrators (BENCHMARKS.md). 10 trials, about 1.5 h on 2 cores.
+# weighted-GAIfO issue's budget). The paper's f-MDP options (conditioning on s^d_0), 1e5 f-MDP steps.
+# Measured (BENCHMARKS.md): ours 585 +- 525, gail 791 +- 243, oracle 709 +- 300; the f-MDP ranking
+# held in 2 of the 5 seeds. 10 trials, 1 h 42 min on 2 shared cores; each profile 5 more.
 experiment: walker2d-methods
 description: ours vs gail on Walker2d first, 5 seeds, 1e6 GAIfO steps
 base:
