@@ -1,0 +1,28 @@
+# Stage 2's measured result on HalfCheetah first (the imitator's front-leg gears x0.01; the paper's
+# Table 2, 100 % column: GAIL 2443.6 against ours 2830.6): ours against gail, 5 seeds, 1e6 GAIfO
+# steps per trial (the weighted-GAIfO issue's budget), f-MDPs at 1e5 steps with this setting's
+# defaults (f_dis over positions only: the ranking holds in every seed, BENCHMARKS.md). sigma is
+# the adaptive rule: with positions only D is ~10x smaller than with the full state, and sigma 5
+# leaves ~85 % of p_w on the two infeasible demonstrators (they have 20x the trajectories);
+# adaptive sigma (~0.94 here) puts ~99 % on the two feasible ones (BENCHMARKS.md).
+# 10 trials; each profile 5 more on the same seeds.
+experiment: halfcheetah-first-methods
+description: ours (adaptive sigma) vs gail on HalfCheetah first, 5 seeds, 1e6 GAIfO steps
+base:
+  setting: halfcheetah-first
+  weights: {sigma: adaptive}
+  gaifo: {steps: 1000000}
+grid:
+  method: [ours, gail]
+  seed: [0, 1, 2, 3, 4]
+profiles:
+  oracle:
+    description: the oracle (only the two feasible demonstrators) on the same seeds (5 trials)
+    grid:
+      method: [oracle]
+      seed: [0, 1, 2, 3, 4]
+  id_feas:
+    description: the inverse-dynamics baseline on the same seeds (5 trials)
+    grid:
+      method: [id_feas]
+      seed: [0, 1, 2, 3, 4]
