@@ -2,7 +2,8 @@
 
 For every setting and seed, trains one f-MDP per demonstrator (4 Ray actors on the local 2 CPUs)
 on the full demonstration sets, scores every demonstration and prints the mean weight and mean D
-of each demonstrator. ``--vary`` reruns one setting with other budgets, conditionings or metrics.
+of each demonstrator, and the share of p_w (the pair distribution Stage 2 samples from) that falls
+on the feasible demonstrators, under the run's sigma and under the adaptive rule. ``--vary`` reruns one setting with other budgets, conditionings or metrics.
 Trained f-MDPs go to the cache (HARNESS_FMDP_CACHE or the artifact store), so a rerun or an
 interrupted run continues where it was. Usage:
 
@@ -27,6 +28,7 @@ import numpy as np
 import torch
 import yaml
 
+from algos.config import WeightConfig
 from algos.pipeline import load_demonstrations, weights_from_scores
 from envs import MUJOCO_SETTINGS, get_setting
 from harness import paths
@@ -42,6 +44,12 @@ VARIATIONS: dict[str, list[dict[str, Any]]] = {
 }
 
 
+def feasible_share(weights: dict[str, np.ndarray], demos: dict[str, Any], feasible: set[str]) -> float:
+    """Share of p_w's mass on the feasible demonstrators: each pair carries its trajectory's weight."""
+    mass = {n: float(np.dot(weights[n], [len(t) for t in demos[n].trajectories])) for n in demos}
+    return sum(mass[n] for n in feasible) / sum(mass.values())
+
+
 def run_one(setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache) -> dict[str, Any]:
     setting = get_setting(setting_name)
     cfg = make_trial_config({"setting": setting_name, "seed": seed, "fmdp": fmdp})
@@ -49,7 +57,10 @@ def run_one(setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache
     t0 = time.perf_counter()
     results = score_all(setting_name, demos, cfg.fmdp, seed, cache=cache, actor_cpus=0.5, max_actors=4)
     seconds = time.perf_counter() - t0
-    weights = weights_from_scores({n: r.scores.distances for n, r in results.items()}, cfg.weights)
+    distances = {n: r.scores.distances for n, r in results.items()}
+    weights = weights_from_scores(distances, cfg.weights)
+    adaptive = weights_from_scores(distances, WeightConfig(sigma="adaptive"))
+    feasible = {n for n in demos if setting.demonstrator(n).feasible}
     rows = {
         n: {
             "feasible": setting.demonstrator(n).feasible,
@@ -71,6 +82,9 @@ def run_one(setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache
         "demonstrators": rows,
         "ranked_by_weight": min(r["mean_weight"] for r in feas) > max(r["mean_weight"] for r in infeas),
         "ranked_by_distance": max(r["mean_distance"] for r in feas) < min(r["mean_distance"] for r in infeas),
+        "sigma": cfg.weights.sigma,
+        "feasible_share": feasible_share(weights, demos, feasible),
+        "feasible_share_adaptive": feasible_share(adaptive, demos, feasible),
     }
 
 
@@ -91,10 +105,20 @@ def report(path: str) -> str:
             star = "*" if rs[0]["demonstrators"][n]["feasible"] else ""
             cells.append(f"{n}{star} {np.mean(w):.3g} (D {np.mean(d):.3g})")
         opts = ", ".join(f"{k} {v}" for k, v in json.loads(fmdp).items())
+        if all("feasible_share" in r for r in rs):
+            share = (
+                f"{np.mean([r['feasible_share'] for r in rs]):.2f} / "
+                f"{np.mean([r['feasible_share_adaptive'] for r in rs]):.2f}"
+            )
+        else:  # rows written before the share was recorded
+            share = "-"
         out.append(
-            f"| {setting} | {opts} | {' / '.join(cells)} | {ok} of {len(rs)} ({', '.join(str(r['seed']) for r in rs)}) |"
+            f"| {setting} | {opts} | {' / '.join(cells)} | {ok} of {len(rs)} ({', '.join(str(r['seed']) for r in rs)}) | {share} |"
         )
-    head = "| setting | f-MDP options | mean weight (mean D) per demonstrator, * = i, ii | seeds ranked i, ii > iii, iv |\n|---|---|---|---|"
+    head = (
+        "| setting | f-MDP options | mean weight (mean D) per demonstrator, * = i, ii | seeds ranked i, ii > iii, iv "
+        "| p_w on i, ii: sigma 5 / adaptive |\n|---|---|---|---|---|"
+    )
     return head + "\n" + "\n".join(out)
 
 
@@ -153,7 +177,9 @@ def main() -> None:
             for n, r in d.items()
         )
         print(
-            f"# {setting_name} seed {seed} {fmdp}: {summary}  ranked={row['ranked_by_weight']} ({row['seconds']:.0f} s)",
+            f"# {setting_name} seed {seed} {fmdp}: {summary}  ranked={row['ranked_by_weight']} "
+            f"p_w on i, ii {row['feasible_share']:.2f} (adaptive sigma {row['feasible_share_adaptive']:.2f}) "
+            f"({row['seconds']:.0f} s)",
             file=sys.stderr,
             flush=True,
         )
