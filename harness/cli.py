@@ -115,7 +115,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
 
     r = sub.add_parser("report", help="markdown report with tables and plots of a sweep, from MLflow")
-    r.add_argument("experiment", help="the sweep's experiment name (its spec's `experiment`)")
+    r.add_argument(
+        "experiment",
+        nargs="+",
+        help="the sweep's experiment name (its spec's `experiment`); several are pooled (a sweep and its profiles)",
+    )
     r.add_argument("--out", help="folder for report.md and the PNGs (default: reports/EXPERIMENT)")
     r.add_argument("--run-id", help="the analysis run to report (default: the experiment's latest)")
 
@@ -413,7 +417,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     from harness.report import build_report, write_report
 
     report = build_report(args.experiment, args.run_id)
-    out = Path(args.out) if args.out else Path("reports") / args.experiment
+    out = Path(args.out) if args.out else Path("reports") / "+".join(args.experiment)
     written = write_report(report, out)
     print(report.markdown)
     print(f"\nWrote {', '.join(str(p) for p in written)}; also in MLflow run {report.parent_run_id} under report/")

@@ -7,6 +7,15 @@ runs other than method and seed, e.g. ``weights.sigma=5``) and by method; a grou
 samples. Statistics are harness.analysis's: mean +- std, IQM with a 95% stratified bootstrap CI,
 Welch p-values of ours against each baseline in the same setting and config (Holm-corrected over
 those comparisons) and the probability of improvement.
+
+Several experiments can be reported together (a sweep and its profiles, e.g. ``walker2d-methods``
+and ``walker2d-methods-oracle``): their trial runs are pooled, and the files go to the first
+experiment's analysis run.
+
+The budget section reads ours against each baseline along the learning curves: at an evaluated
+step t, every trial's evaluation there is what a trial with budget t would have ended on (nothing
+in GAIfO depends on the total step count), so the Welch p-value over seeds at t answers "would
+this budget have given ours > baseline at p < 0.05?" for every budget up to the one run.
 """
 
 from __future__ import annotations
@@ -67,6 +76,43 @@ def _fmt(x: float, digits: int = 2) -> str:
 
 def load_runs(experiment: str, parent_run_id: str | None = None) -> tuple[str, list[TrialRun]]:
     """The parent run (the latest analysis run, or ``parent_run_id``) and its finished trial runs."""
+    parent_run_id, runs = _load_experiment(experiment, parent_run_id)
+    return parent_run_id, _labelled(runs)
+
+
+def load_experiments(experiments: list[str]) -> tuple[str, list[TrialRun]]:
+    """The trial runs of each experiment's latest analysis run, pooled; the first one's parent run."""
+    if not experiments:
+        raise UsageError("name at least one experiment")
+    parents, runs = [], []
+    for name in experiments:
+        parent, rs = _load_experiment(name, None)
+        parents.append(parent)
+        runs += rs
+    return parents[0], _labelled(runs)
+
+
+def partially_logged(runs: list[TrialRun]) -> list[str]:
+    """Params that only some runs logged, with one value wherever logged: runs from before an
+    option existed (pooled experiments of different versions). They do not split the groups."""
+    keys = {k for r in runs for k in r.params}
+    return sorted(
+        k
+        for k in keys
+        if any(k not in r.params for r in runs) and len({r.params[k] for r in runs if k in r.params}) == 1
+    )
+
+
+def _labelled(runs: list[TrialRun]) -> list[TrialRun]:
+    """Each run's config label (what varies besides method and seed), sorted for the tables."""
+    skip = set(partially_logged(runs))
+    configs = [{k: v for k, v in r.params.items() if k not in skip} for r in runs]
+    for r, label in zip(runs, config_labels(configs)):
+        r.config = label
+    return sorted(runs, key=lambda r: (r.setting, r.config, r.method, r.seed))
+
+
+def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, list[TrialRun]]:
     c = client()
     exp = c.get_experiment_by_name(experiment)
     if exp is None:
@@ -103,9 +149,7 @@ def load_runs(experiment: str, parent_run_id: str | None = None) -> tuple[str, l
         )
     if not runs:
         raise UsageError(f"experiment {experiment!r}: the analysis run {parent_run_id} has no finished trial runs")
-    for r, label in zip(runs, config_labels([r.params for r in runs])):
-        r.config = label
-    return parent_run_id, sorted(runs, key=lambda r: (r.setting, r.config, r.method, r.seed))
+    return parent_run_id, runs
 
 
 def _groups(runs: list[TrialRun]) -> dict[tuple[str, str, str], list[TrialRun]]:
@@ -155,6 +199,96 @@ def stats_table(runs: list[TrialRun]) -> str:
         for method, adj in sorted(holm(raw).items()):
             lines.append(f"| {setting} | {config} | {method} | {raw[method]:.3g} | {adj:.3g} | {_fmt(pi[method])} |")
     return "\n".join(lines) if len(lines) > 2 else "(no comparison: the sweep has no `ours` trials or no baseline)"
+
+
+@dataclass
+class BudgetComparison:
+    """Ours against one baseline at every step that all their trials evaluated."""
+
+    setting: str
+    config: str
+    baseline: str
+    steps: np.ndarray
+    ours: np.ndarray  # (seeds, steps)
+    other: np.ndarray
+    p: np.ndarray  # Welch p per step
+
+    def significant(self) -> np.ndarray:
+        """Steps where ours' mean is above the baseline's at p < 0.05 (not corrected over steps)."""
+        return (self.ours.mean(axis=0) > self.other.mean(axis=0)) & (self.p < 0.05)
+
+
+def budget_comparisons(runs: list[TrialRun]) -> list[BudgetComparison]:
+    groups = _groups(runs)
+    out = []
+    for (setting, config, method), rs in groups.items():
+        ref = groups.get((setting, config, REFERENCE))
+        if method == REFERENCE or not ref or len(ref) < 2 or len(rs) < 2:
+            continue
+        curves = [dict(r.curve) for r in ref + rs]
+        common = sorted(set.intersection(*(set(c) for c in curves)) - {0})
+        if not common:
+            continue
+        ys = np.array([[c[t] for t in common] for c in curves])
+        ours, other = ys[: len(ref)], ys[len(ref) :]
+        p = np.array([welch_p_value(ours[:, i], other[:, i]) for i in range(len(common))])
+        out.append(BudgetComparison(setting, config, method, np.array(common), ours, other, p))
+    return out
+
+
+def budget_table(runs: list[TrialRun], rows: int = 8) -> str:
+    """Per baseline: the first evaluated budget at which ours is above it at p < 0.05 and how
+    often that holds at the later evaluations, then mean returns and p at evenly spaced budgets."""
+    comparisons = budget_comparisons(runs)
+    if not comparisons:
+        return "(no comparison along the curves: the sweep needs `ours` and a baseline with 2+ seeds each)"
+    lines = [
+        f"| setting | config | {REFERENCE} vs | first budget with {REFERENCE} above it at p < 0.05 | "
+        "evaluations from there on where it holds |",
+        "|---|---|---|---|---|",
+    ]
+    for b in comparisons:
+        sig = b.significant()
+        if sig.any():
+            first = int(np.argmax(sig))
+            first_cell, later = f"{b.steps[first]:,}", f"{int(sig[first:].sum())} of {len(sig) - first}"
+        else:
+            first_cell, later = f"none up to {b.steps[-1]:,}", "-"
+        lines.append(f"| {b.setting} | {b.config} | {b.baseline} | {first_cell} | {later} |")
+    lines += [
+        "",
+        "| setting | config | " + f"{REFERENCE} vs | budget | mean {REFERENCE} | mean other | Welch p |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for b in comparisons:
+        idx = sorted(set(np.linspace(0, len(b.steps) - 1, min(rows, len(b.steps))).round().astype(int)))
+        for i in idx:
+            lines.append(
+                f"| {b.setting} | {b.config} | {b.baseline} | {b.steps[i]:,} | {_fmt(float(b.ours[:, i].mean()))} | "
+                f"{_fmt(float(b.other[:, i].mean()))} | {b.p[i]:.3g} |"
+            )
+    return "\n".join(lines)
+
+
+def budget_figure(runs: list[TrialRun]) -> Any:
+    """Welch p of ours against each baseline over the budget (log scale), with the 0.05 line;
+    filled markers where ours' mean is above the baseline's."""
+    comparisons = budget_comparisons(runs)
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    for b in comparisons:
+        above = b.ours.mean(axis=0) > b.other.mean(axis=0)
+        label = f"{b.setting}: {REFERENCE} vs {b.baseline}" + ("" if b.config == "default" else f" ({b.config})")
+        (line,) = ax.plot(b.steps, b.p, label=label)
+        ax.scatter(b.steps[above], b.p[above], color=line.get_color(), s=14)
+        ax.scatter(b.steps[~above], b.p[~above], facecolors="none", edgecolors=line.get_color(), s=14)
+    ax.axhline(0.05, color="black", linestyle="--", linewidth=1)
+    ax.set_yscale("log")
+    ax.set_xlabel("budget: environment steps")
+    ax.set_ylabel("Welch p over seeds")
+    ax.set_title(f"{REFERENCE} against each baseline over the budget (filled: {REFERENCE} ahead)")
+    if comparisons:
+        ax.legend(fontsize=8)
+    return fig
 
 
 def weights_table(runs: list[TrialRun]) -> str:
@@ -253,13 +387,21 @@ def weights_figure(runs: list[TrialRun]) -> Any:
         ax.bar(np.arange(len(demonstrators)) + i * width, w, width, label=m if c == "default" else f"{m} ({c})")
     ax.set_xticks(np.arange(len(demonstrators)) + width * (len(groups) - 1) / 2, demonstrators)
     ax.set_ylabel("mean weight")
-    ax.set_title("weight per demonstrator")
-    ax.legend(fontsize=8)
+    ax.set_title("weight per demonstrator" if groups else "weight per demonstrator (none recorded)")
+    if groups:
+        ax.legend(fontsize=8)
     return fig
 
 
-def build_report(experiment: str, parent_run_id: str | None = None) -> Report:
-    parent, runs = load_runs(experiment, parent_run_id)
+def build_report(experiment: str | list[str], parent_run_id: str | None = None) -> Report:
+    """One experiment (``parent_run_id``: its analysis run, default the latest) or several pooled."""
+    if isinstance(experiment, str):
+        parent, runs = load_runs(experiment, parent_run_id)
+    else:
+        if parent_run_id is not None and len(experiment) > 1:
+            raise UsageError("--run-id names one analysis run: report one experiment with it")
+        parent, runs = load_runs(experiment[0], parent_run_id) if len(experiment) == 1 else load_experiments(experiment)
+        experiment = " + ".join(experiment)
     episodes = "/".join(sorted({r.params.get("gaifo.eval_episodes", "?") for r in runs}))
     sections = [
         f"# Report: {experiment}",
@@ -268,6 +410,15 @@ def build_report(experiment: str, parent_run_id: str | None = None) -> Report:
         f"evaluation ({episodes} deterministic episodes on the imitator, true reward). Welch's t-test over seeds, "
         "Holm-corrected over the comparisons within each setting and config.",
         "",
+    ]
+    partial = partially_logged(runs)
+    if partial:
+        sections += [
+            f"Logged by only some runs, with one value where logged (runs from before the option "
+            f"existed), so not used to group: {', '.join(partial)}.",
+            "",
+        ]
+    sections += [
         "## Returns",
         "",
         returns_table(runs),
@@ -281,6 +432,14 @@ def build_report(experiment: str, parent_run_id: str | None = None) -> Report:
         "",
         stats_table(runs),
         "",
+        f"## {REFERENCE} against the baselines over the budget",
+        "",
+        "At each evaluated step, the Welch p-value over seeds of the returns there (what a trial with "
+        "that budget would end on). Not corrected over steps: a lone step under 0.05 among many is "
+        "expected by chance; a budget is reached when it keeps holding after it.",
+        "",
+        budget_table(runs),
+        "",
         "## Mean weight per demonstrator",
         "",
         weights_table(runs),
@@ -289,12 +448,15 @@ def build_report(experiment: str, parent_run_id: str | None = None) -> Report:
         "",
         "![learning curves](learning_curves.png)",
         "",
+        "![p over the budget](budget.png)",
+        "",
         "![returns](returns.png)",
         "",
         "![weights](weights.png)",
         "",
     ]
     figures = {"learning_curves.png": learning_curves(runs), "returns.png": returns_figure(runs)}
+    figures["budget.png"] = budget_figure(runs)
     figures["weights.png"] = weights_figure(runs)
     return Report(experiment, parent, "\n".join(sections), figures, runs)
 

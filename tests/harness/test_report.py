@@ -1,13 +1,18 @@
-"""The report's pivot table (Table 2's shape: methods by the one swept value), on hand-made runs."""
+"""The report's pivot table (Table 2's shape: methods by the one swept value) and its comparison
+over the budget, on hand-made runs; pooling a sweep with its profile, on real MLflow (sqlite)."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
+from mlflow.tracking import MlflowClient
+from scipy import stats
 
-from harness.report import TrialRun, pivot_table
+from harness.errors import UsageError
+from harness.report import TrialRun, budget_comparisons, budget_table, build_report, pivot_table
 
 
-def run(method: str, seed: int, ret: float, **params: str) -> TrialRun:
+def run(method: str, seed: int, ret: float, curve: list[tuple[int, float]] | None = None, **params: str) -> TrialRun:
     config = ",".join(f"{k}={v}" for k, v in sorted(params.items())) or "default"
     return TrialRun(
         run_id=f"{method}-{seed}-{config}",
@@ -17,7 +22,7 @@ def run(method: str, seed: int, ret: float, **params: str) -> TrialRun:
         params=dict(params),
         final_return=ret,
         best_return=ret,
-        curve=[(0, 0.0), (100, ret)],
+        curve=curve or [(0, 0.0), (100, ret)],
         weights={},
         config=config,
     )
@@ -46,3 +51,91 @@ def test_no_pivot_when_nothing_or_more_than_one_thing_varies():
     assert pivot_table(two) is None
     mixed = [run("ours", 0, 1.0, demo_percentage="20"), run("ours", 1, 2.0, sigma="5")]
     assert pivot_table(mixed) is None
+
+
+STEPS = list(range(0, 1001, 100))  # evaluations at 0, 100, ..., 1000
+
+
+def curve_runs(method: str, returns: dict[int, list[float]]) -> list[TrialRun]:
+    """One run per seed; returns[t] holds each seed's evaluation at step t."""
+    n = len(next(iter(returns.values())))
+    return [run(method, s, returns[STEPS[-1]][s], [(t, returns[t][s]) for t in STEPS]) for s in range(n)]
+
+
+def test_budget_table_finds_the_first_budget_where_ours_is_ahead_and_how_long_it_holds():
+    rng = np.random.default_rng(0)
+    noise = {t: list(rng.normal(0, 1, 5)) for t in STEPS}
+    gail = curve_runs("gail", noise)
+    # equal to gail until 300, then 20 above from 400 on except a dip back to gail's level at 800
+    lead = {t: [x + (20.0 if t >= 400 and t != 800 else 0.0) + 0.1 * i for i, x in enumerate(noise[t])] for t in STEPS}
+    ours = curve_runs("ours", lead)
+    (b,) = budget_comparisons(ours + gail)
+    assert list(b.steps) == STEPS[1:]  # step 0 (before any training) is not a budget
+    assert b.baseline == "gail" and b.ours.shape == (5, 10)
+    sig = b.significant()
+    assert list(sig) == [t >= 400 and t != 800 for t in STEPS[1:]]
+    table = budget_table(ours + gail)
+    assert "| swimmer | default | gail | 400 | 6 of 7 |" in table
+    # the evenly spaced rows carry the per-step means and the Welch p of those columns
+    row = next(line for line in table.splitlines() if line.startswith("| swimmer | default | gail | 1,000 |"))
+    cells = row.strip("| ").split(" | ")
+    assert float(cells[4]) == pytest.approx(np.mean(lead[1000]), abs=0.01)
+    assert float(cells[6]) == pytest.approx(stats.ttest_ind(lead[1000], noise[1000], equal_var=False).pvalue, rel=1e-2)
+
+
+def test_budget_table_says_none_when_ours_never_pulls_ahead_and_skips_one_seed_groups():
+    rng = np.random.default_rng(1)
+    ours = curve_runs("ours", {t: list(rng.normal(0, 1, 5)) for t in STEPS})
+    gail = curve_runs("gail", {t: list(rng.normal(0, 1, 5) + 5) for t in STEPS})  # gail ahead throughout
+    lone = curve_runs("oracle", {t: [1.0] for t in STEPS})  # one seed: no p-value
+    assert "| swimmer | default | gail | none up to 1,000 | - |" in budget_table(ours + gail + lone)
+    assert [b.baseline for b in budget_comparisons(ours + gail + lone)] == ["gail"]
+
+
+def _log_sweep(
+    client: MlflowClient, experiment: str, returns: dict[str, list[float]], extra: dict[str, str] | None = None
+) -> None:
+    """An experiment as a sweep leaves it: an analysis parent run and one finished run per trial."""
+    exp = client.create_experiment(experiment)
+    parent = client.create_run(exp, tags={"role": "analysis"}, run_name=f"{experiment}-analysis")
+    for method, xs in returns.items():
+        for seed, x in enumerate(xs):
+            r = client.create_run(exp, tags={"mlflow.parentRunId": parent.info.run_id})
+            params = {"setting": "swimmer", "method": method, "seed": str(seed), "gaifo.steps": "100", **(extra or {})}
+            for k, v in params.items():
+                client.log_param(r.info.run_id, k, v)
+            client.log_metric(r.info.run_id, "eval/return", 0.0, step=0)
+            client.log_metric(r.info.run_id, "eval/return", x, step=100)
+            client.log_metric(r.info.run_id, "eval/final_return", x)
+            client.set_terminated(r.info.run_id)
+    client.set_terminated(parent.info.run_id)
+
+
+def test_report_pools_a_sweep_with_its_profile(harness_home):
+    from harness import paths
+
+    client = MlflowClient(paths.tracking_uri())
+    main_returns = {"ours": [10.0, 12.0, 11.0], "gail": [1.0, 3.0, 2.0]}
+    oracle_returns = {"oracle": [9.0, 14.0, 12.0]}
+    _log_sweep(client, "toy-methods", main_returns)
+    # the profile ran on a later version that logs one more option (the main sweep's runs predate it)
+    _log_sweep(client, "toy-methods-oracle", oracle_returns, extra={"fmdp.velocities": "count"})
+    report = build_report(["toy-methods", "toy-methods-oracle"])
+    assert len(report.runs) == 9
+    assert {r.config for r in report.runs} == {"default"}  # one group per method, not split by the new option
+    assert "not used to group: fmdp.velocities." in report.markdown
+    assert report.experiment == "toy-methods + toy-methods-oracle"
+    ours = main_returns["ours"]
+    for method, x in {**main_returns, **oracle_returns}.items():
+        assert f"| swimmer | default | {method} | 3 | {np.mean(x):.2f} +- {np.std(x, ddof=1):.2f} |" in report.markdown
+    for method, x in (("gail", main_returns["gail"]), ("oracle", oracle_returns["oracle"])):
+        p = stats.ttest_ind(ours, x, equal_var=False).pvalue
+        assert f"| swimmer | default | {method} | {p:.3g} |" in report.markdown  # Welch, raw column
+    # alone, the main sweep has no oracle; two values of a param all runs logged do split the groups
+    assert "| oracle |" not in build_report("toy-methods").markdown
+    _log_sweep(client, "toy-sigma", {"ours": [1.0, 2.0]}, extra={"weights.sigma": "5"})
+    _log_sweep(client, "toy-sigma-adaptive", {"ours": [3.0, 4.0]}, extra={"weights.sigma": "adaptive"})
+    split = build_report(["toy-sigma", "toy-sigma-adaptive"])
+    assert {r.config for r in split.runs} == {"weights.sigma=5", "weights.sigma=adaptive"}
+    with pytest.raises(UsageError, match="--run-id"):
+        build_report(["toy-methods", "toy-methods-oracle"], parent_run_id="x")
