@@ -3,7 +3,8 @@
 For every setting and seed, trains one f-MDP per demonstrator (4 Ray actors on the local 2 CPUs)
 on the full demonstration sets, scores every demonstration and prints the mean weight and mean D
 of each demonstrator, and the share of p_w (the pair distribution Stage 2 samples from) that falls
-on the feasible demonstrators, under the run's sigma and under the adaptive rule. ``--vary`` reruns one setting with other budgets, conditionings or metrics.
+on the feasible demonstrators, under the run's sigma and under the adaptive rule. ``--vary``
+reruns one setting with other budgets, conditionings or metrics.
 Trained f-MDPs go to the cache (HARNESS_FMDP_CACHE or the artifact store), so a rerun or an
 interrupted run continues where it was. Usage:
 
