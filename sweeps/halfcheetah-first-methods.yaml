@@ -5,7 +5,9 @@
 # the adaptive rule: with positions only D is ~10x smaller than with the full state, and sigma 5
 # leaves ~85 % of p_w on the two infeasible demonstrators (they have 20x the trajectories);
 # adaptive sigma (~0.94 here) puts ~99 % on the two feasible ones (BENCHMARKS.md).
-# 10 trials; each profile 5 more on the same seeds.
+# 10 trials; the oracle and id_feas profiles 5 more each on the same seeds. Profile `long`: ours and
+# gail at 5e6 steps, seed by seed (each seed's pair runs together), for `harness report`'s budget
+# section, which reads every budget up to 5e6 off the curves; about 6 h on 2 cores, resumable.
 experiment: halfcheetah-first-methods
 description: ours (adaptive sigma) vs gail on HalfCheetah first, 5 seeds, 1e6 GAIfO steps
 base:
@@ -26,3 +28,10 @@ profiles:
     grid:
       method: [id_feas]
       seed: [0, 1, 2, 3, 4]
+  long:
+    description: ours vs gail at 5e6 GAIfO steps, evaluated every 50k steps, pairs seed by seed (10 trials)
+    base:
+      gaifo: {steps: 5000000, eval_every: 10}
+    grid:
+      seed: [0, 1, 2, 3, 4]
+      method: [ours, gail]
