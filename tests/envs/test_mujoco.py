@@ -109,3 +109,19 @@ def test_imitator_put_onto_a_stored_demonstration_state_observes_the_stored_obse
     for t in (0, len(stored) // 2, len(stored)):
         obs = set_state(imitator, stored.states[t])
         assert np.allclose(obs, stored.observations[t], atol=1e-12), t
+
+
+def test_setting_defaults_pair_positions_only_with_the_adaptive_sigma_and_a_user_value_wins():
+    from harness.config import make_trial_config
+
+    positions_only = {"swimmer", "halfcheetah-first", "halfcheetah-second"}
+    assert positions_only < {s.name for s in MUJOCO}
+    for setting in MUJOCO:
+        cfg = make_trial_config({"setting": setting.name})
+        if setting.name in positions_only:
+            assert (cfg.fmdp.velocities, cfg.weights.sigma) == ("ignore", "adaptive"), setting.name
+        else:  # Walker2d (friction shows in slip, a velocity) and Hopper: the full state, the paper's sigma
+            assert (cfg.fmdp.velocities, cfg.weights.sigma) == ("count", 5.0), setting.name
+        assert cfg.fmdp.steps == 100_000 and cfg.gaifo.steps == 1_000_000  # the shared MuJoCo budgets stay
+    pinned = make_trial_config({"setting": "swimmer", "weights": {"sigma": 5}, "fmdp": {"velocities": "count"}})
+    assert (pinned.fmdp.velocities, pinned.weights.sigma, pinned.fmdp.steps) == ("count", 5.0, 100_000)
