@@ -75,6 +75,12 @@ def build_parser() -> argparse.ArgumentParser:
     et.add_argument("settings", nargs="*", help="settings whose variants to train (default: all)")
     et.add_argument("--steps", type=int, default=1_000_000, help="PPO steps per expert in this call")
     et.add_argument("--seed", type=int, default=0)
+    et.add_argument(
+        "--seeds",
+        type=int,
+        nargs="+",
+        help="one candidate per seed, in parallel; the best expected return is kept if it beats the committed expert",
+    )
     et.add_argument("--fresh", action="store_true", help="start over instead of continuing")
     et.add_argument("--variant", action="append", help="only this variant (repeatable), e.g. Hopper-gravity15")
     et.add_argument("--address", help="Ray cluster address (default: local 2-CPU Ray)")
@@ -244,16 +250,21 @@ def cmd_experts(args: argparse.Namespace) -> int:
     init_ray(args.address)
     from tqdm import tqdm
 
-    with tqdm(total=len(vs), desc="experts", unit="expert", disable=None) as bar:
+    seeds = args.seeds or [args.seed]
+    with tqdm(total=len(vs) * len(seeds), desc="experts", unit="expert", disable=None) as bar:
 
         def done(meta: dict[str, Any]) -> None:
             bar.update(1)
             print(
-                f"{meta['variant']}: {meta['steps']:,} steps, return {meta['return_mean']:.1f} +- {meta['return_std']:.1f}",
+                f"{meta['variant']} (seed {meta['seed']}): {meta['steps']:,} steps, "
+                f"return {meta['return_mean']:.1f} +- {meta['return_std']:.1f}",
                 flush=True,
             )
 
-        train_all(vs, args.steps, seed=args.seed, resume=not args.fresh, on_done=done)
+        kept = train_all(vs, args.steps, resume=not args.fresh, on_done=done, seeds=seeds)
+    if len(seeds) > 1:
+        for meta in kept:
+            print(f"{meta['variant']}: kept {meta['kept']}", flush=True)
     print(table(vs))
     return 0
 

@@ -2,11 +2,16 @@
 
 Experts live in ``experts/<variant>/`` (committed: a small policy, its observation statistics and
 ``meta.json`` with budget and returns). Training again continues from the committed expert, so a
-budget can be raised in steps; ``--fresh`` starts over.
+budget can be raised in steps; ``--fresh`` starts over. With several seeds, each seed trains a
+candidate (from the same committed expert, in parallel) under ``experts/.candidates/`` and the one
+with the highest expected return replaces the committed expert only if it beats it: one PPO seed
+is a lottery on these bodies (README), and this keeps the best ticket.
 """
 
 from __future__ import annotations
 
+import json
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -55,9 +60,42 @@ def _train(variant_name: str, folder: str, steps: int, seed: int, resume: bool) 
 
 
 def train_all(
-    vs: list[Variant], steps: int, seed: int = 0, resume: bool = True, on_done: Any = None
+    vs: list[Variant],
+    steps: int,
+    seed: int = 0,
+    resume: bool = True,
+    on_done: Any = None,
+    seeds: list[int] | None = None,
 ) -> list[dict[str, Any]]:
-    refs = [_train.remote(v.name, str(experts_dir() / v.name), steps, seed, resume) for v in vs]
+    """Train every variant's expert (one Ray task each); ``on_done`` gets each task's meta.
+
+    ``seeds`` (two or more): one candidate per seed and variant, the best kept (``keep_best``);
+    returns the kept experts' metas then, else each trained expert's."""
+    if seeds is None or len(seeds) < 2:
+        seed = seeds[0] if seeds else seed
+        refs = [_train.remote(v.name, str(experts_dir() / v.name), steps, seed, resume) for v in vs]
+        return _gather(refs, on_done)
+    pool = experts_dir() / ".candidates"
+    candidates: dict[str, list[Path]] = {}
+    refs = []
+    for v in vs:
+        committed = experts_dir() / v.name
+        for s in seeds:
+            folder = pool / f"{v.name}-seed{s}"
+            if folder.exists():
+                shutil.rmtree(folder)
+            if resume and (committed / "policy.zip").is_file():
+                shutil.copytree(committed, folder)  # every candidate continues the same committed expert
+            candidates.setdefault(v.name, []).append(folder)
+            refs.append(_train.remote(v.name, str(folder), steps, s, resume))
+    _gather(refs, on_done)
+    kept = [keep_best(experts_dir() / name, folders) for name, folders in candidates.items()]
+    if pool.exists() and not any(pool.iterdir()):
+        pool.rmdir()
+    return kept
+
+
+def _gather(refs: list[Any], on_done: Any) -> list[dict[str, Any]]:
     results = []
     pending = list(refs)
     while pending:
@@ -66,6 +104,32 @@ def train_all(
         if on_done:
             on_done(results[-1])
     return results
+
+
+def keep_best(folder: Path, candidates: list[Path]) -> dict[str, Any]:
+    """Replace the expert in ``folder`` by the candidate with the highest expected return if it
+    beats the one there (or there is none), record every candidate's seed and return in the kept
+    expert's meta.json, and remove the candidates. Returns the kept meta (``kept``: which)."""
+    metas = [(json.loads((c / "meta.json").read_text()), c) for c in candidates]
+    best_meta, best = max(metas, key=lambda mc: mc[0]["return_mean"])
+    record = [{"seed": m["seed"], "return_mean": m["return_mean"], "steps": m["steps"]} for m, _ in metas]
+    current = json.loads((folder / "meta.json").read_text()) if (folder / "meta.json").is_file() else None
+    if current is None or best_meta["return_mean"] > current["return_mean"]:
+        meta = {**best_meta, "candidates": record, "kept": f"seed {best_meta['seed']}"}
+        (best / "meta.json").write_text(json.dumps(meta, indent=2))
+        old = folder.with_name(folder.name + ".old.tmp")
+        if folder.exists():
+            folder.rename(old)
+        best.rename(folder)
+        if old.exists():
+            shutil.rmtree(old)
+    else:
+        meta = {**current, "candidates": record, "kept": "the committed expert (no candidate beat it)"}
+        (folder / "meta.json").write_text(json.dumps(meta, indent=2))
+    for c in candidates:
+        if c.exists():
+            shutil.rmtree(c)
+    return {"variant": folder.name, **meta}
 
 
 def table(vs: list[Variant]) -> str:
