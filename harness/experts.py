@@ -62,18 +62,16 @@ def _train(variant_name: str, folder: str, steps: int, seed: int, resume: bool) 
 def train_all(
     vs: list[Variant],
     steps: int,
-    seed: int = 0,
     resume: bool = True,
     on_done: Any = None,
-    seeds: list[int] | None = None,
+    seeds: list[int] | tuple[int, ...] = (0,),
 ) -> list[dict[str, Any]]:
     """Train every variant's expert (one Ray task each); ``on_done`` gets each task's meta.
 
-    ``seeds`` (two or more): one candidate per seed and variant, the best kept (``keep_best``);
-    returns the kept experts' metas then, else each trained expert's."""
-    if seeds is None or len(seeds) < 2:
-        seed = seeds[0] if seeds else seed
-        refs = [_train.remote(v.name, str(experts_dir() / v.name), steps, seed, resume) for v in vs]
+    One seed: the expert in place. Two or more: one candidate per seed and variant, the best kept
+    (``keep_best``); returns the kept experts' metas then, else each trained expert's."""
+    if len(seeds) < 2:
+        refs = [_train.remote(v.name, str(experts_dir() / v.name), steps, seeds[0], resume) for v in vs]
         return _gather(refs, on_done)
     pool = experts_dir() / ".candidates"
     candidates: dict[str, list[Path]] = {}
