@@ -7,7 +7,8 @@
 # adaptive sigma (~0.94 here) puts ~99 % on the two feasible ones (BENCHMARKS.md).
 # 10 trials; the oracle and id_feas profiles 5 more each on the same seeds. Profile `long`: ours and
 # gail at 5e6 steps, seed by seed (each seed's pair runs together), for `harness report`'s budget
-# section, which reads every budget up to 5e6 off the curves; about 6 h on 2 cores, resumable.
+# section, which reads every budget up to 5e6 off the curves; about 4.6 h on 2 cores (the first
+# pair: 55 min), resumable.
 experiment: halfcheetah-first-methods
 description: ours (adaptive sigma) vs gail on HalfCheetah first, 5 seeds, 1e6 GAIfO steps
 base:
