@@ -3,7 +3,7 @@
 For every setting and seed, trains one f-MDP per demonstrator (4 Ray actors on the local 2 CPUs)
 on the full demonstration sets, scores every demonstration and prints the mean weight and mean D
 of each demonstrator, and the share of p_w (the pair distribution Stage 2 samples from) that falls
-on the feasible demonstrators, under the run's sigma and under the adaptive rule. ``--vary``
+on the feasible demonstrators, under the paper's sigma 5 and under the adaptive rule. ``--vary``
 reruns one setting with other budgets, conditionings or metrics.
 Trained f-MDPs go to the cache (HARNESS_FMDP_CACHE or the artifact store), so a rerun or an
 interrupted run continues where it was. Usage:
@@ -59,7 +59,9 @@ def run_one(setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache
     results = score_all(setting_name, demos, cfg.fmdp, seed, cache=cache, actor_cpus=0.5, max_actors=4)
     seconds = time.perf_counter() - t0
     distances = {n: r.scores.distances for n, r in results.items()}
-    weights = weights_from_scores(distances, cfg.weights)
+    # the paper's sigma 5 whatever the setting's default (positions-only settings default to the
+    # adaptive sigma), so the recorded tables stay comparable across settings and commits
+    weights = weights_from_scores(distances, WeightConfig())
     adaptive = weights_from_scores(distances, WeightConfig(sigma="adaptive"))
     feasible = {n for n in demos if setting.demonstrator(n).feasible}
     rows = {
@@ -83,7 +85,7 @@ def run_one(setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache
         "demonstrators": rows,
         "ranked_by_weight": min(r["mean_weight"] for r in feas) > max(r["mean_weight"] for r in infeas),
         "ranked_by_distance": max(r["mean_distance"] for r in feas) < min(r["mean_distance"] for r in infeas),
-        "sigma": cfg.weights.sigma,
+        "sigma": WeightConfig().sigma,
         "feasible_share": feasible_share(weights, demos, feasible),
         "feasible_share_adaptive": feasible_share(adaptive, demos, feasible),
     }
