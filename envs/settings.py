@@ -217,7 +217,8 @@ MUJOCO_DEFAULTS = MappingProxyType(
 _POSITIONS_ONLY = {"fmdp": {"velocities": "ignore"}, "weights": {"sigma": "adaptive"}}
 """f_dis over qpos alone where the changed parameter limits positions (joint range, a motor's
 gear): with the velocities counted, D on Swimmer and HalfCheetah follows how fast a demonstration
-moves, and the ranking fails in every seed; without them it holds in every seed (BENCHMARKS.md).
+moves, and the ranking fails in every seed; without them it held in every seed (BENCHMARKS.md;
+Swimmer 1 of 3 since its feasible demonstrations were rebuilt from faster experts).
 Friction (Walker2d) shows in velocities (slip), so there the full state stays; on Hopper both
 rank, the full state with the wider margin. Chosen on the ranking benchmark itself.
 Without the velocities D is ~10x smaller, and the paper's sigma 5 (set for full-state D) leaves
