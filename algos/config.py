@@ -102,6 +102,11 @@ class WeightConfig(_Strict):
 
     sigma: float | Literal["adaptive"] = 5.0
     """Temperature; 'adaptive' uses the robot code's rule (PAPER.md)."""
+    distance: Literal["raw", "relative"] = "raw"
+    """'raw': D as in the paper. 'relative': D / E with E the same discounted f_dis of a rollout
+    that stays on s^d_0 (how far the demonstration moves from its start over D's horizon), so a
+    demonstration is not judged less feasible only for moving faster. Not the paper's; sigma and
+    C then apply to D / E (whose scale is about 1: pair it with the adaptive sigma)."""
 
     @field_validator("sigma")
     @classmethod

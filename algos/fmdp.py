@@ -48,6 +48,19 @@ def distance_dims(env: gym.Env, obs_dim: int, config: FmdpConfig) -> np.ndarray:
     return np.array([i for i in range(obs_dim) if i not in drop], dtype=np.int64)
 
 
+def excursions(make_imitator: EnvFactory, demos: DemonstrationSet, config: FmdpConfig) -> np.ndarray:
+    """E(xi) per demonstration: D of a rollout that never leaves s^d_0, i.e. sum_t gamma_f^t
+    f_dis(s^d_0, s^d_t) over D's horizon and coordinates. (N,); data only, no simulation."""
+    probe = make_imitator()
+    keep = distance_dims(probe, demos.obs_dim, config)
+    probe.close()
+    out = np.empty(len(demos))
+    for i, tr in enumerate(demos.trajectories):
+        obs = tr.observations[: config.horizon_steps(len(tr)) + 1][:, keep]
+        out[i] = discounted_distance(np.broadcast_to(obs[:1], obs.shape), obs, config.gamma_f, config.metric)
+    return out
+
+
 class FeasibilityMDP(gym.Env):
     """f-MDP over an imitator env that ``envs.physics.set_state`` can put onto a stored state.
 

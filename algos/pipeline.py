@@ -17,7 +17,7 @@ from algos.config import FmdpConfig, GaifoConfig, IdFeasConfig, WeightConfig
 from algos.demonstrations import DemonstrationError, DemonstrationSet
 from algos.experts import ExpertPolicy, expert_demonstrations, scripted_demonstrations
 from algos.feasibility import adaptive_sigma, feasibility_weights
-from algos.fmdp import Scores, score_demonstrations, train_fmdp
+from algos.fmdp import Scores, excursions, score_demonstrations, train_fmdp
 from algos.gaifo import ExpertPairs, ImitationResult, WeightedGaifo
 from envs import Setting
 
@@ -119,9 +119,25 @@ def score_demonstrator(
     return score_demonstrations(policy, make_imitator, demos, config, seed), policy
 
 
-def weights_from_scores(scores: Mapping[str, np.ndarray], config: WeightConfig) -> dict[str, np.ndarray]:
-    """w per trajectory for every demonstrator; C = -min D and sigma taken over all of them."""
+RELATIVE_FLOOR = 1e-9
+"""Smallest excursion E divided by (a demonstration that never moves)."""
+
+
+def weights_from_scores(
+    scores: Mapping[str, np.ndarray],
+    config: WeightConfig,
+    excursions: Mapping[str, np.ndarray] | None = None,
+) -> dict[str, np.ndarray]:
+    """w per trajectory for every demonstrator; C = -min D and sigma taken over all of them.
+
+    With ``config.distance`` 'relative', D / E is weighed instead, E from ``excursions`` (same
+    shapes as ``scores``: see ``algos.fmdp.excursions`` and ``feasibility_weights_of``).
+    """
     names = list(scores)
+    if config.distance == "relative":
+        if excursions is None:
+            raise ValueError("weights.distance 'relative' needs each demonstration's excursion E")
+        scores = {n: np.asarray(scores[n]) / np.maximum(excursions[n], RELATIVE_FLOOR) for n in names}
     all_d = np.concatenate([scores[n] for n in names])
     sigma = adaptive_sigma(all_d) if config.sigma == "adaptive" else float(config.sigma)
     w = feasibility_weights(all_d, sigma)
@@ -130,6 +146,21 @@ def weights_from_scores(scores: Mapping[str, np.ndarray], config: WeightConfig) 
         out[n] = w[i : i + len(scores[n])]
         i += len(scores[n])
     return out
+
+
+def feasibility_weights_of(
+    setting: Setting,
+    demos: Mapping[str, DemonstrationSet],
+    scores: Mapping[str, np.ndarray],
+    fmdp: FmdpConfig,
+    config: WeightConfig,
+) -> dict[str, np.ndarray]:
+    """``weights_from_scores`` for the demonstrations ``demos`` that ``scores`` scored, with their
+    excursions computed when ``config.distance`` is 'relative'."""
+    exc = None
+    if config.distance == "relative":
+        exc = {n: excursions(setting.imitator.make, demos[n], fmdp) for n in scores}
+    return weights_from_scores(scores, config, exc)
 
 
 BASELINES = ("gail", "oracle", "id_feas", "ral")

@@ -3,7 +3,9 @@
 For every setting and seed, trains one f-MDP per demonstrator (4 Ray actors on the local 2 CPUs)
 on the full demonstration sets, scores every demonstration and prints the mean weight and mean D
 of each demonstrator, and the share of p_w (the pair distribution Stage 2 samples from) that falls
-on the feasible demonstrators, under the paper's sigma 5 and under the adaptive rule. ``--vary``
+on the feasible demonstrators, under the paper's sigma 5 and under the adaptive rule; and the same
+for D / E (``weights.distance: relative``, E how far each demonstration moves from its start),
+under the adaptive rule. ``--vary``
 reruns one setting with other budgets, conditionings or metrics.
 Trained f-MDPs go to the cache (HARNESS_FMDP_CACHE or the artifact store), so a rerun or an
 interrupted run continues where it was. Usage:
@@ -30,7 +32,8 @@ import torch
 import yaml
 
 from algos.config import WeightConfig
-from algos.pipeline import load_demonstrations, weights_from_scores
+from algos.fmdp import excursions
+from algos.pipeline import RELATIVE_FLOOR, load_demonstrations, weights_from_scores
 from envs import MUJOCO_SETTINGS, get_setting
 from harness import paths
 from harness.cache import FmdpCache
@@ -63,6 +66,8 @@ def run_one(setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache
     # adaptive sigma), so the recorded tables stay comparable across settings and commits
     weights = weights_from_scores(distances, WeightConfig())
     adaptive = weights_from_scores(distances, WeightConfig(sigma="adaptive"))
+    exc = {n: excursions(setting.imitator.make, demos[n], cfg.fmdp) for n in demos}
+    relative = weights_from_scores(distances, WeightConfig(sigma="adaptive", distance="relative"), exc)
     feasible = {n for n in demos if setting.demonstrator(n).feasible}
     rows = {
         n: {
@@ -70,6 +75,8 @@ def run_one(setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache
             "n": len(demos[n]),
             "mean_weight": float(np.mean(weights[n])),
             "mean_distance": float(np.mean(results[n].scores.distances)),
+            "mean_relative": float(np.mean(distances[n] / np.maximum(exc[n], RELATIVE_FLOOR))),
+            "mean_weight_relative": float(np.mean(relative[n])),
             "trained": results[n].trained,
         }
         for n in demos
@@ -88,6 +95,9 @@ def run_one(setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache
         "sigma": WeightConfig().sigma,
         "feasible_share": feasible_share(weights, demos, feasible),
         "feasible_share_adaptive": feasible_share(adaptive, demos, feasible),
+        "ranked_relative": min(r["mean_weight_relative"] for r in feas)
+        > max(r["mean_weight_relative"] for r in infeas),
+        "feasible_share_relative": feasible_share(relative, demos, feasible),
     }
 
 
@@ -115,12 +125,22 @@ def report(path: str) -> str:
             )
         else:  # rows written before the share was recorded
             share = "-"
+        if all("ranked_relative" in r for r in rs):
+            rel = " / ".join(f"{np.mean([r['demonstrators'][n]['mean_relative'] for r in rs]):.2f}" for n in names)
+            rel += (
+                f": {sum(r['ranked_relative'] for r in rs)} of {len(rs)}, "
+                f"p_w {np.mean([r['feasible_share_relative'] for r in rs]):.2f}"
+            )
+        else:  # rows written before D / E was recorded
+            rel = "-"
         out.append(
-            f"| {setting} | {opts} | {' / '.join(cells)} | {ok} of {len(rs)} ({', '.join(str(r['seed']) for r in rs)}) | {share} |"
+            f"| {setting} | {opts} | {' / '.join(cells)} | {ok} of {len(rs)} ({', '.join(str(r['seed']) for r in rs)}) "
+            f"| {share} | {rel} |"
         )
     head = (
         "| setting | f-MDP options | mean weight (mean D) per demonstrator, * = i, ii | seeds ranked i, ii > iii, iv "
-        "| p_w on i, ii: sigma 5 / adaptive |\n|---|---|---|---|---|"
+        "| p_w on i, ii: sigma 5 / adaptive | mean D / E per demonstrator: seeds ranked, p_w on i, ii "
+        "(adaptive sigma) |\n|---|---|---|---|---|---|"
     )
     return head + "\n" + "\n".join(out)
 
@@ -182,6 +202,7 @@ def main() -> None:
         print(
             f"# {setting_name} seed {seed} {fmdp}: {summary}  ranked={row['ranked_by_weight']} "
             f"p_w on i, ii {row['feasible_share']:.2f} (adaptive sigma {row['feasible_share_adaptive']:.2f}) "
+            f"D/E ranked={row['ranked_relative']} p_w {row['feasible_share_relative']:.2f} "
             f"({row['seconds']:.0f} s)",
             file=sys.stderr,
             flush=True,

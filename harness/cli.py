@@ -92,6 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--steps", type=int, help="f-MDP training steps per demonstrator")
     f.add_argument("--gamma-f", type=float, help="f-MDP discount gamma_f in (0, 1]")
     f.add_argument("--sigma", type=_sigma, help="weight temperature (> 0) or 'adaptive'")
+    f.add_argument("--distance", help="weigh D ('raw', the paper's) or D / excursion ('relative')")
     f.add_argument("--metric", help="distance: l2, l1 or cosine")
     f.add_argument("--conditioning", help="policy conditioning: initial, next or time")
     f.add_argument("--rl", help="f-MDP RL algorithm: trpo, ppo or sac")
@@ -273,7 +274,7 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from algos.pipeline import load_demonstrations, weights_from_scores
+    from algos.pipeline import feasibility_weights_of, load_demonstrations
     from envs import get_setting
     from harness import paths
     from harness.cache import FmdpCache
@@ -295,7 +296,7 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
                 "rollouts": args.rollouts,
             }
         ),
-        "weights": _drop_none({"sigma": args.sigma}),
+        "weights": _drop_none({"sigma": args.sigma, "distance": args.distance}),
     }
     if args.percentage is not None:
         raw["demo_percentage"] = args.percentage
@@ -317,12 +318,14 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
         progress=lambda n: bar.update(1),
     )
     bar.close()
-    weights = weights_from_scores(scores, cfg.weights)
+    demos = {n: ds.subset(cfg.demo_percentage / 100.0, cfg.seed) for n, ds in full.items()}
+    weights = feasibility_weights_of(setting, demos, scores, cfg.fmdp, cfg.weights)
     out = {
         "setting": cfg.setting,
         "seed": cfg.seed,
         "fmdp": cfg.fmdp.model_dump(mode="json"),
         "sigma": cfg.weights.sigma,
+        "distance": cfg.weights.distance,
         "demonstrators": [
             {
                 "name": n,

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from algos.pipeline import baseline_weights, imitate, load_demonstrations, weights_from_scores
+from algos.pipeline import baseline_weights, feasibility_weights_of, imitate, load_demonstrations
 from envs import get_setting
 from harness.acquisition import acquire
 from harness.cache import FmdpCache
@@ -46,7 +46,8 @@ def _feasibility_estimate(
 
         def ours(initial: dict[str, Any]) -> dict[str, float]:
             scores, _ = stage1(cfg.setting, initial, 1.0, cfg.seed, cfg.fmdp, **stage1_kw)
-            return {n: float(np.mean(w)) for n, w in weights_from_scores(scores, cfg.weights).items()}
+            weights = feasibility_weights_of(setting, initial, scores, cfg.fmdp, cfg.weights)
+            return {n: float(np.mean(w)) for n, w in weights.items()}
 
         return ours
     if cfg.method in ("id_feas", "ral"):
@@ -90,7 +91,7 @@ def run_trial(
         feas.update({f"feasibility/{n}/acquired": float(c) for n, c in acquisition["acquired_total"].items()})
     if cfg.method in METHODS_NEEDING_FEASIBILITY:
         scores, results = stage1(cfg.setting, full, fraction, cfg.seed, cfg.fmdp, **stage1_kw)
-        weights = weights_from_scores(scores, cfg.weights)
+        weights = feasibility_weights_of(setting, demos, scores, cfg.fmdp, cfg.weights)
         stage1_info = stage1_record(results)
         feas["feasibility/fmdp_trained"] = float(sum(r.trained for r in results.values()))
         feas["feasibility/fmdp_cached"] = float(sum(not r.trained for r in results.values()))

@@ -66,3 +66,20 @@ def test_pair_probabilities_copy_each_weight_onto_its_pairs():
     assert np.allclose(p, np.array([1, 1, 0.5, 0.5, 0.5, 0.5]) / 4.0)
     with pytest.raises(ValueError):
         pair_probabilities(np.zeros(2), np.array([1, 1]))
+
+
+def test_relative_distance_divides_out_how_far_a_demonstration_moves():
+    """Two demonstrations tracked equally well for their length (D half of E) weigh the same with
+    weights.distance 'relative', where raw D favours the one that moves less."""
+    from algos.config import WeightConfig
+    from algos.pipeline import weights_from_scores
+
+    scores = {"slow": np.array([1.0, 3.0]), "fast": np.array([2.0])}
+    exc = {"slow": np.array([2.0, 3.0]), "fast": np.array([4.0])}
+    raw = weights_from_scores(scores, WeightConfig(sigma=1.0))
+    rel = weights_from_scores(scores, WeightConfig(sigma=1.0, distance="relative"), exc)
+    assert raw["slow"][0] == 1.0 and raw["fast"][0] == pytest.approx(np.exp(-1.0))
+    assert rel["slow"][0] == rel["fast"][0] == 1.0
+    assert rel["slow"][1] == pytest.approx(np.exp(-0.5))  # D / E = 1 against the best 0.5
+    with pytest.raises(ValueError, match="excursion"):
+        weights_from_scores(scores, WeightConfig(distance="relative"))

@@ -8,7 +8,7 @@ import pytest
 
 from algos.config import FmdpConfig
 from algos.experts import scripted_demonstrations
-from algos.fmdp import FeasibilityMDP, score_demonstrations
+from algos.fmdp import FeasibilityMDP, excursions, score_demonstrations
 from envs import get_setting
 from envs.pointmass import STEP_LENGTH, PointMassEnv
 
@@ -257,3 +257,30 @@ def test_ignored_coordinates_leave_the_distance_and_nothing_else_does(setting, o
         f = FeasibilityMDP(imitator.make, lagged(dropped[0]), FmdpConfig(prediscount=False, **{option: mode}))
         f.reset_to(0, seed=0)
         assert -f.step(tr.actions[0])[1] == pytest.approx(expected, abs=1e-9)
+
+
+class _StandStill:
+    """A tracker that never moves: zero action on the point mass."""
+
+    def __init__(self, made):
+        pass
+
+    def predict(self, obs, deterministic=True):
+        return np.zeros((len(obs), 2)), None
+
+
+@pytest.mark.parametrize("metric", ["l2", "l1"])
+def test_excursion_is_the_d_of_a_tracker_that_never_leaves_the_start(monkeypatch, metric):
+    """E, computed from the data alone, equals the D that real scoring gives a rollout staying on
+    s^d_0; the fast demonstrator moves further, so its E is larger; a replay's D / E is 0."""
+    cfg = FmdpConfig(gamma_f=0.9, metric=metric)
+    exc = {}
+    for name in ("weak", "fast"):
+        demos = demos_of(name)
+        exc[name] = excursions(SETTING.imitator.make, demos, cfg)
+        still = _replay_scores(demos, cfg, SETTING.imitator.make, monkeypatch=monkeypatch, policy=_StandStill)
+        assert exc[name].shape == (len(demos),)
+        assert np.allclose(exc[name], still.distances, rtol=1e-9, atol=1e-12)
+    assert np.all(exc["fast"] > 1.5 * exc["weak"].max())
+    replay = _replay_scores(demos_of("weak"), cfg, SETTING.imitator.make, monkeypatch=monkeypatch)
+    assert np.allclose(replay.distances / exc["weak"], 0.0, atol=1e-9)

@@ -13,6 +13,7 @@ CASES = [
     (["feasibility", "pointmass", "--gamma-f", "0"], "fmdp.gamma_f"),
     (["feasibility", "pointmass", "--gamma-f", "1.01"], "fmdp.gamma_f"),
     (["feasibility", "pointmass", "--metric", "hamming"], "fmdp.metric"),
+    (["feasibility", "pointmass", "--distance", "scaled"], "weights.distance"),
     (["train", "pointmass", "--method", "magic"], "method"),
     (["train", "nowhere", "--method", "gail"], "unknown setting"),
 ]

@@ -7,7 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from algos.pipeline import load_demonstrations, weights_from_scores
+from algos.config import WeightConfig
+from algos.pipeline import feasibility_weights_of, load_demonstrations, weights_from_scores
 from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
@@ -26,6 +27,17 @@ def test_feasible_demonstrators_outweigh_infeasible_ones(ray_local, harness_home
     mean = {n: float(np.mean(w)) for n, w in weights.items()}
     feasible = [d.name for d in setting.demonstrators if d.feasible]
     infeasible = [d.name for d in setting.demonstrators if not d.feasible]
+    assert min(mean[n] for n in feasible) > max(mean[n] for n in infeasible), mean
+    # D / E (weights.distance relative) must rank them the same way: the fast demonstrator moves
+    # furthest, so dividing by how far each moves must not lift it above the feasible ones
+    relative = feasibility_weights_of(
+        setting,
+        demos,
+        {n: r.scores.distances for n, r in results.items()},
+        cfg.fmdp,
+        WeightConfig(sigma="adaptive", distance="relative"),
+    )
+    mean = {n: float(np.mean(w)) for n, w in relative.items()}
     assert min(mean[n] for n in feasible) > max(mean[n] for n in infeasible), mean
 
 
@@ -54,3 +66,12 @@ def test_cli_feasibility_json_format(tmp_path):
         assert d["cached"] is False
         assert 0 < d["mean_weight"] <= 1 and d["mean_distance"] >= 0
     assert [d["n_trajectories"] for d in out["demonstrators"]] == [10, 10, 50, 50]
+    assert out["distance"] == "raw"
+    # weighing D / E reuses the cached f-MDPs (the distance option is not in the key)
+    proc = run_cli(["feasibility", "pointmass", "--steps", "2000", "--json", "--distance", "relative"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    rel = json.loads(proc.stdout)
+    assert rel["distance"] == "relative"
+    assert all(d["cached"] for d in rel["demonstrators"])
+    assert [d["mean_distance"] for d in rel["demonstrators"]] == [d["mean_distance"] for d in out["demonstrators"]]
+    assert [d["mean_weight"] for d in rel["demonstrators"]] != [d["mean_weight"] for d in out["demonstrators"]]
