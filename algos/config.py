@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from typing import Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 AUTO_HORIZON_TAIL = 1e-3
@@ -69,6 +70,12 @@ class FmdpConfig(RLConfig):
     (66 steps for gamma_f 0.9, 688 for 0.99); 'full': the whole demonstration, as the paper's code."""
     rollouts: int = Field(1, ge=1)
     """K scoring rollouts per demonstration, D averaged over them (appendix A, stochastic dynamics)."""
+    windows: int = Field(1, ge=1)
+    """Start points per demonstration. 1: every f-MDP episode starts on s^d_0 (the paper's code), so
+    with gamma_f 0.9 and the auto horizon D sees only a demonstration's first 66 steps, its start
+    from rest. W > 1: W starts s^d_t evenly spaced over [0, T - H] (H the horizon, T the length);
+    a training episode starts on one of them at random, is conditioned on that window (its first
+    state for 'initial'), and D(xi) is the mean of the W windows' discounted sums. Not the paper's."""
     train_on: Literal["all", "subset"] = "all"
     """With a demonstration percentage below 100: train each f-MDP on all of its demonstrator's
     demonstrations and use the scores of the subset ('all': one f-MDP per demonstrator for a
@@ -86,6 +93,13 @@ class FmdpConfig(RLConfig):
         if isinstance(v, int) and v < 1:
             raise ValueError("must be >= 1, 'auto' or 'full'")
         return v
+
+    def window_starts(self, length: int) -> np.ndarray:
+        """The ``windows`` start indices of a demonstration of ``length`` transitions: (W,)."""
+        if self.windows == 1:
+            return np.zeros(1, dtype=np.int64)
+        last = length - self.horizon_steps(length)
+        return np.round(np.linspace(0, last, self.windows)).astype(np.int64)
 
     def horizon_steps(self, length: int) -> int:
         """Steps of the f-MDP episode (and of D) for a demonstration of ``length`` transitions."""

@@ -1,8 +1,9 @@
 """The trajectory feasibility MDP (f-MDP) of one demonstrator, its training and its scoring.
 
 State, action space and dynamics are the imitator's. Reset picks a demonstration xi uniformly and
-puts the imitator's simulator onto xi's first physics state; the policy sees the current state
-concatenated with a conditioning vector (xi's initial state, its next state, or t/T); the reward
+puts the imitator's simulator onto xi's first physics state (with ``windows`` > 1, onto one of its
+window starts); the policy sees the current state concatenated with a conditioning vector (the
+window's first state, xi's next state, or t/T); the reward
 is -f_dis(s_{t+1}, s^d_{t+1}) (times gamma_f^t if pre-discounted); the episode lasts len(xi)
 steps (or the f-MDP horizon, if shorter) with no early termination: the imitator's own
 termination (an unhealthy Hopper) is ignored, its simulator goes on.
@@ -30,9 +31,10 @@ from envs.physics import horizontal_root_dims, set_state, velocity_dims
 EnvFactory = Callable[[], gym.Env]
 
 
-def _conditioning(kind: str, demo_obs: np.ndarray, t: int) -> np.ndarray:
+def _conditioning(kind: str, demo_obs: np.ndarray, start: int, t: int) -> np.ndarray:
+    """The policy's extra input at index ``t`` of a demonstration, in the window from ``start``."""
     if kind == "initial":
-        return demo_obs[0]
+        return demo_obs[start]
     if kind == "next":
         return demo_obs[min(t + 1, len(demo_obs) - 1)]
     if kind == "time":
@@ -49,15 +51,20 @@ def distance_dims(env: gym.Env, obs_dim: int, config: FmdpConfig) -> np.ndarray:
 
 
 def excursions(make_imitator: EnvFactory, demos: DemonstrationSet, config: FmdpConfig) -> np.ndarray:
-    """E(xi) per demonstration: D of a rollout that never leaves s^d_0, i.e. sum_t gamma_f^t
-    f_dis(s^d_0, s^d_t) over D's horizon and coordinates. (N,); data only, no simulation."""
+    """E(xi) per demonstration: D of a rollout that never leaves the window's first state, i.e.
+    sum_t gamma_f^t f_dis(s^d_start, s^d_{start+t}) over D's horizon and coordinates, averaged over
+    the windows as D is. (N,); data only, no simulation."""
     probe = make_imitator()
     keep = distance_dims(probe, demos.obs_dim, config)
     probe.close()
     out = np.empty(len(demos))
     for i, tr in enumerate(demos.trajectories):
-        obs = tr.observations[: config.horizon_steps(len(tr)) + 1][:, keep]
-        out[i] = discounted_distance(np.broadcast_to(obs[:1], obs.shape), obs, config.gamma_f, config.metric)
+        h = config.horizon_steps(len(tr))
+        sums = []
+        for start in config.window_starts(len(tr)):
+            obs = tr.observations[start : start + h + 1][:, keep]
+            sums.append(discounted_distance(np.broadcast_to(obs[:1], obs.shape), obs, config.gamma_f, config.metric))
+        out[i] = float(np.mean(sums))
     return out
 
 
@@ -65,7 +72,7 @@ class FeasibilityMDP(gym.Env):
     """f-MDP over an imitator env that ``envs.physics.set_state`` can put onto a stored state.
 
     obs: (obs_dim + cond_dim,), the imitator's observation ++ the conditioning vector. An episode
-    lasts ``config.horizon_steps(len(xi))`` steps.
+    starts on one of xi's ``config.window_starts`` and lasts ``config.horizon_steps(len(xi))`` steps.
     """
 
     def __init__(self, make_imitator: EnvFactory, demos: DemonstrationSet, config: FmdpConfig) -> None:
@@ -89,6 +96,7 @@ class FeasibilityMDP(gym.Env):
             self._shift[:obs_dim], self._scale[:obs_dim] = mean, std
             if config.conditioning != "time":
                 self._shift[obs_dim:], self._scale[obs_dim:] = mean, std
+        self._start = 0
         self._t = 0
         self._obs: np.ndarray = self._demo.observations[0]
 
@@ -97,29 +105,41 @@ class FeasibilityMDP(gym.Env):
         """The imitator's observation now (without the conditioning)."""
         return self._obs
 
+    @property
+    def next_target(self) -> np.ndarray:
+        """The demonstration's state that the next step is compared with (its last, at the end)."""
+        return self._demo.observations[min(self._start + self._t + 1, len(self._demo))]
+
     def _full_obs(self) -> np.ndarray:
-        cond = _conditioning(self.config.conditioning, self._demo.observations, self._t)
+        cond = _conditioning(self.config.conditioning, self._demo.observations, self._start, self._start + self._t)
         return (np.concatenate([self._obs, cond]) - self._shift) / self._scale
 
-    def reset_to(self, index: int, seed: int | None = None) -> np.ndarray:
-        """Start on demonstration ``index`` (scoring uses this; reset draws it uniformly)."""
+    def reset_to(self, index: int, seed: int | None = None, start: int = 0) -> np.ndarray:
+        """Start on demonstration ``index`` at its state ``start`` (scoring uses this; reset draws
+        the demonstration and one of its window starts uniformly)."""
         self._demo = self.demos.trajectories[index]
         self._length = self.config.horizon_steps(len(self._demo))
+        self._start = int(start)
+        if not 0 <= self._start <= len(self._demo) - self._length:
+            raise ValueError(f"start {start} leaves less than {self._length} steps of demonstration {index}")
         self._t = 0
         if seed is None:
             seed = int(self.np_random.integers(2**31))
         self.env.reset(seed=seed)
-        self._obs = set_state(self.env, self._demo.states[0])
+        self._obs = set_state(self.env, self._demo.states[self._start])
         return self._full_obs()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        return self.reset_to(int(self.np_random.integers(len(self.demos)))), {}
+        index = int(self.np_random.integers(len(self.demos)))
+        starts = self.config.window_starts(len(self.demos.trajectories[index]))
+        start = int(starts[self.np_random.integers(len(starts))]) if len(starts) > 1 else 0
+        return self.reset_to(index, start=start), {}
 
     def step(self, action: np.ndarray):
         obs, _, _, _, _ = self.env.step(action)  # the imitator's own reward and end are ignored
         self._obs = np.asarray(obs, dtype=np.float64)
-        target = self._demo.observations[self._t + 1]
+        target = self._demo.observations[self._start + self._t + 1]
         keep = self.distance_dims
         reward = -float(self._distance(self._obs[keep], target[keep]))
         if self.config.prediscount:
@@ -167,37 +187,44 @@ def rollout_all(
     config: FmdpConfig,
     seed: int = 0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Deterministic f-MDP rollouts from every demonstration's s^d_0, ``config.rollouts`` each.
+    """Deterministic f-MDP rollouts from every window start of every demonstration, ``config.rollouts``
+    each.
 
-    Jobs (demonstration i, rollout k) run ``config.score_batch`` at a time in lockstep, one batched
-    policy forward per step, on envs reused across batches. Rollout k of demonstration i resets its
-    simulator with seed ``seed + k * N + i`` (stochastic dynamics draw from it). Returns (rollout
-    obs (K, N, H+1, obs_dim), demo obs (N, H+1, obs_dim), mask (N, H+1)) with H the longest horizon.
+    Items are (demonstration i, window j), item i * W + j, W = ``config.windows`` (with W = 1 the
+    items are the demonstrations). Jobs (item, rollout k) run ``config.score_batch`` at a time in
+    lockstep, one batched policy forward per step, on envs reused across batches. Rollout k of item
+    m resets its simulator with seed ``seed + k * M + m`` (stochastic dynamics draw from it; M
+    items). Returns (rollout obs (K, M, H+1, obs_dim), demo obs (M, H+1, obs_dim), mask (M, H+1))
+    with H the longest horizon.
     """
-    n, k_rollouts = len(demos), config.rollouts
-    lengths = np.array([config.horizon_steps(len(tr)) for tr in demos.trajectories])
+    k_rollouts = config.rollouts
+    items = [(i, int(s)) for i, tr in enumerate(demos.trajectories) for s in config.window_starts(len(tr))]
+    m = len(items)
+    lengths = np.array([config.horizon_steps(len(demos.trajectories[i])) for i, _ in items])
     h_max = int(lengths.max())
     obs_dim = demos.obs_dim
-    target = np.zeros((n, h_max + 1, obs_dim))
-    mask = np.zeros((n, h_max + 1), dtype=bool)
-    for i, tr in enumerate(demos.trajectories):
-        target[i, : lengths[i] + 1] = tr.observations[: lengths[i] + 1]
-        mask[i, : lengths[i] + 1] = True
-    rolled = np.zeros((k_rollouts, n, h_max + 1, obs_dim))
-    jobs = [(k, i) for k in range(k_rollouts) for i in range(n)]
+    target = np.zeros((m, h_max + 1, obs_dim))
+    mask = np.zeros((m, h_max + 1), dtype=bool)
+    for j, (i, start) in enumerate(items):
+        target[j, : lengths[j] + 1] = demos.trajectories[i].observations[start : start + lengths[j] + 1]
+        mask[j, : lengths[j] + 1] = True
+    rolled = np.zeros((k_rollouts, m, h_max + 1, obs_dim))
+    jobs = [(k, j) for k in range(k_rollouts) for j in range(m)]
     envs = [FeasibilityMDP(make_imitator, demos, config) for _ in range(min(config.score_batch, len(jobs)))]
-    for start in range(0, len(jobs), len(envs)):
-        batch = jobs[start : start + len(envs)]
-        obs = np.stack([env.reset_to(i, seed=seed + k * n + i) for env, (k, i) in zip(envs, batch)])
-        for env, (k, i) in zip(envs, batch):
-            rolled[k, i, 0] = env.current_observation
+    for first in range(0, len(jobs), len(envs)):
+        batch = jobs[first : first + len(envs)]
+        obs = np.stack(
+            [env.reset_to(items[j][0], seed=seed + k * m + j, start=items[j][1]) for env, (k, j) in zip(envs, batch)]
+        )
+        for env, (k, j) in zip(envs, batch):
+            rolled[k, j, 0] = env.current_observation
         active = np.ones(len(batch), dtype=bool)
-        for t in range(int(lengths[[i for _, i in batch]].max())):
+        for t in range(int(lengths[[j for _, j in batch]].max())):
             actions, _ = policy.predict(obs, deterministic=True)
             for b in np.flatnonzero(active):
-                k, i = batch[b]
+                k, j = batch[b]
                 obs[b], _, _, truncated, _ = envs[b].step(actions[b])
-                rolled[k, i, t + 1] = envs[b].current_observation
+                rolled[k, j, t + 1] = envs[b].current_observation
                 active[b] = not truncated
     for env in envs:
         env.env.close()
@@ -211,7 +238,8 @@ def score_demonstrations(
     config: FmdpConfig,
     seed: int = 0,
 ) -> Scores:
-    """D(xi) for every demonstration xi of this demonstrator (mean over K rollouts), and an example."""
+    """D(xi) for every demonstration xi of this demonstrator (mean over K rollouts and W windows),
+    and an example (the median demonstration's first window)."""
     rolled, target, mask = rollout_all(policy, make_imitator, demos, config, seed)
     probe = make_imitator()
     keep = distance_dims(probe, demos.obs_dim, config)
@@ -219,14 +247,15 @@ def score_demonstrations(
     per_rollout = np.stack(
         [discounted_distance(r[..., keep], target[..., keep], config.gamma_f, config.metric, mask) for r in rolled]
     )  # (K, N)
-    d = per_rollout.mean(axis=0)
+    d = per_rollout.mean(axis=0).reshape(len(demos), config.windows).mean(axis=1)  # (K, M) -> (N,)
     order = np.argsort(d, kind="stable")
     i = int(order[len(order) // 2])
-    h = int(mask[i].sum())
+    first = i * config.windows  # its first window (from s^d_0)
+    h = int(mask[first].sum())
     return Scores(
         distances=d,
-        sim_steps=int((mask.sum() - len(demos)) * config.rollouts),
+        sim_steps=int((mask.sum() - len(mask)) * config.rollouts),
         example_index=i,
-        example_rollout=rolled[0, i, :h].copy(),
-        example_demo=target[i, :h].copy(),
+        example_rollout=rolled[0, first, :h].copy(),
+        example_demo=target[first, :h].copy(),
     )

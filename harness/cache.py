@@ -38,13 +38,20 @@ from envs import Setting
 CACHE_VERSION = 1
 NOT_IN_KEY = {"score_batch"}
 """f-MDP options that change how fast scoring runs, not what it gives."""
+KEYED_UNLESS_DEFAULT = {"windows": 1}
+"""Options added after entries were written: left out of the key at these values (which give what
+those entries hold), so the entries stay valid."""
 
 
 def key_inputs(
     setting: Setting, demonstrator: str, demos: DemonstrationSet, config: FmdpConfig, seed: int
 ) -> dict[str, Any]:
     """Everything the key hashes, as JSON-able data (also stored in the entry's meta.json)."""
-    fmdp = {k: v for k, v in config.model_dump(mode="json").items() if k not in NOT_IN_KEY}
+    fmdp = {
+        k: v
+        for k, v in config.model_dump(mode="json").items()
+        if k not in NOT_IN_KEY and not (k in KEYED_UNLESS_DEFAULT and v == KEYED_UNLESS_DEFAULT[k])
+    }
     return {
         "cache_version": CACHE_VERSION,
         "setting": setting.name,

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
 
 from algos.config import FmdpConfig
+from algos.demonstrations import Trajectory
 from algos.experts import scripted_demonstrations
 from algos.fmdp import FeasibilityMDP, excursions, score_demonstrations
 from envs import get_setting
@@ -32,7 +35,7 @@ class ReplayPolicy:
     def predict(self, obs, deterministic=True):
         actions = []
         for env, _ in zip(self.envs, obs):
-            target = env._demo.observations[min(env._t + 1, len(env._demo))]
+            target = env.next_target
             actions.append(np.clip((target - env.current_observation) / STEP_LENGTH, -1, 1))
         return np.array(actions), None
 
@@ -269,11 +272,12 @@ class _StandStill:
         return np.zeros((len(obs), 2)), None
 
 
-@pytest.mark.parametrize("metric", ["l2", "l1"])
-def test_excursion_is_the_d_of_a_tracker_that_never_leaves_the_start(monkeypatch, metric):
+@pytest.mark.parametrize("metric,windows", [("l2", 1), ("l1", 1), ("l2", 3)])
+def test_excursion_is_the_d_of_a_tracker_that_never_leaves_the_start(monkeypatch, metric, windows):
     """E, computed from the data alone, equals the D that real scoring gives a rollout staying on
-    s^d_0; the fast demonstrator moves further, so its E is larger; a replay's D / E is 0."""
-    cfg = FmdpConfig(gamma_f=0.9, metric=metric)
+    each window's first state; the fast demonstrator moves further, so its E is larger; a replay's
+    D / E is 0."""
+    cfg = FmdpConfig(gamma_f=0.9, metric=metric, windows=windows, horizon=8)
     exc = {}
     for name in ("weak", "fast"):
         demos = demos_of(name)
@@ -284,3 +288,48 @@ def test_excursion_is_the_d_of_a_tracker_that_never_leaves_the_start(monkeypatch
     assert np.all(exc["fast"] > 1.5 * exc["weak"].max())
     replay = _replay_scores(demos_of("weak"), cfg, SETTING.imitator.make, monkeypatch=monkeypatch)
     assert np.allclose(replay.distances / exc["weak"], 0.0, atol=1e-9)
+
+
+def test_windows_start_evenly_over_the_demonstration_and_score_every_window(monkeypatch):
+    """W windows start at 0 ... T - H; reset starts training episodes on them (and nowhere else),
+    conditioned on the window's first state; a replay scores 0 on every window of a feasible
+    demonstration, and an infeasible one's D is the mean of its windows' sums."""
+    demos = demos_of("fast", 2)
+    length = len(demos.trajectories[0])
+    cfg = FmdpConfig(horizon=5, windows=4, conditioning="initial")
+    starts = cfg.window_starts(length)
+    assert starts[0] == 0 and starts[-1] == length - 5 and len(starts) == 4
+    assert np.all(np.diff(starts) > 0)
+    assert FmdpConfig().window_starts(length).tolist() == [0]
+    env = FeasibilityMDP(SETTING.imitator.make, demos, cfg)
+    env.reset(seed=1)
+    seen = set()
+    for _ in range(40):
+        obs, _ = env.reset()
+        seen.add(env._start)
+        tr = env._demo
+        assert np.array_equal(env.current_observation, tr.observations[env._start])
+        assert np.array_equal(obs[2:], tr.observations[env._start])  # conditioned on the window
+        ends = [env.step(np.zeros(2))[3] for _ in range(5)]
+        assert ends == [False] * 4 + [True]
+    assert seen <= set(starts.tolist()) and len(seen) > 1
+    with pytest.raises(ValueError, match="leaves less than"):
+        env.reset_to(0, seed=0, start=length - 4)
+
+    weak = _replay_scores(demos_of("weak", 2), cfg, SETTING.imitator.make, monkeypatch=monkeypatch)
+    assert np.allclose(weak.distances, 0.0, atol=1e-9)
+    windowed = _replay_scores(demos, cfg, SETTING.imitator.make, monkeypatch=monkeypatch)
+    assert windowed.sim_steps == 2 * 4 * 5
+    per_window = []
+    for start in starts:
+        one = FmdpConfig(horizon=5)
+        shifted = dataclasses.replace(
+            demos,
+            trajectories=tuple(
+                Trajectory(tr.observations[start:], tr.states[start:], tr.actions[start:], tr.rewards[start:])
+                for tr in demos.trajectories
+            ),
+        )
+        per_window.append(_replay_scores(shifted, one, SETTING.imitator.make, monkeypatch=monkeypatch).distances)
+    assert np.all(windowed.distances > 0)
+    assert np.allclose(windowed.distances, np.mean(per_window, axis=0), rtol=1e-9)

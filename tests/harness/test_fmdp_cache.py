@@ -38,9 +38,13 @@ def test_key_changes_with_what_determines_the_fmdp_only(harness_home):
         _key(demos, cfg.model_copy(update={"gamma_f": 0.95})),
         _key(demos, cfg.model_copy(update={"rl": "ppo"})),
         _key(demos, cfg.model_copy(update={"learning_rate": 3e-4})),
+        _key(demos, cfg.model_copy(update={"windows": 3})),
         _key(demos.subset(0.5, seed=0), cfg),
     ):
         assert changed != base
+    # an option added later is keyed only away from its default, so earlier entries stay valid
+    assert "windows" not in key_inputs(SETTING, "rotated", demos, cfg, 0)["fmdp"]
+    assert key_inputs(SETTING, "rotated", demos, cfg.model_copy(update={"windows": 3}), 0)["fmdp"]["windows"] == 3
 
 
 def test_second_identical_request_trains_nothing(ray_local, harness_home):
