@@ -98,6 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--rl", help="f-MDP RL algorithm: trpo, ppo or sac")
     f.add_argument("--horizon", type=_horizon, help="f-MDP horizon: steps, 'auto' or 'full'")
     f.add_argument("--rollouts", type=int, help="K scoring rollouts per demonstration (stochastic dynamics)")
+    f.add_argument("--windows", type=int, help="start points per demonstration (1: s^d_0 only, the paper's)")
     f.add_argument("--percentage", type=float, help="demonstration percentage (subset by seed)")
     f.add_argument("--no-cache", action="store_true", help="train every f-MDP even if the cache has it")
     f.add_argument("--seed", type=int, default=0)
@@ -294,6 +295,7 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
                 "rl": args.rl,
                 "horizon": args.horizon,
                 "rollouts": args.rollouts,
+                "windows": args.windows,
             }
         ),
         "weights": _drop_none({"sigma": args.sigma, "distance": args.distance}),

@@ -14,6 +14,7 @@ CASES = [
     (["feasibility", "pointmass", "--gamma-f", "1.01"], "fmdp.gamma_f"),
     (["feasibility", "pointmass", "--metric", "hamming"], "fmdp.metric"),
     (["feasibility", "pointmass", "--distance", "scaled"], "weights.distance"),
+    (["feasibility", "pointmass", "--windows", "0"], "fmdp.windows"),
     (["train", "pointmass", "--method", "magic"], "method"),
     (["train", "nowhere", "--method", "gail"], "unknown setting"),
 ]
