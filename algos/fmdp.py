@@ -246,8 +246,8 @@ def score_demonstrations(
     probe.close()
     per_rollout = np.stack(
         [discounted_distance(r[..., keep], target[..., keep], config.gamma_f, config.metric, mask) for r in rolled]
-    )  # (K, N)
-    d = per_rollout.mean(axis=0).reshape(len(demos), config.windows).mean(axis=1)  # (K, M) -> (N,)
+    )  # (K, M)
+    d = per_rollout.mean(axis=0).reshape(len(demos), config.windows).mean(axis=1)  # (N,)
     order = np.argsort(d, kind="stable")
     i = int(order[len(order) // 2])
     first = i * config.windows  # its first window (from s^d_0)
