@@ -2,14 +2,14 @@
 # Swimmer (the paper's Table 3: GAIL 31.2 +- 22.3, ID-Feas 49.0 +- 38.5, ours 74.9 +- 19.7), 5 seeds,
 # 1e6 GAIfO steps per trial. Conditioning on s^d_{t+1}: with the paper's s^d_0 and 1e5 f-MDP steps
 # the Swimmer ranking fails (BENCHMARKS.md, feasibility ranking); velocities counted in f_dis, as when
-# this was measured (Swimmer's default is now positions only), and sigma 5 (its default is now the
-# adaptive sigma). 20 trials; at the measured ~3,000 GAIfO steps per second per trial plus the
+# this was measured (Swimmer's default is now positions only), sigma 5 (its default is now the
+# adaptive sigma) and the single start s^d_0 (its default is now 8 windows). 20 trials; at the measured ~3,000 GAIfO steps per second per trial plus the
 # evaluation episodes, about 2 hours on 2 cores.
 experiment: swimmer-methods
 description: ours vs gail, id_feas and oracle on Swimmer, 5 seeds, 1e6 GAIfO steps
 base:
   setting: swimmer
-  fmdp: {conditioning: next, velocities: count}
+  fmdp: {conditioning: next, velocities: count, windows: 1}
   weights: {sigma: 5}
   gaifo: {steps: 1000000}
 grid:

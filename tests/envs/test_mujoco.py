@@ -122,7 +122,14 @@ def test_setting_defaults_pair_positions_only_with_the_adaptive_sigma_and_a_user
             assert (cfg.fmdp.velocities, cfg.weights.sigma) == ("ignore", "adaptive"), setting.name
         else:  # Walker2d (friction shows in slip, a velocity) and Hopper: the full state, the paper's sigma
             assert (cfg.fmdp.velocities, cfg.weights.sigma) == ("count", 5.0), setting.name
-        assert cfg.fmdp.windows == (8 if setting.name == "walker2d-second" else 1), setting.name
+        assert cfg.fmdp.windows == (8 if setting.name in ("walker2d-second", "swimmer") else 1), setting.name
         assert cfg.fmdp.steps == 100_000 and cfg.gaifo.steps == 1_000_000  # the shared MuJoCo budgets stay
-    pinned = make_trial_config({"setting": "swimmer", "weights": {"sigma": 5}, "fmdp": {"velocities": "count"}})
-    assert (pinned.fmdp.velocities, pinned.weights.sigma, pinned.fmdp.steps) == ("count", 5.0, 100_000)
+    pinned = make_trial_config(
+        {"setting": "swimmer", "weights": {"sigma": 5}, "fmdp": {"velocities": "count", "windows": 1}}
+    )
+    assert (pinned.fmdp.velocities, pinned.weights.sigma, pinned.fmdp.windows, pinned.fmdp.steps) == (
+        "count",
+        5.0,
+        1,
+        100_000,
+    )
