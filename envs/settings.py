@@ -218,7 +218,8 @@ _POSITIONS_ONLY = {"fmdp": {"velocities": "ignore"}, "weights": {"sigma": "adapt
 """f_dis over qpos alone where the changed parameter limits positions (joint range, a motor's
 gear): with the velocities counted, D on Swimmer and HalfCheetah follows how fast a demonstration
 moves, and the ranking fails in every seed; without them it held in every seed (BENCHMARKS.md;
-Swimmer 1 of 3 since its feasible demonstrations were rebuilt from faster experts).
+Swimmer, after its feasible demonstrations were rebuilt from faster experts, 1 of 3 from s^d_0
+alone and 3 of 3 with _ALONG_THE_GAIT's windows).
 Friction (Walker2d) shows in velocities (slip), so there the full state stays; on Hopper both
 rank, the full state with the wider margin. Chosen on the ranking benchmark itself.
 Without the velocities D is ~10x smaller, and the paper's sigma 5 (set for full-state D) leaves
