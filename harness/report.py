@@ -270,6 +270,33 @@ def budget_table(runs: list[TrialRun], rows: int = 8) -> str:
     return "\n".join(lines)
 
 
+def block_means_table(runs: list[TrialRun], blocks: int = 5) -> str:
+    """Per method: the mean return over each of ``blocks`` equal blocks of the budget (each run's
+    evaluations in (k, k+1] x budget / blocks averaged, then the runs), steadier than one
+    evaluation. The budget is the shortest of the group's curves."""
+    lines = [
+        "| setting | config | method | seeds | blocks | mean return per block |",
+        "|---|---|---|---|---|---|",
+    ]
+    for (setting, config, method), rs in _groups(runs).items():
+        end = min(max(t for t, _ in r.curve) for r in rs)
+        if end <= 0:
+            continue
+        edges = np.linspace(0, end, blocks + 1)
+        per_run = np.array(
+            [
+                [np.mean([y for t, y in r.curve if lo < t <= hi] or [np.nan]) for lo, hi in zip(edges[:-1], edges[1:])]
+                for r in rs
+            ]
+        )
+        means = [col[np.isfinite(col)].mean() if np.isfinite(col).any() else np.nan for col in per_run.T]
+        cells = " / ".join(_fmt(float(x), 0) if np.isfinite(x) else "-" for x in means)
+        lines.append(
+            f"| {setting} | {config} | {method} | {len(rs)} | {blocks} x {end / blocks:,.0f} steps | {cells} |"
+        )
+    return "\n".join(lines)
+
+
 def budget_figure(runs: list[TrialRun]) -> Any:
     """Welch p of ours against each baseline over the budget (log scale), with the 0.05 line;
     filled markers where ours' mean is above the baseline's."""
@@ -439,6 +466,10 @@ def build_report(experiment: str | list[str], parent_run_id: str | None = None) 
         "expected by chance; a budget is reached when it keeps holding after it.",
         "",
         budget_table(runs),
+        "",
+        "Mean return per fifth of the budget (each run's evaluations in the block, then over seeds):",
+        "",
+        block_means_table(runs),
         "",
         "## Mean weight per demonstrator",
         "",

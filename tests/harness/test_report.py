@@ -9,7 +9,14 @@ from mlflow.tracking import MlflowClient
 from scipy import stats
 
 from harness.errors import UsageError
-from harness.report import TrialRun, budget_comparisons, budget_table, build_report, pivot_table
+from harness.report import (
+    TrialRun,
+    block_means_table,
+    budget_comparisons,
+    budget_table,
+    build_report,
+    pivot_table,
+)
 
 
 def run(method: str, seed: int, ret: float, curve: list[tuple[int, float]] | None = None, **params: str) -> TrialRun:
@@ -90,6 +97,21 @@ def test_budget_table_says_none_when_ours_never_pulls_ahead_and_skips_one_seed_g
     lone = curve_runs("oracle", {t: [1.0] for t in STEPS})  # one seed: no p-value
     assert "| swimmer | default | gail | none up to 1,000 | - |" in budget_table(ours + gail + lone)
     assert [b.baseline for b in budget_comparisons(ours + gail + lone)] == ["gail"]
+
+
+def test_block_means_average_each_run_over_its_block_then_the_seeds():
+    # two seeds evaluated every 100 steps up to 1,000; five blocks of 200 steps
+    a = run("gail", 0, 0.0, [(0, 0.0)] + [(t, float(t)) for t in range(100, 1001, 100)])
+    b = run("gail", 1, 0.0, [(0, 0.0)] + [(t, float(-t)) for t in range(100, 1001, 100)] + [(1100, 5.0)])
+    c = run("ours", 0, 0.0, [(0, 9.0), (500, 2.0), (1000, 4.0)])
+    table = block_means_table([a, b, c])
+    # gail: block (0, 200] is seed 0's mean 150 and seed 1's -150, so 0; every block 0; seed 1's
+    # evaluation past the shortest curve's end (1,000) is left out
+    assert "| swimmer | default | gail | 2 | 5 x 200 steps | 0 / 0 / 0 / 0 / 0 |" in table
+    # ours: step 0 (before training) is in no block; blocks without an evaluation print '-'
+    assert "| swimmer | default | ours | 1 | 5 x 200 steps | - / - / 2 / - / 4 |" in table
+    a_only = block_means_table([a])
+    assert "| 1 | 5 x 200 steps | 150 / 350 / 550 / 750 / 950 |" in a_only
 
 
 def _log_sweep(
