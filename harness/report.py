@@ -279,8 +279,8 @@ def block_means_table(runs: list[TrialRun], blocks: int = 5) -> str:
         "|---|---|---|---|---|---|",
     ]
     for (setting, config, method), rs in _groups(runs).items():
-        end = min(max(t for t, _ in r.curve) for r in rs)
-        if end <= 0:
+        end = min(max((t for t, _ in r.curve), default=0) for r in rs)
+        if end <= 0:  # a run without evaluations after step 0
             continue
         edges = np.linspace(0, end, blocks + 1)
         per_run = np.array(
