@@ -123,6 +123,11 @@ RELATIVE_FLOOR = 1e-9
 """Smallest excursion E divided by (a demonstration that never moves)."""
 
 
+def relative_distances(scores: Mapping[str, np.ndarray], excursions: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """D / E per demonstration of every demonstrator (E floored at RELATIVE_FLOOR)."""
+    return {n: np.asarray(scores[n]) / np.maximum(excursions[n], RELATIVE_FLOOR) for n in scores}
+
+
 def weights_from_scores(
     scores: Mapping[str, np.ndarray],
     config: WeightConfig,
@@ -137,7 +142,7 @@ def weights_from_scores(
     if config.distance == "relative":
         if excursions is None:
             raise ValueError("weights.distance 'relative' needs each demonstration's excursion E")
-        scores = {n: np.asarray(scores[n]) / np.maximum(excursions[n], RELATIVE_FLOOR) for n in names}
+        scores = relative_distances(scores, excursions)
     all_d = np.concatenate([scores[n] for n in names])
     sigma = adaptive_sigma(all_d) if config.sigma == "adaptive" else float(config.sigma)
     w = feasibility_weights(all_d, sigma)

@@ -33,7 +33,7 @@ import yaml
 
 from algos.config import WeightConfig
 from algos.fmdp import excursions
-from algos.pipeline import RELATIVE_FLOOR, load_demonstrations, weights_from_scores
+from algos.pipeline import load_demonstrations, relative_distances, weights_from_scores
 from envs import MUJOCO_SETTINGS, get_setting
 from harness import paths
 from harness.cache import FmdpCache
@@ -68,6 +68,7 @@ def run_one(setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache
     adaptive = weights_from_scores(distances, WeightConfig(sigma="adaptive"))
     exc = {n: excursions(setting.imitator.make, demos[n], cfg.fmdp) for n in demos}
     relative = weights_from_scores(distances, WeightConfig(sigma="adaptive", distance="relative"), exc)
+    rel_d = relative_distances(distances, exc)
     feasible = {n for n in demos if setting.demonstrator(n).feasible}
     rows = {
         n: {
@@ -75,7 +76,7 @@ def run_one(setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache
             "n": len(demos[n]),
             "mean_weight": float(np.mean(weights[n])),
             "mean_distance": float(np.mean(results[n].scores.distances)),
-            "mean_relative": float(np.mean(distances[n] / np.maximum(exc[n], RELATIVE_FLOOR))),
+            "mean_relative": float(np.mean(rel_d[n])),
             "mean_weight_relative": float(np.mean(relative[n])),
             "trained": results[n].trained,
         }
