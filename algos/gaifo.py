@@ -158,6 +158,28 @@ class _GaifoCallback(BaseCallback):
             t.record_eval(self.num_timesteps, self.on_eval)
 
 
+def _previous(path: Path) -> Path:
+    """Where ``WeightedGaifo.save`` keeps the last checkpoint while it renames the new one in."""
+    return path.with_name(path.name + ".old")
+
+
+def has_checkpoint(path: Path) -> bool:
+    """Whether ``path`` holds a whole checkpoint written by ``WeightedGaifo.save``, or the
+    previous one that a kill between save's two renames left beside it."""
+    return (Path(path) / CHECKPOINT_STATE).exists() or (
+        not Path(path).exists() and (_previous(Path(path)) / CHECKPOINT_STATE).exists()
+    )
+
+
+def checkpoint_curve(path: Path) -> list[tuple[int, float]]:
+    """The evaluations (steps, return) a checkpoint holds; [] where ``path`` has none."""
+    path = Path(path)
+    if not has_checkpoint(path):
+        return []
+    state = torch.load((path if path.exists() else _previous(path)) / CHECKPOINT_STATE, weights_only=False)
+    return [(int(t), float(r)) for t, r in state["curve"]]
+
+
 class WeightedGaifo:
     """GAIfO on the imitator from expert pairs with sampling probabilities p_w."""
 
@@ -188,7 +210,10 @@ class WeightedGaifo:
         self.venv = DiscriminatorReward(venv, self.discriminator)
         self.model = make_algorithm(config.generator, self.venv, config, seed)
         self.result = ImitationResult()
-        if self.checkpoint_dir and (self.checkpoint_dir / CHECKPOINT_STATE).exists():
+        if self.checkpoint_dir and has_checkpoint(self.checkpoint_dir):
+            interrupted = _previous(self.checkpoint_dir)
+            if not self.checkpoint_dir.exists():  # killed between save's two renames
+                interrupted.rename(self.checkpoint_dir)
             self.restore(self.checkpoint_dir)
 
     # checkpoints -----------------------------------------------------------------------------
@@ -212,7 +237,7 @@ class WeightedGaifo:
             },
             tmp / CHECKPOINT_STATE,
         )
-        old = path.with_name(path.name + ".old")
+        old = _previous(path)
         shutil.rmtree(old, ignore_errors=True)
         if path.exists():
             path.rename(old)

@@ -84,6 +84,8 @@ SWEEP_STATE = "harness-sweep.json"
 """Beside Tune's experiment state: the spec and the MLflow parent run of the sweep (for --resume)."""
 DONE_DIR = "harness-done"
 """Done markers of finished trials (harness.trial), so a resumed sweep never trains one twice."""
+PROGRESS_DIR = "harness-progress"
+"""The GAIfO checkpoint of each unfinished trial (harness.trial), so a resumed one continues."""
 
 
 def sweep_dir(experiment: str) -> Path:
@@ -111,7 +113,8 @@ def _start_or_resume(spec: SweepSpec, n_trials: int, resume: bool) -> tuple[str,
             )
         return experiment_id, state["parent_run_id"]
     parent = start_parent_run(experiment_id, spec.experiment, {"n_trials": n_trials, "spec": spec.experiment})
-    shutil.rmtree(folder / DONE_DIR, ignore_errors=True)  # a fresh sweep reruns every trial
+    for stale in (DONE_DIR, PROGRESS_DIR):  # a fresh sweep reruns every trial from the start
+        shutil.rmtree(folder / stale, ignore_errors=True)
     folder.mkdir(parents=True, exist_ok=True)
     tmp = folder / f".{SWEEP_STATE}.tmp"
     tmp.write_text(json.dumps({"spec": spec_json, "parent_run_id": parent, "experiment_id": experiment_id}))
@@ -143,6 +146,7 @@ def run_sweep(
         "data_dir": str(paths.data_dir()),
         "cache_dir": str(paths.fmdp_cache_dir()) if use_cache else None,
         "done_dir": str(sweep_dir(spec.experiment) / DONE_DIR),
+        "progress_dir": str(sweep_dir(spec.experiment) / PROGRESS_DIR),
         "resources": spec.resources.model_dump(),
     }
     tune_config: dict[str, Any] = {}

@@ -132,9 +132,11 @@ class MlflowTrialLogger(Callback):
             # the first result after a resume: > 0 when the trial continued from a checkpoint
             self.resumed_at[trial.trial_id] = int(result.get("env_steps", 0))
             self.client.set_tag(run_id, "resumed_at_step", str(self.resumed_at[trial.trial_id]))
-        if not result.get("done") and int(result.get("env_steps", 0)) <= self.logged_until.get(trial.trial_id, -1):
-            return
         step = int(result.get("env_steps", 0))
+        if not result.get("done") and step <= self.logged_until.get(trial.trial_id, -1):
+            return
+        if trial.trial_id in self.logged_until:  # resumed: evaluations the checkpoint holds but the run lacks
+            self._fill_gap(run_id, trial.trial_id, result, step)
         for key, value in result.items():
             if key.startswith(METRIC_PREFIXES) and isinstance(value, (int, float)) and math.isfinite(value):
                 self.client.log_metric(run_id, key, float(value), step=step)
@@ -142,6 +144,21 @@ class MlflowTrialLogger(Callback):
             data = json.loads(result["weights_json"])
             self.client.log_dict(run_id, data, "feasibility.json")
             self._log_feasibility_figures(run_id, data)
+
+    def _fill_gap(self, run_id: str, trial_id: str, result: dict, step: int) -> None:
+        """Log the evaluations between the run's last logged one and ``step`` from the curve the
+        result carries (a resumed trial's first result, or the final one), once."""
+        if result.get("resumed_curve"):
+            curve = json.loads(result["resumed_curve"])
+        elif result.get("weights_json"):
+            curve = json.loads(result["weights_json"]).get("curve") or []
+        else:
+            curve = []
+        last = self.logged_until[trial_id]
+        for s, ret in curve:
+            if last < int(s) < step:
+                self.client.log_metric(run_id, "eval/return", float(ret), step=int(s))
+        self.logged_until[trial_id] = max(last, step)
 
     def _log_feasibility_figures(self, run_id: str, data: dict[str, Any]) -> None:
         """Weights per demonstrator as histograms (methods that score demonstrations); one f-MDP

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from algos.gaifo import checkpoint_curve, has_checkpoint
 from algos.pipeline import baseline_weights, feasibility_weights_of, imitate, load_demonstrations
 from envs import get_setting
 from harness.acquisition import acquire
@@ -99,9 +100,15 @@ def run_trial(
         weights = baseline_weights(cfg.method, setting, demos, cfg.id_feas, cfg.seed)
     feas.update({f"feasibility/{n}/mean_weight": float(np.mean(w)) for n, w in weights.items()})
 
+    # A resumed trial's first result carries the evaluations its checkpoint holds: the driver
+    # may have died before it logged the last of them (MlflowTrialLogger fills that gap)
+    restored = checkpoint_curve(checkpoint_dir) if checkpoint_dir is not None else []
+
     def on_eval(steps: int, ret: float) -> None:
         if steps < cfg.gaifo.steps:  # the last evaluation is reported with the final result below, as one
-            report({"eval/return": ret, "env_steps": steps, **feas})
+            resumed = {"resumed_curve": json.dumps(restored)} if restored else {}
+            restored.clear()
+            report({"eval/return": ret, "env_steps": steps, **feas, **resumed})
 
     result = imitate(setting, demos, weights, cfg.gaifo, cfg.seed, on_eval=on_eval, checkpoint_dir=checkpoint_dir)
     final = {  # the last evaluation and the trial's summary in one result (a scheduler may stop here)
@@ -160,10 +167,15 @@ def tune_trainable(config: dict[str, Any]) -> None:
     cfg = TrialConfig.model_validate(trial)
     cache = config.get("cache_dir")
     local = Path(tempfile.mkdtemp(prefix="harness-trial-"))
-    checkpoint_dir = local / "gaifo"
+    # GAIfO writes its checkpoint after every evaluation into the sweep's progress folder (by
+    # trial key): a resumed trial continues from its last evaluation, also when the driver died
+    # before Tune's experiment snapshot (saved every 10 s or more) knew that checkpoint
+    progress = Path(config["progress_dir"]) / key if config.get("progress_dir") else None
+    checkpoint_dir = progress if progress is not None else local / "gaifo"
     restored = tune.get_checkpoint()
-    if restored is not None:  # a retried or resumed trial: continue GAIfO from its last checkpoint
+    if restored is not None and not has_checkpoint(checkpoint_dir):  # continue from Tune's last one
         with restored.as_directory() as d:
+            shutil.rmtree(checkpoint_dir, ignore_errors=True)
             shutil.copytree(d, checkpoint_dir)
 
     def report(metrics: dict[str, Any]) -> None:
@@ -185,3 +197,6 @@ def tune_trainable(config: dict[str, Any]) -> None:
         )
     finally:
         shutil.rmtree(local, ignore_errors=True)
+    if progress is not None:  # finished (its done marker is written): the checkpoint is not needed
+        for suffix in ("", ".old", ".tmp"):
+            shutil.rmtree(progress.with_name(progress.name + suffix), ignore_errors=True)

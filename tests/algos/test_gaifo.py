@@ -5,11 +5,12 @@ from __future__ import annotations
 import tempfile
 
 import numpy as np
+import pytest
 import torch
 
 from algos.config import GaifoConfig
 from algos.experts import scripted_demonstrations
-from algos.gaifo import Discriminator, ExpertPairs, WeightedGaifo
+from algos.gaifo import Discriminator, ExpertPairs, WeightedGaifo, has_checkpoint
 from envs import get_setting
 
 SETTING = get_setting("pointmass")
@@ -114,3 +115,27 @@ def test_a_stopped_run_continues_from_its_checkpoint(tmp_path, monkeypatch):
     assert result.curve[: len(saved_curve)] == saved_curve
     assert result.curve[-1][0] == resumed.model.num_timesteps == 1200
     assert list(scratch.iterdir()) == []
+
+
+def test_a_kill_between_the_checkpoint_renames_resumes_from_the_previous_one(tmp_path):
+    """``save`` moves the last checkpoint aside before renaming the new one in; a kill between
+    the two renames leaves only the previous one (``.old``), and a new trainer continues from it."""
+    s = sets()
+    pairs = ExpertPairs.from_demonstrations(s, [np.array([1.0, 1.0]), np.array([1.0, 1.0])])
+    cfg = GaifoConfig(steps=800, batch_steps=200, n_envs=2, eval_every=1, eval_episodes=1)
+    ck = tmp_path / "ckpt"
+    first = WeightedGaifo(SETTING.imitator.make, pairs, cfg, seed=3, checkpoint_dir=ck)
+
+    def stop_at_400(steps, ret):
+        if steps == 400:
+            raise _Stop
+
+    with pytest.raises(_Stop):
+        first.learn(on_eval=stop_at_400)
+    assert has_checkpoint(ck)
+    ck.rename(tmp_path / "ckpt.old")  # as if killed after save's first rename
+    assert has_checkpoint(ck) and not has_checkpoint(tmp_path / "elsewhere")
+    resumed = WeightedGaifo(SETTING.imitator.make, pairs, cfg, seed=3, checkpoint_dir=ck)
+    assert resumed.model.num_timesteps == 400 and [c[0] for c in resumed.result.curve] == [0, 200, 400]
+    assert ck.exists() and not (tmp_path / "ckpt.old").exists()
+    assert resumed.learn().curve[-1][0] == 800

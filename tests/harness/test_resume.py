@@ -2,17 +2,22 @@
 
 from __future__ import annotations
 
+import json
 import os
+import pickle
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 import yaml
 from mlflow.tracking import MlflowClient
 
+from harness.config import make_trial_config
+from harness.tracking import MlflowTrialLogger, ensure_experiment
 from tests.conftest import cli_env, run_cli
 
 SPEC = {
@@ -87,7 +92,7 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
         assert r.info.status == "FINISHED"
         steps = _steps(client, r.info.run_id, "eval/return")
         before = killed_at.get(r.info.run_id)
-        assert steps == sorted(set(steps)) and steps[-1] == 2400, (steps, before)  # no evaluation logged twice
+        assert steps == list(range(0, 2401, 200)), (steps, before)  # each evaluation once, none missing
         assert len(_steps(client, r.info.run_id, "eval/final_return")) == 1
     for run_id, (_, steps) in finished_before.items():  # finished trials were not run again
         assert client.get_run(run_id).info.end_time == end_times[run_id]
@@ -96,9 +101,47 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
         if status == "RUNNING" and steps and run_id in {r.info.run_id for r in runs}:
             after = _steps(client, run_id, "eval/return")
             assert after[: len(steps)] == steps
-            # continued from a GAIfO checkpoint (a restart would report step 0 first)
-            assert 0 < int(client.get_run(run_id).data.tags["resumed_at_step"]) <= steps[-1] + 200
+            # continued from its last GAIfO checkpoint (a restart would report step 0 first), which
+            # may be ahead of what the killed driver had logged (the gap is filled from it)
+            assert int(client.get_run(run_id).data.tags["resumed_at_step"]) > steps[-1]
     parents = [r for r in client.search_runs([runs[0].info.experiment_id]) if r.data.tags.get("role") == "analysis"]
     assert len(parents) == 1 and parents[0].info.status == "FINISHED"
     assert parents[0].data.metrics["summary/trials_failed"] == 0
     assert {r.data.tags["mlflow.parentRunId"] for r in runs} == {parents[0].info.run_id}
+
+
+def test_a_resumed_run_gets_the_evaluations_the_killed_driver_never_logged(tmp_path: Path, monkeypatch):
+    """The trial checkpoints before its driver logs: a driver killed in between leaves the run
+    without evaluations the checkpoint holds. Resumed, the logger takes them from the curve the
+    trial's first result carries (or from the final result's curve), each once."""
+    monkeypatch.setenv("HARNESS_HOME", str(tmp_path))
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    experiment = ensure_experiment("gap")
+    trial = SimpleNamespace(
+        trial_id="t0",
+        config={"trial": make_trial_config({"setting": "pointmass", "method": "gail"}).model_dump(mode="json")},
+    )
+    first = MlflowTrialLogger(experiment, None)
+    first.on_trial_start(0, [], trial)
+    for step, ret in [(0, 1.0), (200, 2.0)]:
+        first.on_trial_result(0, [], trial, {"eval/return": ret, "env_steps": step})
+    run_id = first.run_ids["t0"]
+
+    def history() -> list[tuple[int, float]]:
+        return sorted((m.step, m.value) for m in first.client.get_metric_history(run_id, "eval/return"))
+
+    # killed with the checkpoint at 400 and 600 (600 unlogged too); Tune restores the callback pickled
+    resumed = pickle.loads(pickle.dumps(first))
+    resumed.on_trial_start(0, [], trial)
+    assert resumed.run_ids["t0"] == run_id
+    curve = [[0, 1.0], [200, 2.0], [400, 3.0], [600, 4.0]]
+    resumed.on_trial_result(0, [], trial, {"eval/return": 5.0, "env_steps": 800, "resumed_curve": json.dumps(curve)})
+    assert history() == [(0, 1.0), (200, 2.0), (400, 3.0), (600, 4.0), (800, 5.0)]
+    assert first.client.get_run(run_id).data.tags["resumed_at_step"] == "800"
+    resumed.on_trial_result(0, [], trial, {"eval/return": 5.0, "env_steps": 800})  # a repeat is not logged again
+    final_curve = [*curve, [800, 5.0], [1000, 6.0], [1200, 7.0]]
+    final = {"eval/return": 7.0, "eval/final_return": 7.0, "env_steps": 1200, "done": True}
+    final["weights_json"] = json.dumps({"weights": {}, "method": "gail", "curve": final_curve})
+    # the evaluation at 1000 never reached the driver: the final result's curve has it
+    resumed.on_trial_result(0, [], trial, final)
+    assert history() == [tuple(c) for c in final_curve]
