@@ -110,12 +110,10 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     assert {r.data.tags["mlflow.parentRunId"] for r in runs} == {parents[0].info.run_id}
 
 
-def test_a_resumed_run_gets_the_evaluations_the_killed_driver_never_logged(tmp_path: Path, monkeypatch):
+def test_a_resumed_run_gets_the_evaluations_the_killed_driver_never_logged(harness_home: Path):
     """The trial checkpoints before its driver logs: a driver killed in between leaves the run
     without evaluations the checkpoint holds. Resumed, the logger takes them from the curve the
     trial's first result carries (or from the final result's curve), each once."""
-    monkeypatch.setenv("HARNESS_HOME", str(tmp_path))
-    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
     experiment = ensure_experiment("gap")
     trial = SimpleNamespace(
         trial_id="t0",
