@@ -59,8 +59,9 @@ class MlflowTrialLogger(Callback):
     ``harness sweep --resume``. A trial that already has a run (its ``trial_id`` tag in this
     experiment under this parent) gets that run back, never a second one; a run that is already
     FINISHED is left as it is (its trial is replayed from its done marker, see harness.trial).
-    A resumed run gets no evaluation it has already (Tune restores from the checkpoint its last
-    snapshot knew, which may be a few evaluations back) and a ``resumed_at_step`` tag.
+    A resumed run gets no evaluation it has already, and those it lacks (its trial checkpoints
+    before the driver logs) from the curve the trial's first result after the resume carries;
+    and a ``resumed_at_step`` tag.
     """
 
     def __init__(self, experiment_id: str, parent_run_id: str | None, labels: dict[str, str] | None = None) -> None:
@@ -104,8 +105,8 @@ class MlflowTrialLogger(Callback):
                 self.finished.add(trial.trial_id)
             else:
                 self.client.update_run(existing.info.run_id, status="RUNNING")
-                # Tune restores from the checkpoint its last snapshot knew, which may be a few
-                # evaluations before what was logged: those are not logged a second time
+                # what the run has already is not logged a second time (a trial without a
+                # checkpoint starts over from step 0)
                 history = self.client.get_metric_history(existing.info.run_id, "eval/return")
                 self.logged_until[trial.trial_id] = max((m.step for m in history), default=-1)
             return

@@ -128,7 +128,8 @@ def test_a_resumed_run_gets_the_evaluations_the_killed_driver_never_logged(harne
     def history() -> list[tuple[int, float]]:
         return sorted((m.step, m.value) for m in first.client.get_metric_history(run_id, "eval/return"))
 
-    # killed with the checkpoint at 400 and 600 (600 unlogged too); Tune restores the callback pickled
+    # killed after the trial checkpointed at 400 and 600, which the driver never logged; Tune
+    # restores the callback from its pickle
     resumed = pickle.loads(pickle.dumps(first))
     resumed.on_trial_start(0, [], trial)
     assert resumed.run_ids["t0"] == run_id
