@@ -10,7 +10,10 @@ base:
   gaifo: {steps: 1000000}
 grid:
   fmdp.gamma_f: [0.9, 0.95, 0.99]
-  weights.sigma: [1.0, 5.0, 25.0, adaptive]
+  # Hopper's D is over positions (its default), 0.1-0.3 at gamma_f 0.9: sigma 5 (the paper's, set
+  # for full-state D) leaves the weights nearly uniform, so the grid reaches down to the adaptive
+  # rule's scale (about 0.02 there)
+  weights.sigma: [0.02, 0.1, 5.0, adaptive]
   seed: [0, 1, 2]
 scheduler: {type: asha, grace_steps: 250000, reduction_factor: 2}
 profiles:
@@ -25,10 +28,10 @@ profiles:
       seed: [0]
     scheduler: {type: asha, grace_steps: 15000, reduction_factor: 2}
   optuna:
-    description: Optuna (TPE) over gamma_f in [0.8, 0.995] and sigma in [0.5, 50] (log), 16 trials
+    description: Optuna (TPE) over gamma_f in [0.8, 0.995] and sigma in [0.01, 50] (log), 16 trials
     search:
       space:
         fmdp.gamma_f: {type: uniform, low: 0.8, high: 0.995}
-        weights.sigma: {type: loguniform, low: 0.5, high: 50.0}
+        weights.sigma: {type: loguniform, low: 0.01, high: 50.0}
       num_samples: 16
       max_concurrent: 2

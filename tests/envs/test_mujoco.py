@@ -114,13 +114,13 @@ def test_imitator_put_onto_a_stored_demonstration_state_observes_the_stored_obse
 def test_setting_defaults_pair_positions_only_with_the_adaptive_sigma_and_a_user_value_wins():
     from harness.config import make_trial_config
 
-    positions_only = {"swimmer", "halfcheetah-first", "halfcheetah-second"}
+    positions_only = {"swimmer", "halfcheetah-first", "halfcheetah-second", "hopper"}
     assert positions_only < {s.name for s in MUJOCO}
     for setting in MUJOCO:
         cfg = make_trial_config({"setting": setting.name})
         if setting.name in positions_only:
             assert (cfg.fmdp.velocities, cfg.weights.sigma) == ("ignore", "adaptive"), setting.name
-        else:  # Walker2d (friction shows in slip, a velocity) and Hopper: the full state, the paper's sigma
+        else:  # Walker2d (friction shows in slip, a velocity): the full state, the paper's sigma
             assert (cfg.fmdp.velocities, cfg.weights.sigma) == ("count", 5.0), setting.name
         assert cfg.fmdp.windows == (8 if setting.name in ("walker2d-second", "swimmer") else 1), setting.name
         assert cfg.fmdp.steps == 100_000 and cfg.gaifo.steps == 1_000_000  # the shared MuJoCo budgets stay
