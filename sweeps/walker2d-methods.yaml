@@ -1,8 +1,11 @@
 # Stage 2's measured result on Walker2d first (the paper's largest gap: Table 2, 100 % column,
 # GAIL 261.1 against ours 3144.3), ours against gail, 5 seeds, 1e6 GAIfO steps per trial (the
-# weighted-GAIfO issue's budget). The paper's f-MDP options (conditioning on s^d_0), 1e5 f-MDP steps.
-# Measured (BENCHMARKS.md): ours 585 +- 525, gail 791 +- 243, oracle 709 +- 300; the f-MDP ranking
-# held in 2 of the 5 seeds. 10 trials, 1 h 42 min on 2 shared cores; each profile 5 more.
+# weighted-GAIfO issue's budget), 1e5 f-MDP steps with the setting's defaults (since the 19.9 / 9.9
+# rebuilds: t/T conditioning, D / E and the adaptive sigma, which put 88-100 % of p_w on the two
+# feasible demonstrators in each of seeds 0-4). First measured with the paper's f-MDP options and
+# the older, weaker feasible demonstrations (BENCHMARKS.md): ours 585 +- 525, gail 791 +- 243,
+# oracle 709 +- 300; the ranking held in 2 of the 5 seeds. 10 trials, about 1 h 10 min on 2 cores;
+# each profile 5 more.
 experiment: walker2d-methods
 description: ours vs gail on Walker2d first, 5 seeds, 1e6 GAIfO steps
 base:

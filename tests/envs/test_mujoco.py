@@ -120,8 +120,13 @@ def test_setting_defaults_pair_positions_only_with_the_adaptive_sigma_and_a_user
         cfg = make_trial_config({"setting": setting.name})
         if setting.name in positions_only:
             assert (cfg.fmdp.velocities, cfg.weights.sigma) == ("ignore", "adaptive"), setting.name
-        else:  # Walker2d (friction shows in slip, a velocity): the full state, the paper's sigma
+        elif setting.name == "walker2d-first":  # t/T conditioning, D / E, the adaptive sigma
+            assert (cfg.fmdp.velocities, cfg.fmdp.conditioning) == ("count", "time")
+            assert (cfg.weights.distance, cfg.weights.sigma) == ("relative", "adaptive")
+        else:  # Walker2d second (friction shows in slip, a velocity): the full state, the paper's sigma
             assert (cfg.fmdp.velocities, cfg.weights.sigma) == ("count", 5.0), setting.name
+        if setting.name != "walker2d-first":
+            assert (cfg.fmdp.conditioning, cfg.weights.distance) == ("initial", "raw"), setting.name
         assert cfg.fmdp.windows == (8 if setting.name in ("walker2d-second", "swimmer") else 1), setting.name
         assert cfg.fmdp.steps == 100_000 and cfg.gaifo.steps == 1_000_000  # the shared MuJoCo budgets stay
     pinned = make_trial_config(
