@@ -246,11 +246,11 @@ _TIME_RELATIVE = {
 """Walker2d first (imitator friction 24.9) conditions the f-MDP policy on t/T and weighs D / E (E how
 far a demonstration moves over D's horizon) with the adaptive sigma. No option measured ranks both
 high-friction demonstrators above both low-friction ones in every seed here: the paper's options
-2 of 3 seeds (0-2), s^d_{t+1} 1 of 3, positions only and windows 0 of 3, this one 3 of 5 (0-4, the
-misses narrow). What it does is put what Stage 2 imitates on the feasible pair: 88-100% of p_w
-on friction 19.9 and 9.9 in each of seeds 0-4, against 49% (sigma 5) and 65% (adaptive) with the
-paper's options (seeds 0-2), whose low-friction friction0.7 gait, smooth and slow, is often the
-easiest to track. Chosen on the ranking benchmark itself (BENCHMARKS.md, "Walker2d first: t/T
+2 of 5 seeds, s^d_{t+1} 1 of 3, positions only and windows 0 of 3, this one 3 of 5 (the misses
+narrow). What it does is put what Stage 2 imitates on the feasible pair: 88-100% of p_w on
+friction 19.9 and 9.9 in each of seeds 0-4, where the paper's options, under which the smooth and
+slow friction0.7 gait is often the easiest to track, give 49% (sigma 5) on seeds 0-2 and 0% on
+seeds 3 and 4. Stage 2 with it: BENCHMARKS.md, "Stage 2 on Walker2d first again". Chosen on the ranking benchmark itself (BENCHMARKS.md, "Walker2d first: t/T
 conditioning and D / E")."""
 
 # PAPER.md's settings table (the paper's code); counts are the full sets, the sweep picks percentages.
