@@ -58,7 +58,9 @@ class MlflowTrialLogger(Callback):
     Resumable: Tune pickles its callbacks with the experiment and restores them with
     ``harness sweep --resume``. A trial that already has a run (its ``trial_id`` tag in this
     experiment under this parent) gets that run back, never a second one; a run that is already
-    FINISHED is left as it is (its trial is replayed from its done marker, see harness.trial).
+    FINISHED is left as it is (its trial is replayed from its done marker, see harness.trial), and
+    so is one that holds its final evaluation but was not closed when the driver died (it is
+    closed as FINISHED).
     A resumed run gets no evaluation it has already, and those it lacks (its trial checkpoints
     before the driver logs) from the curve the trial's first result after the resume carries;
     and a ``resumed_at_step`` tag.
@@ -102,6 +104,11 @@ class MlflowTrialLogger(Callback):
         if existing is not None:  # a resumed sweep: this trial's run exists already
             self.run_ids[trial.trial_id] = existing.info.run_id
             if existing.info.status == "FINISHED":
+                self.finished.add(trial.trial_id)
+            elif "eval/final_return" in existing.data.metrics:
+                # the trial's last result reached the run, but the driver died before it closed
+                # the run: it is finished (its trial replays from its done marker)
+                self.client.set_terminated(existing.info.run_id, "FINISHED")
                 self.finished.add(trial.trial_id)
             else:
                 self.client.update_run(existing.info.run_id, status="RUNNING")

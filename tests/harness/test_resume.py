@@ -63,6 +63,7 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     # Kill the driver (and its local Ray) once one trial has finished and another is midway.
     deadline = time.monotonic() + 300
     killed_at: dict[str, tuple[str, list[int]]] = {}
+    unclosed: set[str] = set()  # held their final evaluation, but the driver died before closing them
     while time.monotonic() < deadline and driver.poll() is None:
         time.sleep(0.5)
         try:
@@ -76,6 +77,8 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
             driver.wait()
             for r in client.search_runs([runs[0].info.experiment_id]):
                 killed_at[r.info.run_id] = (r.info.status, _steps(client, r.info.run_id, "eval/return"))
+                if r.info.status == "RUNNING" and "eval/final_return" in r.data.metrics:
+                    unclosed.add(r.info.run_id)
             break
     assert killed_at, "the sweep ended before it could be killed midway"
     finished_before = {k: v for k, v in killed_at.items() if v[0] == "FINISHED"}
@@ -98,7 +101,10 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
         assert client.get_run(run_id).info.end_time == end_times[run_id]
         assert _steps(client, run_id, "eval/return") == steps
     for run_id, (status, steps) in killed_at.items():
-        if status == "RUNNING" and steps and run_id in {r.info.run_id for r in runs}:
+        if run_id in unclosed:  # a finished trial: closed on resume, not trained or logged again
+            assert _steps(client, run_id, "eval/return") == steps
+            assert "resumed_at_step" not in client.get_run(run_id).data.tags
+        elif status == "RUNNING" and steps and run_id in {r.info.run_id for r in runs}:
             after = _steps(client, run_id, "eval/return")
             assert after[: len(steps)] == steps
             # continued from its last GAIfO checkpoint (a restart would report step 0 first), which
@@ -144,3 +150,34 @@ def test_a_resumed_run_gets_the_evaluations_the_killed_driver_never_logged(harne
     # the evaluation at 1000 never reached the driver: the final result's curve has it
     resumed.on_trial_result(0, [], trial, final)
     assert history() == [tuple(c) for c in final_curve]
+
+
+def test_a_run_holding_its_final_evaluation_but_never_closed_is_closed_on_resume(harness_home: Path):
+    """The driver logs a trial's last result, then dies before Tune reports the trial complete:
+    the run stays RUNNING with its final evaluation. Resumed, the trial replays from its done
+    marker; the run is closed as FINISHED and gets nothing a second time."""
+    experiment = ensure_experiment("unclosed")
+    trial = SimpleNamespace(
+        trial_id="t0",
+        config={"trial": make_trial_config({"setting": "pointmass", "method": "gail"}).model_dump(mode="json")},
+    )
+    first = MlflowTrialLogger(experiment, None)
+    first.on_trial_start(0, [], trial)
+    final = {"eval/return": 2.0, "eval/final_return": 2.0, "env_steps": 200, "done": True}
+    final["weights_json"] = json.dumps({"weights": {}, "method": "gail", "curve": [[0, 1.0], [200, 2.0]]})
+    first.on_trial_result(0, [], trial, {"eval/return": 1.0, "env_steps": 0})
+    first.on_trial_result(0, [], trial, final)
+    run_id = first.run_ids["t0"]
+    assert first.client.get_run(run_id).info.status == "RUNNING"  # killed before on_trial_complete
+
+    resumed = pickle.loads(pickle.dumps(first))
+    resumed.on_trial_start(0, [], trial)
+    assert resumed.client.get_run(run_id).info.status == "FINISHED"
+    end_time = resumed.client.get_run(run_id).info.end_time
+    resumed.on_trial_result(0, [], trial, {**final, "replayed": True})
+    resumed.on_trial_complete(0, [], trial)
+    run = resumed.client.get_run(run_id)
+    assert run.info.end_time == end_time and "resumed_at_step" not in run.data.tags
+    history = resumed.client.get_metric_history(run_id, "eval/return")
+    assert [(m.step, m.value) for m in history] == [(0, 1.0), (200, 2.0)]
+    assert len(resumed.client.get_metric_history(run_id, "eval/final_return")) == 1
