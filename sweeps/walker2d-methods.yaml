@@ -5,7 +5,8 @@
 # feasible demonstrators in each of seeds 0-4). First measured with the paper's f-MDP options and
 # the older, weaker feasible demonstrations (BENCHMARKS.md): ours 585 +- 525, gail 791 +- 243,
 # oracle 709 +- 300; the ranking held in 2 of the 5 seeds. Rerun with the defaults above: ours
-# 690 +- 256, gail 374 +- 64, Welch p = 0.0486. 10 trials, 44 min on 2 cores; each profile 5 more.
+# 690 +- 256, gail 374 +- 64, Welch p = 0.0486; oracle 622 +- 184, id_feas 423 +- 170 (profiles).
+# 10 trials, 44 min on 2 cores; each profile 5 more.
 experiment: walker2d-methods
 description: ours vs gail on Walker2d first, 5 seeds, 1e6 GAIfO steps
 base:
