@@ -1,10 +1,11 @@
 """Stage 1 wall time: 4 demonstrators' f-MDPs in parallel Ray actors vs one after another.
 
 Both runs happen in this one process, side by side, on the same demonstrations and options, so
-the ratio is meaningful on a shared, noisy machine. Usage:
+the ratio is meaningful on a shared, noisy machine; their order alternates from one repeat to the
+next. Usage:
 
     .venv/bin/python benchmarks/feasibility_parallelism.py [--setting hopper] [--steps 100000]
-        [--repeats 2] [--set FIELD=VALUE ...]
+        [--repeats 2] [--also-actors 2] [--set FIELD=VALUE ...]
 
 MuJoCo settings need ``harness demos build SETTING`` first. No cache is used: both runs train.
 """
@@ -34,6 +35,14 @@ def main() -> None:
     ap.add_argument("--setting", default="pointmass")
     ap.add_argument("--steps", type=int, default=30_000)
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument(
+        "--also-actors",
+        type=int,
+        nargs="*",
+        default=[],
+        metavar="N",
+        help="also time N actors of 2/N CPUs each (e.g. 2: one per CPU, two demonstrators each)",
+    )
     ap.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="other f-MDP options (YAML values)")
     args = ap.parse_args()
     torch.set_num_threads(1)
@@ -49,16 +58,37 @@ def main() -> None:
     else:
         demos = load_demonstrations(setting, paths.data_dir())
     init_local(2, log_to_driver=False)
-    rows = []
-    for rep in range(args.repeats):
+
+    def run_sequential(rep: int) -> float:
         t0 = time.perf_counter()
         for k, ds in enumerate(demos.values()):
             score_demonstrator(setting, ds, cfg.fmdp, rep * 1000 + k)
-        sequential = time.perf_counter() - t0
+        return time.perf_counter() - t0
+
+    def run_parallel(rep: int, actors: int = 4) -> float:
         t0 = time.perf_counter()
-        score_all(args.setting, demos, cfg.fmdp, rep, actor_cpus=0.5, max_actors=4)
-        parallel = time.perf_counter() - t0
-        rows.append({"repeat": rep, "sequential_s": sequential, "parallel_s": parallel, "ratio": parallel / sequential})
+        score_all(args.setting, demos, cfg.fmdp, rep, actor_cpus=2 / actors, max_actors=actors)
+        return time.perf_counter() - t0
+
+    rows = []
+    for rep in range(args.repeats):
+        # the order alternates, so neither side always runs on a machine the other just warmed
+        if rep % 2 == 0:
+            sequential, parallel = run_sequential(rep), run_parallel(rep)
+        else:
+            parallel, sequential = run_parallel(rep), run_sequential(rep)
+        rows.append(
+            {
+                "repeat": rep,
+                "first": "sequential" if rep % 2 == 0 else "parallel",
+                "sequential_s": sequential,
+                "parallel_s": parallel,
+                "ratio": parallel / sequential,
+            }
+        )
+        for n in args.also_actors:
+            rows[-1][f"parallel_{n}_actors_s"] = t = run_parallel(rep, n)
+            rows[-1][f"ratio_{n}_actors"] = t / sequential
         print(json.dumps(rows[-1]))
     ray.shutdown()
     ratios = [r["ratio"] for r in rows]
