@@ -250,8 +250,8 @@ high-friction demonstrators above both low-friction ones in every seed here: the
 narrow). What it does is put what Stage 2 imitates on the feasible pair: 88-100% of p_w on
 friction 19.9 and 9.9 in each of seeds 0-4, where the paper's options, under which the smooth and
 slow friction0.7 gait is often the easiest to track, give 49% (sigma 5) on seeds 0-2 and 0% on
-seeds 3 and 4. Stage 2 with it: BENCHMARKS.md, "Stage 2 on Walker2d first again". Chosen on the ranking benchmark itself (BENCHMARKS.md, "Walker2d first: t/T
-conditioning and D / E")."""
+seeds 3 and 4. Stage 2 with it: BENCHMARKS.md, "Stage 2 on Walker2d first again". Chosen on the
+ranking benchmark itself (BENCHMARKS.md, "Walker2d first: t/T conditioning and D / E")."""
 
 # PAPER.md's settings table (the paper's code); counts are the full sets, the sweep picks percentages.
 MUJOCO_SETTINGS = (
