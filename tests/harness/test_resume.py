@@ -116,17 +116,22 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     assert {r.data.tags["mlflow.parentRunId"] for r in runs} == {parents[0].info.run_id}
 
 
-def test_a_resumed_run_gets_the_evaluations_the_killed_driver_never_logged(harness_home: Path):
-    """The trial checkpoints before its driver logs: a driver killed in between leaves the run
-    without evaluations the checkpoint holds. Resumed, the logger takes them from the curve the
-    trial's first result carries (or from the final result's curve), each once."""
-    experiment = ensure_experiment("gap")
+def _started_logger(experiment: str) -> tuple[MlflowTrialLogger, SimpleNamespace]:
+    """A driver's logger with one point-mass gail trial started in ``experiment``."""
     trial = SimpleNamespace(
         trial_id="t0",
         config={"trial": make_trial_config({"setting": "pointmass", "method": "gail"}).model_dump(mode="json")},
     )
-    first = MlflowTrialLogger(experiment, None)
-    first.on_trial_start(0, [], trial)
+    logger = MlflowTrialLogger(ensure_experiment(experiment), None)
+    logger.on_trial_start(0, [], trial)
+    return logger, trial
+
+
+def test_a_resumed_run_gets_the_evaluations_the_killed_driver_never_logged(harness_home: Path):
+    """The trial checkpoints before its driver logs: a driver killed in between leaves the run
+    without evaluations the checkpoint holds. Resumed, the logger takes them from the curve the
+    trial's first result carries (or from the final result's curve), each once."""
+    first, trial = _started_logger("gap")
     for step, ret in [(0, 1.0), (200, 2.0)]:
         first.on_trial_result(0, [], trial, {"eval/return": ret, "env_steps": step})
     run_id = first.run_ids["t0"]
@@ -156,13 +161,7 @@ def test_a_run_holding_its_final_evaluation_but_never_closed_is_closed_on_resume
     """The driver logs a trial's last result, then dies before Tune reports the trial complete:
     the run stays RUNNING with its final evaluation. Resumed, the trial replays from its done
     marker; the run is closed as FINISHED and gets nothing a second time."""
-    experiment = ensure_experiment("unclosed")
-    trial = SimpleNamespace(
-        trial_id="t0",
-        config={"trial": make_trial_config({"setting": "pointmass", "method": "gail"}).model_dump(mode="json")},
-    )
-    first = MlflowTrialLogger(experiment, None)
-    first.on_trial_start(0, [], trial)
+    first, trial = _started_logger("unclosed")
     final = {"eval/return": 2.0, "eval/final_return": 2.0, "env_steps": 200, "done": True}
     final["weights_json"] = json.dumps({"weights": {}, "method": "gail", "curve": [[0, 1.0], [200, 2.0]]})
     first.on_trial_result(0, [], trial, {"eval/return": 1.0, "env_steps": 0})
