@@ -8,12 +8,17 @@ next. Usage:
         [--repeats 2] [--also-actors 2] [--set FIELD=VALUE ...]
 
 MuJoCo settings need ``harness demos build SETTING`` first. No cache is used: both runs train.
+
+``--plain DEMONSTRATOR`` measures instead how the machine itself scales, without Ray: 1, 2 and 4
+plain processes at once each train that demonstrator's f-MDP (after a short warm-up call, so
+imports and env building are left out) and print their training times.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import tempfile
 import time
 from pathlib import Path
@@ -30,6 +35,26 @@ from harness.localray import init_local
 from harness.stages import score_all
 
 
+def _plain_training(job: tuple[str, str, dict, int]) -> float:
+    """One plain process: warm up, then the seconds one f-MDP takes to train and score."""
+    setting_name, demonstrator, fmdp, seed = job
+    torch.set_num_threads(1)
+    cfg = make_trial_config({"setting": setting_name, "fmdp": fmdp})
+    setting = get_setting(setting_name)
+    ds = load_demonstrations(setting, paths.data_dir())[demonstrator]
+    score_demonstrator(setting, ds, cfg.fmdp.model_copy(update={"steps": 4000}), seed + 7)
+    t0 = time.perf_counter()
+    score_demonstrator(setting, ds, cfg.fmdp, seed)
+    return time.perf_counter() - t0
+
+
+def plain_scaling(setting_name: str, demonstrator: str, fmdp: dict) -> None:
+    for n in (1, 2, 4):
+        with multiprocessing.get_context("spawn").Pool(n) as pool:
+            times = pool.map(_plain_training, [(setting_name, demonstrator, fmdp, k) for k in range(n)])
+        print(json.dumps({"processes": n, "training_s": times}))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--setting", default="pointmass")
@@ -44,12 +69,16 @@ def main() -> None:
         help="also time N actors of 2/N CPUs each (e.g. 2: one per CPU, two demonstrators each)",
     )
     ap.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="other f-MDP options (YAML values)")
+    ap.add_argument("--plain", metavar="DEMONSTRATOR", help="time 1, 2, 4 plain processes (no Ray) instead")
     args = ap.parse_args()
     torch.set_num_threads(1)
     fmdp = {"steps": args.steps}
     for item in args.set:
         field, _, value = item.partition("=")
         fmdp[field] = yaml.safe_load(value)
+    if args.plain:
+        plain_scaling(args.setting, args.plain, fmdp)
+        return
     cfg = make_trial_config({"setting": args.setting, "fmdp": fmdp})
     setting = get_setting(args.setting)
     if all("route" in d.expert for d in setting.demonstrators):
