@@ -1,11 +1,13 @@
 """Stage 1 wall time: 4 demonstrators' f-MDPs in parallel Ray actors vs one after another.
 
-Both runs happen in this one process, side by side, on the same demonstrations and options, so
+The parallel side is Stage 1 as ``harness feasibility`` runs it on the local 2-CPU Ray: an actor
+of one CPU per demonstrator, as many at once as there are CPUs (here 2, each taking the next
+demonstrator when it is done). Both runs happen in this one process, side by side, on the same demonstrations and options, so
 the ratio is meaningful on a shared, noisy machine; their order alternates from one repeat to the
 next. Usage:
 
     .venv/bin/python benchmarks/feasibility_parallelism.py [--setting hopper] [--steps 100000]
-        [--repeats 2] [--also-actors 2] [--set FIELD=VALUE ...]
+        [--repeats 2] [--also-actors 4] [--set FIELD=VALUE ...]
 
 MuJoCo settings need ``harness demos build SETTING`` first. No cache is used: both runs train.
 
@@ -66,7 +68,7 @@ def main() -> None:
         nargs="*",
         default=[],
         metavar="N",
-        help="also time N actors of 2/N CPUs each (e.g. 2: one per CPU, two demonstrators each)",
+        help="also time N actors of 2/N CPUs each (e.g. 4: one per demonstrator, time-sharing the 2 CPUs)",
     )
     ap.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="other f-MDP options (YAML values)")
     ap.add_argument("--plain", metavar="DEMONSTRATOR", help="time 1, 2, 4 plain processes (no Ray) instead")
@@ -94,9 +96,12 @@ def main() -> None:
             score_demonstrator(setting, ds, cfg.fmdp, rep * 1000 + k)
         return time.perf_counter() - t0
 
-    def run_parallel(rep: int, actors: int = 4) -> float:
+    def run_parallel(rep: int, actors: int | None = None) -> float:
         t0 = time.perf_counter()
-        score_all(args.setting, demos, cfg.fmdp, rep, actor_cpus=2 / actors, max_actors=actors)
+        if actors is None:  # the default: a CPU per actor, as many actors as the free CPUs hold
+            score_all(args.setting, demos, cfg.fmdp, rep)
+        else:
+            score_all(args.setting, demos, cfg.fmdp, rep, actor_cpus=2 / actors, max_actors=actors)
         return time.perf_counter() - t0
 
     rows = []
@@ -121,10 +126,16 @@ def main() -> None:
         print(json.dumps(rows[-1]))
     ray.shutdown()
     ratios = [r["ratio"] for r in rows]
+    # pooled over the repeats: the machine's slow drift in speed cancels better than in one repeat
+    pooled = sum(r["parallel_s"] for r in rows) / sum(r["sequential_s"] for r in rows)
     print(
         f"{args.setting}: {len(demos)} f-MDPs x {args.steps} steps; parallel/sequential wall time "
-        f"{min(ratios):.2f}-{max(ratios):.2f} (2 CPUs, 4 actors); options {fmdp}"
+        f"{min(ratios):.2f}-{max(ratios):.2f}, pooled {pooled:.2f} (2 CPUs, an actor of 1 CPU each); "
+        f"options {fmdp}"
     )
+    for n in args.also_actors:
+        pooled = sum(r[f"parallel_{n}_actors_s"] for r in rows) / sum(r["sequential_s"] for r in rows)
+        print(f"  {n} actors of {2 / n:g} CPU: pooled {pooled:.2f}")
 
 
 if __name__ == "__main__":

@@ -59,7 +59,7 @@ def run_one(setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache
     cfg = make_trial_config({"setting": setting_name, "seed": seed, "fmdp": fmdp})
     demos = load_demonstrations(setting, paths.data_dir(), cfg.demo_percentage, seed)
     t0 = time.perf_counter()
-    results = score_all(setting_name, demos, cfg.fmdp, seed, cache=cache, actor_cpus=0.5, max_actors=4)
+    results = score_all(setting_name, demos, cfg.fmdp, seed, cache=cache)
     seconds = time.perf_counter() - t0
     distances = {n: r.scores.distances for n, r in results.items()}
     # the paper's sigma 5 whatever the setting's default (positions-only settings default to the

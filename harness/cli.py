@@ -316,7 +316,6 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
         cfg.seed,
         cfg.fmdp,
         cache=None if args.no_cache else FmdpCache(paths.fmdp_cache_dir()),
-        actor_cpus=0.5,
         progress=lambda n: bar.update(1),
     )
     bar.close()
@@ -355,8 +354,10 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
 def cmd_train(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from envs import get_setting
     from harness import paths
     from harness.config import Resources, make_trial_config
+    from harness.stages import actors_for
     from harness.sweep import init_ray
     from harness.trial import run_trial
 
@@ -368,15 +369,18 @@ def cmd_train(args: argparse.Namespace) -> int:
         "fmdp": _drop_none({"steps": args.fmdp_steps}),
     }
     cfg = make_trial_config(raw)
-    if cfg.method == "ours":
+    resources = Resources()
+    if cfg.method == "ours":  # stage 1's actors: a CPU each, as many as the free CPUs hold
         init_ray(None)
+        n = actors_for(len(get_setting(cfg.setting).demonstrators), 1.0, None)
+        resources = Resources(actor_cpus=1.0, max_actors=n)
     bar = tqdm(total=cfg.gaifo.steps, desc=f"{cfg.method} on {cfg.setting}", unit="step", disable=None)
 
     def report(r: dict[str, Any]) -> None:
         bar.update(r["env_steps"] - bar.n)
         bar.set_postfix(ret=f"{r['eval/return']:.2f}")
 
-    final = run_trial(cfg, paths.data_dir(), Resources(actor_cpus=0.5), report, paths.fmdp_cache_dir())
+    final = run_trial(cfg, paths.data_dir(), resources, report, paths.fmdp_cache_dir())
     bar.close()
     out = {
         "method": cfg.method,

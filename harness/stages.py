@@ -1,4 +1,4 @@
-"""Stage 1 in parallel: one Ray actor per demonstrator trains its f-MDP and scores its trajectories.
+"""Stage 1 in parallel: Ray actors, one per demonstrator up to the CPUs, train and score f-MDPs.
 
 With a cache (harness.cache), the driver reads every entry that exists before starting any actor;
 an actor takes the entry's lock, so two trials that miss the same key at once train it once.
@@ -69,6 +69,17 @@ def demonstrator_seed(seed: int, k: int) -> int:
     return seed * 1000 + k
 
 
+def actors_for(n_demonstrators: int, actor_cpus: float, max_actors: int | None) -> int:
+    """How many actors train ``n_demonstrators`` f-MDPs: one per demonstrator, up to ``max_actors``.
+
+    ``max_actors`` None (outside a trial): as many as the cluster's CPUs hold at ``actor_cpus``
+    each, so the local 2-CPU Ray trains two at a time and a cluster one per demonstrator.
+    """
+    if max_actors is None:
+        max_actors = int(ray.cluster_resources().get("CPU", 0.0) / actor_cpus + 1e-9)
+    return max(1, min(max_actors, n_demonstrators))
+
+
 def score_all(
     setting: str,
     demos: Mapping[str, DemonstrationSet],
@@ -76,15 +87,18 @@ def score_all(
     seed: int,
     *,
     cache: FmdpCache | None = None,
-    actor_cpus: float = 0.5,
-    max_actors: int = 4,
+    actor_cpus: float = 1.0,
+    max_actors: int | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, DemonstratorScores]:
-    """Stage 1 for every demonstrator, spread over at most ``max_actors`` actors.
+    """Stage 1 for every demonstrator, one actor per demonstrator up to ``max_actors`` at once.
 
-    Inside a Tune trial the actors land in the trial's placement group (its bundles must hold
-    them); outside one they take ``actor_cpus`` from the cluster. Demonstrator k trains with seed
-    ``seed * 1000 + k``, so each f-MDP has its own stream and a trial's seed fixes them all.
+    When there are more demonstrators than actors, a free actor takes the next one (more actors
+    than CPUs would time-slice the CPUs and start more processes; BENCHMARKS.md, Stage 1
+    parallelism). Inside a Tune trial the actors land in the trial's placement group (its bundles
+    must hold them); outside one they take ``actor_cpus`` from the cluster, and ``max_actors``
+    None fits them to its CPUs (``actors_for``). Demonstrator k trains with seed
+    ``seed * 1000 + k`` whichever actor trains it, so a trial's seed fixes every f-MDP.
     """
     s = get_setting(setting)
     names = list(demos)
@@ -99,7 +113,7 @@ def score_all(
                 progress(name)
     queue = [(k, n) for k, n in enumerate(names) if n not in out]
     if queue:
-        n_actors = max(1, min(max_actors, len(queue)))
+        n_actors = actors_for(len(queue), actor_cpus, max_actors)
         actors = [FmdpActor.options(num_cpus=actor_cpus).remote() for _ in range(n_actors)]
         root = str(cache.root) if cache else None
         try:

@@ -12,7 +12,7 @@ from algos.pipeline import feasibility_weights_of, load_demonstrations, weights_
 from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
-from harness.stages import score_all
+from harness.stages import actors_for, score_all
 from tests.conftest import run_cli
 
 
@@ -42,13 +42,16 @@ def test_feasible_demonstrators_outweigh_infeasible_ones(ray_local, harness_home
 
 
 def test_same_seed_same_weights(ray_local, harness_home):
+    """Also whichever actor trains which demonstrator: four at once, two, or one for all four."""
     cfg = make_trial_config({"setting": "pointmass", "seed": 4, "fmdp": {"steps": 2000}})
     demos = load_demonstrations(get_setting("pointmass"), paths.data_dir(), seed=4)
-    a = score_all("pointmass", demos, cfg.fmdp, 4, actor_cpus=0.5)
-    b = score_all("pointmass", demos, cfg.fmdp, 4, actor_cpus=0.5)
+    a = score_all("pointmass", demos, cfg.fmdp, 4, actor_cpus=0.5, max_actors=4)
+    b = score_all("pointmass", demos, cfg.fmdp, 4, actor_cpus=2.0, max_actors=1)
+    c = score_all("pointmass", demos, cfg.fmdp, 4)  # the default: two actors of one CPU
     for n in a:
-        assert a[n].trained and b[n].trained  # no cache: both trained from scratch
+        assert a[n].trained and b[n].trained and c[n].trained  # no cache: all trained from scratch
         assert np.array_equal(a[n].scores.distances, b[n].scores.distances)
+        assert np.array_equal(a[n].scores.distances, c[n].scores.distances)
     wa = weights_from_scores({n: r.scores.distances for n, r in a.items()}, cfg.weights)
     wb = weights_from_scores({n: r.scores.distances for n, r in b.items()}, cfg.weights)
     assert all(np.array_equal(wa[n], wb[n]) for n in wa)
@@ -75,3 +78,13 @@ def test_cli_feasibility_json_format(tmp_path):
     assert all(d["cached"] for d in rel["demonstrators"])
     assert [d["mean_distance"] for d in rel["demonstrators"]] == [d["mean_distance"] for d in out["demonstrators"]]
     assert [d["mean_weight"] for d in rel["demonstrators"]] != [d["mean_weight"] for d in out["demonstrators"]]
+
+
+def test_actors_fit_the_cpus_unless_a_trial_says_how_many(ray_local):
+    # ray_local has 2 CPUs
+    assert actors_for(4, 1.0, None) == 2
+    assert actors_for(4, 0.5, None) == 4
+    assert actors_for(3, 0.25, None) == 3  # never more than the demonstrators
+    assert actors_for(4, 4.0, None) == 1  # at least one, even when it must wait for CPUs
+    assert actors_for(4, 0.125, 2) == 2  # a trial's max_actors is taken as it is
+    assert actors_for(1, 0.125, 4) == 1
