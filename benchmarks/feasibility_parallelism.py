@@ -2,9 +2,9 @@
 
 The parallel side is Stage 1 as ``harness feasibility`` runs it on the local 2-CPU Ray: an actor
 of one CPU per demonstrator, as many at once as there are CPUs (here 2, each taking the next
-demonstrator when it is done). Both runs happen in this one process, side by side, on the same demonstrations and options, so
-the ratio is meaningful on a shared, noisy machine; their order alternates from one repeat to the
-next. Usage:
+demonstrator when it is done). Both runs happen in this one process, side by side, on the same
+demonstrations and options, so the ratio is meaningful on a shared, noisy machine; their order
+alternates from one repeat to the next. Usage:
 
     .venv/bin/python benchmarks/feasibility_parallelism.py [--setting hopper] [--steps 100000]
         [--repeats 2] [--also-actors 4] [--set FIELD=VALUE ...]
@@ -98,7 +98,7 @@ def main() -> None:
 
     def run_parallel(rep: int, actors: int | None = None) -> float:
         t0 = time.perf_counter()
-        if actors is None:  # the default: a CPU per actor, as many actors as the free CPUs hold
+        if actors is None:  # the default: a CPU per actor, as many actors as the cluster's CPUs hold
             score_all(args.setting, demos, cfg.fmdp, rep)
         else:
             score_all(args.setting, demos, cfg.fmdp, rep, actor_cpus=2 / actors, max_actors=actors)

@@ -370,7 +370,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     }
     cfg = make_trial_config(raw)
     resources = Resources()
-    if cfg.method == "ours":  # stage 1's actors: a CPU each, as many as the free CPUs hold
+    if cfg.method == "ours":  # stage 1's actors: a CPU each, as many as the cluster's CPUs hold
         init_ray(None)
         n = actors_for(len(get_setting(cfg.setting).demonstrators), 1.0, None)
         resources = Resources(actor_cpus=1.0, max_actors=n)
