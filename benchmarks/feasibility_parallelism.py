@@ -90,10 +90,14 @@ def main() -> None:
         demos = load_demonstrations(setting, paths.data_dir())
     init_local(2, log_to_driver=False)
 
+    each: dict[str, float] = {}  # the last sequential run's seconds per demonstrator
+
     def run_sequential(rep: int) -> float:
         t0 = time.perf_counter()
-        for k, ds in enumerate(demos.values()):
+        for k, (name, ds) in enumerate(demos.items()):
+            t = time.perf_counter()
             score_demonstrator(setting, ds, cfg.fmdp, rep * 1000 + k)
+            each[name] = round(time.perf_counter() - t, 1)
         return time.perf_counter() - t0
 
     def run_parallel(rep: int, actors: int | None = None) -> float:
@@ -118,6 +122,7 @@ def main() -> None:
                 "sequential_s": sequential,
                 "parallel_s": parallel,
                 "ratio": parallel / sequential,
+                "sequential_each_s": dict(each),
             }
         )
         for n in args.also_actors:
