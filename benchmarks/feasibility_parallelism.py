@@ -90,15 +90,14 @@ def main() -> None:
         demos = load_demonstrations(setting, paths.data_dir())
     init_local(2, log_to_driver=False)
 
-    each: dict[str, float] = {}  # the last sequential run's seconds per demonstrator
-
-    def run_sequential(rep: int) -> float:
-        t0 = time.perf_counter()
+    def run_sequential(rep: int) -> tuple[float, dict[str, float]]:
+        """The total seconds, and each demonstrator's."""
+        each = {}
         for k, (name, ds) in enumerate(demos.items()):
             t = time.perf_counter()
             score_demonstrator(setting, ds, cfg.fmdp, rep * 1000 + k)
-            each[name] = round(time.perf_counter() - t, 1)
-        return time.perf_counter() - t0
+            each[name] = time.perf_counter() - t
+        return sum(each.values()), each
 
     def run_parallel(rep: int, actors: int | None = None) -> float:
         t0 = time.perf_counter()
@@ -112,9 +111,9 @@ def main() -> None:
     for rep in range(args.repeats):
         # the order alternates, so neither side always runs on a machine the other just warmed
         if rep % 2 == 0:
-            sequential, parallel = run_sequential(rep), run_parallel(rep)
+            (sequential, each), parallel = run_sequential(rep), run_parallel(rep)
         else:
-            parallel, sequential = run_parallel(rep), run_sequential(rep)
+            parallel, (sequential, each) = run_parallel(rep), run_sequential(rep)
         rows.append(
             {
                 "repeat": rep,
@@ -122,7 +121,7 @@ def main() -> None:
                 "sequential_s": sequential,
                 "parallel_s": parallel,
                 "ratio": parallel / sequential,
-                "sequential_each_s": dict(each),
+                "sequential_each_s": {n: round(t, 1) for n, t in each.items()},
             }
         )
         for n in args.also_actors:
