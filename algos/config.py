@@ -81,6 +81,11 @@ class FmdpConfig(RLConfig):
     """f-MDP episodes and the sum D end after this many steps (or the demonstration's end). 'auto':
     the first t with gamma_f^t <= 1e-3, so the dropped tail weighs under 0.1% of the discount mass
     (66 steps for gamma_f 0.9, 688 for 0.99); 'full': the whole demonstration, as the paper's code."""
+    unequal_lengths: Literal["sum", "mass", "last"] = "sum"
+    """D of a demonstration that ended before the others (a fall; the auto horizon's or the
+    episode's length): 'sum' the steps it has, so ending early lowers D (the paper's code); 'mass'
+    D times the discount mass of the full horizon over that of its steps; 'last' its missing steps
+    count its last step's distance (``algos.feasibility.discounted_distance``)."""
     rollouts: int = Field(1, ge=1)
     """K scoring rollouts per demonstration, D averaged over them (appendix A, stochastic dynamics)."""
     windows: int = Field(1, ge=1)
@@ -89,10 +94,13 @@ class FmdpConfig(RLConfig):
     from rest. W > 1: W starts s^d_t evenly spaced over [0, T - H] (H the horizon, T the length);
     a training episode starts on one of them at random, is conditioned on that window (its first
     state for 'initial'), and D(xi) is the mean of the W windows' discounted sums. Not the paper's."""
-    train_on: Literal["all", "subset"] = "all"
-    """With a demonstration percentage below 100: train each f-MDP on all of its demonstrator's
-    demonstrations and use the scores of the subset ('all': one f-MDP per demonstrator for a
-    whole percentage sweep), or on the subset alone ('subset': as if only it existed)."""
+    train_on: Literal["subset", "all"] = "subset"
+    """With a demonstration percentage below 100, the demonstrations each f-MDP trains on:
+    'subset', those of the trial's subset alone, as stage 2 and the baselines see them (one f-MDP
+    per subset); 'all', every demonstration of its demonstrator, the subset's scores then picked
+    (one f-MDP per demonstrator for a whole percentage sweep, cheaper, but stage 1 then learns from
+    demonstrations the trial is not given, so a percentage table made this way overstates what
+    ours does with the subset). At 100% both train on the same set and share a cache entry."""
     score_batch: int = Field(64, ge=1)
     """Demonstrations scored in lockstep, one batched policy forward per step."""
     steps: int = Field(500_000, ge=1)
@@ -127,8 +135,11 @@ class FmdpConfig(RLConfig):
 class WeightConfig(_Strict):
     """Weights w(xi) = exp((-D - C) / sigma) from the feasibility scores D."""
 
-    sigma: float | Literal["adaptive"] = 5.0
-    """Temperature; 'adaptive' uses the robot code's rule (PAPER.md)."""
+    sigma: float | Literal["adaptive", "adaptive-index"] = 5.0
+    """Temperature. 'adaptive': |mean(-D) - max(-D)| / 10 with the mean trimmed to the middle 80%
+    of the sorted -D (every demonstrator's together); 'adaptive-index': the same with the robot
+    code's slice, the middle 80% by position in the demonstrators' order rather than by value
+    (``algos.feasibility.adaptive_sigma``)."""
     distance: Literal["raw", "relative"] = "raw"
     """'raw': D as in the paper. 'relative': D / E with E the same discounted f_dis of a rollout
     that stays on s^d_0 (how far the demonstration moves from its start over D's horizon), so a
@@ -139,7 +150,7 @@ class WeightConfig(_Strict):
     @classmethod
     def _positive(cls, v: float | str) -> float | str:
         if not isinstance(v, str) and not v > 0:
-            raise ValueError("must be > 0 or 'adaptive'")
+            raise ValueError("must be > 0, 'adaptive' or 'adaptive-index'")
         return v
 
 

@@ -22,31 +22,63 @@ def discounted_distance(
     gamma_f: float,
     metric: str = "l2",
     mask: np.ndarray | None = None,
+    unequal_lengths: str = "sum",
+    full_steps: int | None = None,
 ) -> np.ndarray:
     """D per trajectory.
 
     rollout, demo: (N, T+1, d) or (T+1, d) states of the rollout and of the demonstration;
     mask: (N, T+1) true where step t exists (variable-length trajectories), default all.
-    Returns (N,) (or a scalar for 2-D input).
+    ``unequal_lengths`` says what a trajectory with fewer than ``full_steps`` transitions (one
+    that ended early, e.g. a fall) gets for the steps it lacks: 'sum' nothing, D sums the steps
+    present (the paper's code); 'mass' D scaled by the discount mass of steps 0..full_steps over
+    that of the steps present (the discounted mean distance, times the full mass); 'last' each
+    missing step counts the last present step's distance. Both make a short trajectory score as a
+    full one whose distance continues as it was, so it cannot look more feasible only by ending.
+    ``full_steps`` defaults to T. Returns (N,) (or a scalar for 2-D input).
     """
     rollout, demo = np.asarray(rollout, dtype=np.float64), np.asarray(demo, dtype=np.float64)
     if rollout.shape != demo.shape:
         raise ValueError(f"rollout {rollout.shape} and demonstration {demo.shape} differ in shape")
     if not 0 < gamma_f <= 1:
         raise ValueError(f"gamma_f must be in (0, 1], got {gamma_f}")
+    if unequal_lengths not in ("sum", "mass", "last"):
+        raise ValueError(f"unequal_lengths must be 'sum', 'mass' or 'last', got {unequal_lengths!r}")
     dist = get_metric(metric)(rollout, demo)  # (N, T+1)
     discount = gamma_f ** np.arange(dist.shape[-1])
-    if mask is not None:
-        dist = np.where(mask, dist, 0.0)
-    return (dist * discount).sum(axis=-1)
+    if mask is None:
+        mask = np.ones(dist.shape, dtype=bool)
+    mask = np.broadcast_to(np.asarray(mask, dtype=bool), dist.shape)
+    dist = np.where(mask, dist, 0.0)
+    d = (dist * discount).sum(axis=-1)
+    if unequal_lengths == "sum":
+        return d
+    full = dist.shape[-1] - 1 if full_steps is None else int(full_steps)
+    present = mask.sum(axis=-1)  # states present: steps 0..present-1
+    full_mass = (gamma_f ** np.arange(full + 1)).sum()
+    mass = np.cumsum(gamma_f ** np.arange(max(full, dist.shape[-1] - 1) + 1))
+    present_mass = mass[np.maximum(present, 1) - 1]
+    short = present < full + 1
+    if unequal_lengths == "mass":
+        return np.where(short, d * full_mass / present_mass, d)
+    last = np.take_along_axis(dist, np.maximum(present, 1)[..., None] - 1, axis=-1)[..., 0]
+    return np.where(short, d + last * (full_mass - present_mass), d)
 
 
-def adaptive_sigma(distances: np.ndarray, middle: float = 0.8, divisor: float = 10.0) -> float:
-    """The robot code's sigma: |mean(-D over the middle 80% of trajectories) - max(-D)| / 10.
+def adaptive_sigma(distances: np.ndarray, middle: float = 0.8, divisor: float = 10.0, order: str = "sorted") -> float:
+    """sigma = |mean(-D over a middle 80%) - max(-D)| / 10.
 
-    Falls back to 1.0 when every D is equal (any sigma then gives the same weights).
+    ``order`` 'sorted': the middle 80% of the sorted -D, a trimmed mean that drops the 10% most
+    and the 10% least feasible (this project's default); 'index': the robot code's slice, the
+    trajectories from position 10% to 90% in the order given (over demonstrators concatenated in
+    order, so which demonstrations it drops depends on that order, not on D). Falls back to 1.0
+    when the result is 0 (every D equal: any sigma then gives the same weights).
     """
-    neg = np.sort(-np.asarray(distances, dtype=np.float64))
+    if order not in ("sorted", "index"):
+        raise ValueError(f"order must be 'sorted' or 'index', got {order!r}")
+    neg = -np.asarray(distances, dtype=np.float64)
+    if order == "sorted":
+        neg = np.sort(neg)
     cut = int(round(len(neg) * (1 - middle) / 2))
     core = neg[cut : len(neg) - cut] if len(neg) - 2 * cut > 0 else neg
     sigma = abs(core.mean() - neg.max()) / divisor

@@ -243,9 +243,17 @@ def score_demonstrations(
     rolled, target, mask = rollout_all(policy, make_imitator, demos, config, seed)
     probe = make_imitator()
     keep = distance_dims(probe, demos.obs_dim, config)
+    episode = probe.spec.max_episode_steps if probe.spec is not None else None
     probe.close()
+    # the horizon of a demonstration that did not end early: the imitator's episode limit
+    full = config.horizon_steps(episode or max(len(tr) for tr in demos.trajectories))
     per_rollout = np.stack(
-        [discounted_distance(r[..., keep], target[..., keep], config.gamma_f, config.metric, mask) for r in rolled]
+        [
+            discounted_distance(
+                r[..., keep], target[..., keep], config.gamma_f, config.metric, mask, config.unequal_lengths, full
+            )
+            for r in rolled
+        ]
     )  # (K, M)
     d = per_rollout.mean(axis=0).reshape(len(demos), config.windows).mean(axis=1)  # (N,)
     order = np.argsort(d, kind="stable")

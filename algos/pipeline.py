@@ -144,7 +144,12 @@ def weights_from_scores(
             raise ValueError("weights.distance 'relative' needs each demonstration's excursion E")
         scores = relative_distances(scores, excursions)
     all_d = np.concatenate([scores[n] for n in names])
-    sigma = adaptive_sigma(all_d) if config.sigma == "adaptive" else float(config.sigma)
+    if config.sigma == "adaptive":
+        sigma = adaptive_sigma(all_d)
+    elif config.sigma == "adaptive-index":
+        sigma = adaptive_sigma(all_d, order="index")
+    else:
+        sigma = float(config.sigma)
     w = feasibility_weights(all_d, sigma)
     out, i = {}, 0
     for n in names:

@@ -3,8 +3,8 @@
     .venv/bin/python benchmarks/scale_plan.py [--gaifo-rate 1100] [--fmdp-rate 2400] [--cpus 64]
 
 For each spec under sweeps/ (at its full scale): trials, GAIfO CPU-hours (trial budgets / the
-GAIfO rate per CPU), distinct f-MDPs (one per setting, demonstrator, seed and f-MDP options: what
-the cache trains) and their CPU-hours, and the wall time on --cpus CPUs with one CPU per trial
+GAIfO rate per CPU), distinct f-MDPs (one per setting, demonstrator, seed, demonstration subset
+and f-MDP options: what the cache trains) and their CPU-hours, and the wall time on --cpus CPUs with one CPU per trial
 (trials run in waves; a trial is one process, so its own length bounds the wall time). Rates are
 environment steps per second per CPU, measured (README, BENCHMARKS.md).
 """
@@ -29,7 +29,9 @@ def plan(path: Path, gaifo_rate: float, fmdp_rate: float, cpus: int) -> dict:
     fmdps: dict[str, int] = {}
     for t in trials:
         if t.method == "ours":
-            key = [t.setting, t.seed, t.fmdp.model_dump(mode="json")]
+            # an f-MDP per subset unless it trains on the full sets (fmdp.train_on 'all')
+            subset = t.demo_percentage if t.fmdp.train_on == "subset" else 100.0
+            key = [t.setting, t.seed, subset, t.fmdp.model_dump(mode="json")]
             steps = t.fmdp.steps * len(get_setting(t.setting).demonstrators)
             if t.acquisition is None:
                 fmdps[json.dumps(key, sort_keys=True)] = steps

@@ -38,9 +38,13 @@ from envs import Setting
 CACHE_VERSION = 1
 NOT_IN_KEY = {"score_batch"}
 """f-MDP options that change how fast scoring runs, not what it gives."""
-KEYED_UNLESS_DEFAULT = {"windows": 1}
+KEYED_UNLESS_DEFAULT = {"windows": 1, "unequal_lengths": "sum"}
 """Options added after entries were written: left out of the key at these values (which give what
 those entries hold), so the entries stay valid."""
+KEY_PINNED = {"train_on": "all"}
+"""Options whose effect the key already holds (which demonstrations an f-MDP trains on is their
+content hash): hashed at this one value whatever they are, so both values share an entry when they
+train on the same set and entries written with this value stay valid."""
 
 
 def key_inputs(
@@ -48,7 +52,7 @@ def key_inputs(
 ) -> dict[str, Any]:
     """Everything the key hashes, as JSON-able data (also stored in the entry's meta.json)."""
     fmdp = {
-        k: v
+        k: KEY_PINNED.get(k, v)
         for k, v in config.model_dump(mode="json").items()
         if k not in NOT_IN_KEY and not (k in KEYED_UNLESS_DEFAULT and v == KEYED_UNLESS_DEFAULT[k])
     }

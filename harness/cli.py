@@ -28,12 +28,12 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _sigma(text: str) -> float | str:
-    if text == "adaptive":
+    if text in ("adaptive", "adaptive-index"):
         return text
     try:
         return float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number or 'adaptive', got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a number, 'adaptive' or 'adaptive-index', got {text!r}") from None
 
 
 def _horizon(text: str) -> int | str:
@@ -91,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("setting")
     f.add_argument("--steps", type=int, help="f-MDP training steps per demonstrator")
     f.add_argument("--gamma-f", type=float, help="f-MDP discount gamma_f in (0, 1]")
-    f.add_argument("--sigma", type=_sigma, help="weight temperature (> 0) or 'adaptive'")
+    f.add_argument("--sigma", type=_sigma, help="weight temperature (> 0), 'adaptive' or 'adaptive-index'")
     f.add_argument("--distance", help="weigh D ('raw', the paper's) or D / excursion ('relative')")
     f.add_argument("--metric", help="distance: l2, l1 or cosine")
     f.add_argument("--conditioning", help="policy conditioning: initial, next or time")
@@ -128,11 +128,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="also write results/EXPERIMENT/trials.json (per-trial returns, curves, weights; small, to commit)",
     )
 
-    r = sub.add_parser("report", help="markdown report with tables and plots of a sweep, from MLflow")
+    r = sub.add_parser("report", help="markdown report with tables and plots of a sweep, from MLflow or a results file")
     r.add_argument(
         "experiment",
         nargs="+",
-        help="the sweep's experiment name (its spec's `experiment`); several are pooled (a sweep and its profiles)",
+        help="the sweep's experiment name (its spec's `experiment`), or a results folder or file "
+        "(results/EXPERIMENT, written by `harness sweep --results`: no MLflow store needed); several are pooled",
     )
     r.add_argument("--out", help="folder for report.md and the PNGs (default: reports/EXPERIMENT)")
     r.add_argument("--run-id", help="the analysis run to report (default: the experiment's latest)")
@@ -451,10 +452,11 @@ def cmd_report(args: argparse.Namespace) -> int:
     from harness.report import build_report, write_report
 
     report = build_report(args.experiment, args.run_id)
-    out = Path(args.out) if args.out else Path("reports") / "+".join(args.experiment)
+    out = Path(args.out) if args.out else Path("reports") / report.experiment.replace(" + ", "+")
     written = write_report(report, out)
     print(report.markdown)
-    print(f"\nWrote {', '.join(str(p) for p in written)}; also in MLflow run {report.parent_run_id} under report/")
+    logged = f"; also in MLflow run {report.parent_run_id} under report/" if report.parent_run_id else ""
+    print(f"\nWrote {', '.join(str(p) for p in written)}{logged}")
     return 0
 
 

@@ -14,7 +14,9 @@ def describe_validation_error(exc: ValidationError, prefix: str = "") -> str:
     err = exc.errors()[0]
     loc = ".".join(str(p) for p in err["loc"] if not str(p).startswith("function-"))
     # pydantic adds the union member's type to the location; keep only the user's field names
-    loc = ".".join(p for p in loc.split(".") if p not in {"float", "literal['adaptive']", "str", "int"})
+    loc = ".".join(
+        p for p in loc.split(".") if p not in {"float", "literal['adaptive','adaptive-index']", "str", "int"}
+    )
     field = f"{prefix}{loc}" if loc else prefix.rstrip(".") or "config"
     value = err.get("input")
     msg = err["msg"]

@@ -1,6 +1,7 @@
 """`harness report EXPERIMENT`: a markdown report with the paper-style tables and PNG plots, read
 back from MLflow (the sweep's analysis parent run and its trial runs), written to a folder and
-logged as artifacts of the parent run under ``report/``.
+logged as artifacts of the parent run under ``report/``. `harness report results/EXPERIMENT` reads
+the same from a committed results file (harness.results) instead, without the MLflow store.
 
 Groups: trials are grouped by setting, by "config" (the params that vary across the sweep's trial
 runs other than method and seed, e.g. ``weights.sigma=5``) and by method; a group's seeds are its
@@ -64,7 +65,7 @@ class TrialRun:
 @dataclass
 class Report:
     experiment: str
-    parent_run_id: str
+    parent_run_id: str | None
     markdown: str
     figures: dict[str, Any] = field(default_factory=dict)
     runs: list[TrialRun] = field(default_factory=list)
@@ -90,6 +91,49 @@ def load_experiments(experiments: list[str]) -> tuple[str, list[TrialRun]]:
         parents.append(parent)
         runs += rs
     return parents[0], _labelled(runs)
+
+
+def is_results_path(name: str) -> bool:
+    """Whether a ``harness report`` argument names a results file (or its folder), not an experiment."""
+    return Path(name).exists() or name.endswith(".json") or "/" in name
+
+
+def load_results(path: str | Path) -> tuple[dict[str, Any], list[TrialRun]]:
+    """The header (experiment, description, git commit, demonstration hashes) and the trials of a
+    ``results/<experiment>/trials.json`` (harness.results), or of the folder holding it, as the
+    report's trial runs: the same params the MLflow runs carry (the flattened config, as strings)."""
+    import json
+
+    from harness.config import flatten
+
+    path = Path(path)
+    file = path / "trials.json" if path.is_dir() else path
+    if not file.is_file():
+        raise UsageError(f"no results file {file}")
+    try:
+        body = json.loads(file.read_text())
+        header = {k: body[k] for k in ("experiment", "description", "git_commit", "demonstrations")}
+        runs = []
+        for t in body["trials"]:
+            cfg = t["trial"]
+            runs.append(
+                TrialRun(
+                    f"{body['experiment']}/{cfg['method']}-seed{cfg['seed']}",
+                    cfg["setting"],
+                    cfg["method"],
+                    int(cfg["seed"]),
+                    {k: str(v) for k, v in flatten(cfg).items()},
+                    float(t["final_return"]),
+                    float(t["best_return"]),
+                    sorted((int(step), float(x)) for step, x in (t.get("curve") or [])),
+                    {k: float(v) for k, v in t["mean_weights"].items()},
+                )
+            )
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise UsageError(f"{file} is not a results file of harness sweep --results ({exc})") from None
+    if not runs:
+        raise UsageError(f"{file} holds no trials")
+    return header, runs
 
 
 def partially_logged(runs: list[TrialRun]) -> list[str]:
@@ -421,7 +465,21 @@ def weights_figure(runs: list[TrialRun]) -> Any:
 
 
 def build_report(experiment: str | list[str], parent_run_id: str | None = None) -> Report:
-    """One experiment (``parent_run_id``: its analysis run, default the latest) or several pooled."""
+    """One experiment (``parent_run_id``: its analysis run, default the latest) or several pooled,
+    from MLflow; or, where the arguments are paths, from results files (several are pooled)."""
+    names = [experiment] if isinstance(experiment, str) else list(experiment)
+    if names and all(is_results_path(n) for n in names):
+        if parent_run_id is not None:
+            raise UsageError("--run-id names an MLflow analysis run: a results file has none")
+        loaded = [load_results(n) for n in names]
+        runs = _labelled([r for _, rs in loaded for r in rs])
+        sources = "; ".join(
+            f"`{n}` (experiment {h['experiment']}, commit {h['git_commit'] or 'unknown'})"
+            for n, (h, _) in zip(names, loaded)
+        )
+        return _report(" + ".join(h["experiment"] for h, _ in loaded), None, f"Results file {sources}", runs)
+    if any(is_results_path(n) for n in names):
+        raise UsageError("report either experiments from MLflow or results files, not both")
     if isinstance(experiment, str):
         parent, runs = load_runs(experiment, parent_run_id)
     else:
@@ -429,11 +487,15 @@ def build_report(experiment: str | list[str], parent_run_id: str | None = None) 
             raise UsageError("--run-id names one analysis run: report one experiment with it")
         parent, runs = load_runs(experiment[0], parent_run_id) if len(experiment) == 1 else load_experiments(experiment)
         experiment = " + ".join(experiment)
+    return _report(experiment, parent, f"MLflow analysis run `{parent}`", runs)
+
+
+def _report(experiment: str, parent: str | None, source: str, runs: list[TrialRun]) -> Report:
     episodes = "/".join(sorted({r.params.get("gaifo.eval_episodes", "?") for r in runs}))
     sections = [
         f"# Report: {experiment}",
         "",
-        f"MLflow analysis run `{parent}`; {len(runs)} finished trial runs. Final return: the last "
+        f"{source}; {len(runs)} finished trial runs. Final return: the last "
         f"evaluation ({episodes} deterministic episodes on the imitator, true reward). Welch's t-test over seeds, "
         "Holm-corrected over the comparisons within each setting and config.",
         "",
@@ -501,7 +563,8 @@ def write_report(report: Report, out_dir: Path) -> list[Path]:
         fig.savefig(out_dir / name, dpi=110)
         plt.close(fig)
         written.append(out_dir / name)
-    c = client()
-    for path in written:
-        c.log_artifact(report.parent_run_id, str(path), "report")
+    if report.parent_run_id is not None:
+        c = client()
+        for path in written:
+            c.log_artifact(report.parent_run_id, str(path), "report")
     return written

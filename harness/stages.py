@@ -150,8 +150,8 @@ def stage1(
 ) -> tuple[dict[str, np.ndarray], dict[str, DemonstratorScores]]:
     """D of each demonstrator's seed-``seed`` subset of ``fraction`` of ``demos`` (the full sets).
 
-    ``config.train_on`` 'all' trains the f-MDPs on the full sets (their cache keys do not depend
-    on the fraction) and picks the subset's scores; 'subset' trains them on the subsets.
+    ``config.train_on`` 'subset' trains the f-MDPs on the subsets; 'all' trains them on the full
+    sets (their cache keys do not depend on the fraction) and picks the subset's scores.
     ``kwargs`` go to ``score_all``. Returns (D per demonstrator over its subset, stage-1 results).
     """
     idx = {n: ds.subset_indices(fraction, seed) for n, ds in demos.items()}

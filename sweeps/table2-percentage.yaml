@@ -3,8 +3,8 @@
 # 100 % is table2-percentage-halfcheetah.yaml). SAIL is not implemented; RAL and GAIL are.
 # Paper budgets: 5e5 f-MDP steps (15000 per TRPO update), about 7e7 GAIfO steps per trial.
 # 3 settings x 3 percentages x 3 methods x 5 seeds = 135 trials; README "Scale plan" for the cost.
-# The f-MDP is trained once per (setting, demonstrator, seed) on the full sets (fmdp.train_on all),
-# so the percentage only picks which demonstrations get weighed and imitated.
+# Each f-MDP trains on the trial's subset (fmdp.train_on subset, the default), the demonstrations
+# stage 2 and the baselines see: one f-MDP per (setting, demonstrator, percentage, seed).
 experiment: table2-percentage
 description: Table 2, demonstration percentage x method, Swimmer / Walker2d first / Hopper
 base:

@@ -54,10 +54,33 @@ def test_exponent_is_clipped_when_c_is_given():
     assert np.isfinite(feasibility_weights(np.array([0.0]), sigma=1e-3, c=-1e6)).all()
 
 
-def test_adaptive_sigma_is_the_robot_codes_rule():
-    d = np.arange(10, dtype=float)  # -D: 0..-9; middle 80% drops one each end
-    assert adaptive_sigma(d) == pytest.approx(abs(np.mean(-d[1:9]) - 0.0) / 10)
+def test_adaptive_sigma_trims_by_value_and_the_index_rule_by_position():
+    # -D of 10 trajectories in the demonstrators' order: the most and the least feasible sit in
+    # the middle positions, so the two rules drop different trajectories
+    d = np.array([3.0, 4.0, 0.0, 9.0, 1.0, 2.0, 5.0, 6.0, 7.0, 8.0])
+    # sorted: -D in -9..0, the middle 80% drops -9 and 0
+    assert adaptive_sigma(d) == pytest.approx(abs(np.mean(-np.arange(1.0, 9.0)) - 0.0) / 10)
+    # index: positions 1..8, i.e. drops d[0] = 3 and d[9] = 8, keeps 0 and 9
+    assert adaptive_sigma(d, order="index") == pytest.approx(abs(np.mean(-d[1:9]) - 0.0) / 10)
+    assert adaptive_sigma(d) != pytest.approx(adaptive_sigma(d, order="index"))
+    # sorted input: the rules agree
+    s = np.sort(d)
+    assert adaptive_sigma(s) == pytest.approx(adaptive_sigma(s, order="index"))
     assert adaptive_sigma(np.ones(5)) == 1.0
+    with pytest.raises(ValueError, match="order"):
+        adaptive_sigma(d, order="random")
+
+
+def test_weights_use_the_sigma_rule_named_in_the_config():
+    from algos.config import WeightConfig
+    from algos.pipeline import weights_from_scores
+
+    scores = {"a": np.array([3.0, 4.0, 0.0, 9.0, 1.0]), "b": np.array([2.0, 5.0, 6.0, 7.0, 8.0])}
+    all_d = np.concatenate([scores["a"], scores["b"]])
+    for rule, order in (("adaptive", "sorted"), ("adaptive-index", "index")):
+        w = weights_from_scores(scores, WeightConfig(sigma=rule))
+        expected = feasibility_weights(all_d, adaptive_sigma(all_d, order=order))
+        np.testing.assert_allclose(np.concatenate([w["a"], w["b"]]), expected)
 
 
 def test_pair_probabilities_copy_each_weight_onto_its_pairs():
@@ -83,3 +106,42 @@ def test_relative_distance_divides_out_how_far_a_demonstration_moves():
     assert rel["slow"][1] == pytest.approx(np.exp(-0.5))  # D / E = 1 against the best 0.5
     with pytest.raises(ValueError, match="excursion"):
         weights_from_scores(scores, WeightConfig(distance="relative"))
+
+
+@pytest.mark.parametrize("rule", ["mass", "last"])
+def test_a_short_demonstration_does_not_outrank_a_full_one_of_the_same_quality(rule):
+    # two demonstrations tracked equally badly (distance 1 at every step after the start); the
+    # second ended (fell) after 10 of the 60 transitions
+    steps, gamma = 60, 0.95
+    roll = np.zeros((2, steps + 1, 1))
+    demo = np.ones((2, steps + 1, 1))
+    roll[:, 0] = demo[:, 0]  # both start on s^d_0
+    mask = np.ones((2, steps + 1), dtype=bool)
+    mask[1, 11:] = False
+    summed = discounted_distance(roll, demo, gamma, mask=mask)
+    assert summed[1] < summed[0]  # the paper's sum: the short one looks more feasible
+    fair = discounted_distance(roll, demo, gamma, mask=mask, unequal_lengths=rule, full_steps=steps)
+    assert fair[0] == pytest.approx(summed[0])  # a full demonstration is unchanged
+    # the same quality scores the same (mass: up to the start's zero distance, which it averages in)
+    assert fair[1] == pytest.approx(fair[0], rel=1e-9 if rule == "last" else 0.1)
+    # a short demonstration tracked better than the full one still scores lower
+    better = demo.copy()
+    better[1, 1:] = 0.5
+    assert discounted_distance(roll, better, gamma, mask=mask, unequal_lengths=rule, full_steps=steps)[1] < fair[0]
+
+
+def test_unequal_length_rules_fill_the_missing_steps_as_documented():
+    gamma = 0.5
+    dist = np.array([[0.0, 2.0, 4.0, 0.0]])  # three states present, one missing
+    roll, demo = np.zeros((1, 4, 1)), dist[..., None]
+    mask = np.array([[True, True, True, False]])
+    d = 2.0 * 0.5 + 4.0 * 0.25
+    full = 1 + 0.5 + 0.25 + 0.125
+    assert discounted_distance(roll, demo, gamma, mask=mask, unequal_lengths="mass")[0] == pytest.approx(
+        d * full / 1.75
+    )
+    assert discounted_distance(roll, demo, gamma, mask=mask, unequal_lengths="last")[0] == pytest.approx(
+        d + 4.0 * 0.125
+    )
+    with pytest.raises(ValueError, match="unequal_lengths"):
+        discounted_distance(roll, demo, gamma, unequal_lengths="pad")

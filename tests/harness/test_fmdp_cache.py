@@ -80,14 +80,14 @@ def test_concurrent_requests_for_one_key_train_it_once(ray_local, harness_home):
     assert [t["key"] for t in FmdpCache(paths.fmdp_cache_dir()).trainings()] == [key]
 
 
-def test_sweep_of_sigmas_and_percentages_trains_each_fmdp_once(ray_local, harness_home):
+def test_sweep_of_sigmas_and_percentages_trains_each_fmdp_once_with_train_on_all(ray_local, harness_home):
     spec = sweep_spec_from_dict(
         {
             "experiment": "cache-grid",
             "base": {
                 "setting": "pointmass",
                 "seed": 1,
-                "fmdp": TINY_FMDP,
+                "fmdp": {**TINY_FMDP, "train_on": "all"},
                 "gaifo": {"steps": 200, "batch_steps": 100, "n_envs": 1, "eval_every": 1, "eval_episodes": 1},
             },
             "grid": {"weights.sigma": [1.0, 5.0, "adaptive"], "demo_percentage": [50, 100]},
@@ -110,16 +110,21 @@ def test_sweep_of_sigmas_and_percentages_trains_each_fmdp_once(ray_local, harnes
         assert len(art["weights"]["rotated"]) == len(art["distances"]["rotated"]) == n
 
 
-def test_percentage_subsets_train_their_own_fmdps_with_train_on_subset(ray_local, harness_home):
-    cfg = make_trial_config({"setting": "pointmass", "fmdp": {**TINY_FMDP, "train_on": "subset"}})
+def test_percentage_subsets_train_their_own_fmdps_by_default(ray_local, harness_home):
+    cfg = make_trial_config({"setting": "pointmass", "fmdp": TINY_FMDP})
+    assert cfg.fmdp.train_on == "subset"
     full = load_demonstrations(SETTING, paths.data_dir())
     cache = FmdpCache(paths.fmdp_cache_dir())
     for fraction in (0.5, 1.0, 0.5):
         d, results = stage1("pointmass", full, fraction, 0, cfg.fmdp, cache=cache, actor_cpus=0.5)
         assert len(d["ghost"]) == (50 if fraction == 0.5 else 100)
+        # trained on the subset alone: the entry's demonstrations are the subset's
+        assert results["ghost"].scores.distances.shape == (len(d["ghost"]),)
     assert len(cache.trainings()) == 8  # 2 subsets x 4 demonstrators; the repeated 50% is cached
     all_cfg = cfg.fmdp.model_copy(update={"train_on": "all"})
     d_all, _ = stage1("pointmass", full, 0.5, 0, all_cfg, cache=cache, actor_cpus=0.5)
     d_full, _ = stage1("pointmass", full, 1.0, 0, all_cfg, cache=cache, actor_cpus=0.5)
     idx = full["ghost"].subset_indices(0.5, 0)
     assert np.array_equal(d_all["ghost"], d_full["ghost"][idx])  # the subset's scores, picked
+    # the 100% set is the same for both values: train_on 'all' reused the subset rule's entries
+    assert len(cache.trainings()) == 8

@@ -161,3 +161,13 @@ def test_report_pools_a_sweep_with_its_profile(harness_home):
     assert {r.config for r in split.runs} == {"weights.sigma=5", "weights.sigma=adaptive"}
     with pytest.raises(UsageError, match="--run-id"):
         build_report(["toy-methods", "toy-methods-oracle"], parent_run_id="x")
+
+
+def test_a_missing_or_foreign_results_file_is_one_usage_error(tmp_path):
+    with pytest.raises(UsageError, match="no results file"):
+        build_report(str(tmp_path / "missing"))
+    (tmp_path / "trials.json").write_text('{"experiment": "x"}')
+    with pytest.raises(UsageError, match="not a results file"):
+        build_report(str(tmp_path))
+    with pytest.raises(UsageError, match="not both"):
+        build_report([str(tmp_path), "toy-methods"])

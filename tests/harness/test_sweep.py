@@ -24,7 +24,7 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
             "grid": {"method": ["ours", "gail"]},
         }
     )
-    outcomes, metrics, table = run_sweep(spec, verbose=0)
+    outcomes, metrics, table = run_sweep(spec, verbose=0, write_results=True)
     assert sorted(o.method for o in outcomes) == ["gail", "ours"]
     assert metrics["summary/trials_failed"] == 0
 
@@ -65,3 +65,17 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
     # one seed per method: no Welch test is possible, so no p-value is logged (not a fake one)
     assert "stats/p_value/ours_vs_gail" not in analysis
     assert "| ours |" in table
+
+    # the committed results file gives the same report as the MLflow store it came from
+    from harness.report import build_report
+
+    results = harness_home / "results" / "tiny"
+    body = json.loads((results / "trials.json").read_text())
+    assert body["git_commit"] and set(body["demonstrations"]["pointmass"]) == {"rotated", "weak", "fast", "ghost"}
+    assert [t["trial"]["method"] for t in body["trials"]] == ["gail", "ours"]
+    from_mlflow, from_file = build_report("tiny"), build_report(str(results))
+    assert from_file.parent_run_id is None and "commit" in from_file.markdown.splitlines()[2]
+    tables = from_mlflow.markdown.split("## Returns", 1)[1]
+    assert tables == from_file.markdown.split("## Returns", 1)[1]
+    assert "| pointmass | default | ours | 1 |" in tables
+    assert [r.curve for r in from_mlflow.runs] == [r.curve for r in from_file.runs]
