@@ -9,13 +9,10 @@ No policies and no demonstrations.
 from __future__ import annotations
 
 import json
-import subprocess
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from algos.pipeline import load_demonstrations
-from envs import get_setting
 from harness import paths
 
 
@@ -23,33 +20,15 @@ def results_dir(experiment: str) -> Path:
     return paths.ROOT / "results" / experiment
 
 
-def git_commit() -> str | None:
-    """The checkout's commit (with ``+dirty`` when it has uncommitted changes), or None."""
-    try:
-        root = Path(__file__).resolve().parents[1]
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True)
-        dirty = subprocess.run(["git", "status", "--porcelain", "-uno"], cwd=root, capture_output=True, text=True)
-        return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.CalledProcessError):
-        return None
-
-
-def demonstration_hashes(settings: Sequence[str]) -> dict[str, dict[str, str]]:
-    """sha256 of each demonstrator's demonstration file contents, per setting."""
-    out = {}
-    for name in settings:
-        demos = load_demonstrations(get_setting(name), paths.data_dir())
-        out[name] = {d: ds.content_hash() for d, ds in demos.items()}
-    return out
-
-
 def write_sweep_results(
     experiment: str,
     description: str,
     finished: Sequence[tuple[Mapping[str, Any], Mapping[str, Any]]],
     table: str,
+    provenance: Mapping[str, Any],
 ) -> Path:
-    """``finished``: (trial config, final result) of every finished trial. Returns the file."""
+    """``finished``: (trial config, final result) of every finished trial; ``provenance``: the
+    sweep's (harness.provenance: commit, demonstrations). Returns the file."""
     trials = []
     for trial, m in finished:
         extra = json.loads(m.get("weights_json", "{}"))
@@ -67,8 +46,11 @@ def write_sweep_results(
     body = {
         "experiment": experiment,
         "description": description,
-        "git_commit": git_commit(),
-        "demonstrations": demonstration_hashes(sorted({t["trial"]["setting"] for t in trials})),
+        "git_commit": provenance.get("git_commit"),
+        "demonstrations": {
+            name: {d: summary["sha256"] for d, summary in demos.items()}
+            for name, demos in provenance.get("demonstrations", {}).items()
+        },
         "trials": sorted(trials, key=lambda t: (t["trial"]["method"], t["trial"]["seed"])),
         "table": table,
     }

@@ -20,6 +20,7 @@ from harness.config import Resources, SweepSpec, flatten, resolve_trial
 from harness.errors import UsageError
 from harness.localray import init_local
 from harness.plots import summary_figure
+from harness.provenance import dataset_summary, git_commit, provenance_tags
 from harness.tracking import MlflowTrialLogger, ensure_experiment, log_analysis, start_parent_run
 from harness.trial import trial_key, tune_trainable
 
@@ -90,7 +91,7 @@ def sweep_dir(experiment: str) -> Path:
     return paths.tune_storage() / experiment
 
 
-def _start_or_resume(spec: SweepSpec, n_trials: int, resume: bool) -> tuple[str, str]:
+def _start_or_resume(spec: SweepSpec, n_trials: int, resume: bool, provenance: dict[str, Any]) -> tuple[str, str]:
     """(MLflow experiment id, parent run id): the interrupted sweep's on resume, else new ones."""
     folder = sweep_dir(spec.experiment)
     state_file = folder / SWEEP_STATE
@@ -109,7 +110,9 @@ def _start_or_resume(spec: SweepSpec, n_trials: int, resume: bool) -> tuple[str,
                 "(run it without --resume to start over)"
             )
         return experiment_id, state["parent_run_id"]
-    parent = start_parent_run(experiment_id, spec.experiment, {"n_trials": n_trials, "spec": spec.experiment})
+    parent = start_parent_run(
+        experiment_id, spec.experiment, {"n_trials": n_trials, "spec": spec.experiment}, provenance_tags(provenance)
+    )
     for stale in (DONE_DIR, PROGRESS_DIR):  # a fresh sweep reruns every trial from the start
         shutil.rmtree(folder / stale, ignore_errors=True)
     folder.mkdir(parents=True, exist_ok=True)
@@ -137,9 +140,12 @@ def run_sweep(
     ``write_results``: also write ``results/<experiment>/trials.json`` (harness.results).
     """
     trials = spec.trials()
+    demonstrations: dict[str, dict[str, Any]] = {}
     for name in sorted({t.setting for t in trials}):  # build or validate once, before any trial
-        load_demonstrations(get_setting(name), paths.data_dir())
-    experiment_id, parent = _start_or_resume(spec, spec.n_trials(), resume)
+        demos = load_demonstrations(get_setting(name), paths.data_dir())
+        demonstrations[name] = {d: dataset_summary(ds) for d, ds in demos.items()}
+    provenance = {"git_commit": git_commit(), "description": spec.description, "demonstrations": demonstrations}
+    experiment_id, parent = _start_or_resume(spec, spec.n_trials(), resume, provenance)
     init_ray(address)
     param_space: dict[str, Any] = {
         "data_dir": str(paths.data_dir()),
@@ -180,7 +186,7 @@ def run_sweep(
             run_config=tune.RunConfig(
                 name=spec.experiment,
                 storage_path=str(paths.tune_storage()),
-                callbacks=[MlflowTrialLogger(experiment_id, parent, labels)],
+                callbacks=[MlflowTrialLogger(experiment_id, parent, labels, provenance)],
                 failure_config=tune.FailureConfig(max_failures=spec.resources.max_failures),
                 checkpoint_config=tune.CheckpointConfig(num_to_keep=2),
                 verbose=verbose if sys.stdout.isatty() else 0,
@@ -208,5 +214,5 @@ def run_sweep(
     if write_results:
         from harness.results import write_sweep_results
 
-        write_sweep_results(spec.experiment, spec.description, finished, table)
+        write_sweep_results(spec.experiment, spec.description, finished, table, provenance)
     return outcomes, metrics, table

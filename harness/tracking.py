@@ -3,7 +3,10 @@
 A Tune callback creates each trial's run when it starts, logs the flattened config as params,
 ``eval/return`` and ``feasibility/<demonstrator>/mean_weight`` as metrics against environment
 steps, the per-trajectory weights and the learning curve as artifacts, and closes the run with the
-trial's status. Workers never touch the sqlite file.
+trial's status. Each run is tagged with the checkout's commit (``git_commit``), the spec's
+``description`` and the digest of its setting's demonstrations (``demonstrations_sha256``), and
+has every demonstrator's demonstrations as an MLflow dataset input (name ``setting/demonstrator``,
+digest their content hash). Workers never touch the sqlite file.
 """
 
 from __future__ import annotations
@@ -13,11 +16,14 @@ import math
 from typing import Any
 
 import mlflow
+from mlflow.entities import Dataset, DatasetInput, InputTag
 from mlflow.tracking import MlflowClient
 from ray.tune import Callback
 
+from algos.pipeline import demonstration_path
 from harness import paths
 from harness.config import TrialConfig, flatten, resolve_trial
+from harness.provenance import provenance_tags
 
 METRIC_PREFIXES = ("eval/", "feasibility/")
 
@@ -66,11 +72,19 @@ class MlflowTrialLogger(Callback):
     and a ``resumed_at_step`` tag.
     """
 
-    def __init__(self, experiment_id: str, parent_run_id: str | None, labels: dict[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        experiment_id: str,
+        parent_run_id: str | None,
+        labels: dict[str, str] | None = None,
+        provenance: dict[str, Any] | None = None,
+    ) -> None:
         self.experiment_id = experiment_id
         self.parent_run_id = parent_run_id
         self.labels = dict(labels or {})
         """Grid sweeps: the config label of each trial (by harness.trial.trial_key)."""
+        self.provenance = dict(provenance or {})
+        """The sweep's commit, description and demonstrations (harness.provenance)."""
         self.run_ids: dict[str, str] = {}
         self.finished: set[str] = set()
         self.logged_until: dict[str, int] = {}
@@ -79,10 +93,15 @@ class MlflowTrialLogger(Callback):
 
     def __getstate__(self) -> dict[str, Any]:
         # Tune pickles callbacks into the experiment state; the client (an sqlite engine) stays out
-        return {"experiment_id": self.experiment_id, "parent_run_id": self.parent_run_id, "labels": self.labels}
+        return {
+            "experiment_id": self.experiment_id,
+            "parent_run_id": self.parent_run_id,
+            "labels": self.labels,
+            "provenance": self.provenance,
+        }
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__init__(state["experiment_id"], state["parent_run_id"], state.get("labels"))
+        self.__init__(state["experiment_id"], state["parent_run_id"], state.get("labels"), state.get("provenance"))
 
     @property
     def client(self) -> MlflowClient:
@@ -123,12 +142,16 @@ class MlflowTrialLogger(Callback):
         cfg = TrialConfig.model_validate(resolved)
         label = search_label(trial.config) or self.labels.get(trial_key(resolved), "default")
         tags = {"trial_id": trial.trial_id, "setting": cfg.setting, "method": cfg.method, "config": label}
+        tags.update(provenance_tags(self.provenance, cfg.setting) if self.provenance else {})
         if self.parent_run_id:
             tags["mlflow.parentRunId"] = self.parent_run_id
         run = self.client.create_run(self.experiment_id, run_name=trial_run_name(cfg, label), tags=tags)
         self.run_ids[trial.trial_id] = run.info.run_id
         for key, value in flatten(cfg.model_dump(mode="json")).items():
             self.client.log_param(run.info.run_id, key, value)
+        demos = self.provenance.get("demonstrations", {}).get(cfg.setting)
+        if demos:
+            self.client.log_inputs(run.info.run_id, datasets=demonstration_inputs(cfg.setting, demos))
 
     def on_trial_result(self, iteration: int, trials: list, trial: Any, result: dict, **info: Any) -> None:
         run_id = self.run_ids.get(trial.trial_id)
@@ -194,9 +217,28 @@ class MlflowTrialLogger(Callback):
             self.client.set_terminated(self.run_ids[trial.trial_id], "FAILED")
 
 
-def start_parent_run(experiment_id: str, spec_name: str, params: dict[str, Any]) -> str:
+def demonstration_inputs(setting: str, summaries: dict[str, dict[str, Any]]) -> list[DatasetInput]:
+    """One MLflow dataset input per demonstrator of ``setting``: its file, content hash, size."""
+    out = []
+    for name, summary in sorted(summaries.items()):
+        profile = {k: v for k, v in summary.items() if k != "sha256"}
+        dataset = Dataset(
+            name=f"{setting}/{name}",
+            digest=summary["sha256"][:32],
+            source_type="local",
+            source=str(demonstration_path(paths.data_dir(), setting, name)),
+            schema=json.dumps({"format": "harness demonstrations, version 1", "obs_dim": summary["obs_dim"]}),
+            profile=json.dumps(profile),
+        )
+        out.append(DatasetInput(dataset, [InputTag("mlflow.data.context", "training")]))
+    return out
+
+
+def start_parent_run(
+    experiment_id: str, spec_name: str, params: dict[str, Any], tags: dict[str, str] | None = None
+) -> str:
     c = client()
-    run = c.create_run(experiment_id, run_name=f"{spec_name}-analysis", tags={"role": "analysis"})
+    run = c.create_run(experiment_id, run_name=f"{spec_name}-analysis", tags={"role": "analysis", **(tags or {})})
     for k, v in params.items():
         c.log_param(run.info.run_id, k, v)
     return run.info.run_id

@@ -35,8 +35,14 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
     parent = [r for r in runs if r.data.tags.get("role") == "analysis"]
     children = [r for r in runs if r.data.tags.get("role") != "analysis"]
     assert len(parent) == 1 and len(children) == 2
+    from harness.provenance import git_commit
+
     for run in children:
         assert run.info.status == "FINISHED"
+        assert run.data.tags["git_commit"] == git_commit() and len(run.data.tags["demonstrations_sha256"]) == 64
+        inputs = {d.dataset.name: d.dataset for d in run.inputs.dataset_inputs}
+        assert set(inputs) == {f"pointmass/{d}" for d in ("rotated", "weak", "fast", "ghost")}
+        assert json.loads(inputs["pointmass/ghost"].profile)["trajectories"] == 100
         assert run.data.tags["mlflow.parentRunId"] == parent[0].info.run_id
         params = run.data.params
         assert params["setting"] == "pointmass" and params["seed"] == "3"
@@ -71,7 +77,9 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
 
     results = harness_home / "results" / "tiny"
     body = json.loads((results / "trials.json").read_text())
-    assert body["git_commit"] and set(body["demonstrations"]["pointmass"]) == {"rotated", "weak", "fast", "ghost"}
+    assert body["git_commit"] == parent[0].data.tags["git_commit"] == git_commit()
+    assert set(body["demonstrations"]["pointmass"]) == {"rotated", "weak", "fast", "ghost"}
+    assert inputs["pointmass/ghost"].digest == body["demonstrations"]["pointmass"]["ghost"][:32]
     assert [t["trial"]["method"] for t in body["trials"]] == ["gail", "ours"]
     from_mlflow, from_file = build_report("tiny"), build_report(str(results))
     assert from_file.parent_run_id is None and "commit" in from_file.markdown.splitlines()[2]

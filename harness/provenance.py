@@ -1,0 +1,57 @@
+"""What a result was made from: the checkout's commit and the demonstrations' content.
+
+A sweep computes it once (``run_sweep``) and every place that records a result uses it: each
+MLflow trial run and the analysis run get it as tags and the demonstrations as dataset inputs
+(harness.tracking), and a results file carries it (harness.results).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import subprocess
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from algos.demonstrations import DemonstrationSet
+
+
+def git_commit() -> str | None:
+    """The checkout's commit (with ``+dirty`` when it has uncommitted changes), or None."""
+    try:
+        root = Path(__file__).resolve().parents[1]
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True)
+        dirty = subprocess.run(["git", "status", "--porcelain", "-uno"], cwd=root, capture_output=True, text=True)
+        return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
+def dataset_summary(demos: DemonstrationSet) -> dict[str, Any]:
+    """One demonstrator's demonstrations: content hash (sha256), count, transitions, mean return."""
+    return {
+        "sha256": demos.content_hash(),
+        "trajectories": len(demos),
+        "transitions": int(sum(len(tr) for tr in demos.trajectories)),
+        "obs_dim": int(demos.obs_dim),
+        "mean_return": float(sum(tr.ret for tr in demos.trajectories) / len(demos)),
+    }
+
+
+def demonstrations_digest(summaries: Mapping[str, Mapping[str, Any]]) -> str:
+    """sha256 over every demonstrator's content hash of one setting (one tag for the whole set)."""
+    body = json.dumps({d: s["sha256"] for d, s in sorted(summaries.items())}, sort_keys=True)
+    return hashlib.sha256(body.encode()).hexdigest()
+
+
+def provenance_tags(provenance: Mapping[str, Any], setting: str | None = None) -> dict[str, str]:
+    """MLflow tags: the commit, the spec's description and the demonstrations' digest (of
+    ``setting``, or one tag per setting)."""
+    tags = {"git_commit": provenance.get("git_commit") or "unknown", "description": provenance.get("description", "")}
+    demos = provenance.get("demonstrations", {})
+    for name in [setting] if setting is not None else sorted(demos):
+        if name in demos:
+            key = "demonstrations_sha256" if setting is not None else f"demonstrations_sha256/{name}"
+            tags[key] = demonstrations_digest(demos[name])
+    return tags
