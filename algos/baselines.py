@@ -2,10 +2,13 @@
 
 ID-Feas fits a = g(s, s' - s) on the imitator's random exploration, replays every demonstration
 through it in the imitator (closed loop: a_t = g(s_t, s^d_{t+1} - s_t) from the imitator's own
-state s_t) and scores feasibility 1 - e(xi) / max e, clipped to [0, 1], where e(xi) is the mean
-tracking error ||s_{t+1} - s^d_{t+1}||. RAL multiplies that by an optimality score, a Gaussian on
-how far a demonstration's return falls below the best of its neighbours (by initial state):
-exp(-gap^2 / (2 std(R)^2)). Both are weightings fed into the same GAIfO as the f-MDP's.
+state s_t) and scores the mean tracking error e(xi) = mean ||s_{t+1} - s^d_{t+1}||, min-max
+normalised between the replay errors of held-out random-exploration trajectories (feasible by
+construction) into a feasibility 1 - (e - e_lo) / (e_hi - e_lo) clipped to [0, 1]. RAL multiplies
+that by an optimality score, a Gaussian exp(-gap^2 / (2 sigma^2)) on how far a demonstration's
+return falls below the best feasible demonstration near its initial state. Both are weightings
+fed into the same GAIfO as the f-MDP's. The options (``IdFeasConfig``) keep this project's earlier
+variants.
 """
 
 from __future__ import annotations
@@ -18,53 +21,96 @@ import torch
 from torch import nn
 
 from algos.config import IdFeasConfig
-from algos.demonstrations import DemonstrationSet
-from envs.physics import set_state
+from algos.demonstrations import DemonstrationSet, Trajectory
+from envs.physics import get_state, set_state
 
 EnvFactory = Callable[[], gym.Env]
+
+
+def exploration_segments(
+    make_imitator: EnvFactory,
+    demos: Mapping[str, DemonstrationSet],
+    config: IdFeasConfig,
+    seed: int,
+    steps: int | None = None,
+    segments: int | None = None,
+) -> list[Trajectory]:
+    """The imitator under uniform random actions, ``config.segment_steps`` at a time from a random
+    demonstration state (or the env's reset), until ``steps`` transitions (default
+    ``config.explore_steps``) or ``segments`` segments: the segments as trajectories."""
+    rng = np.random.default_rng(seed)
+    env = make_imitator()
+    env.reset(seed=seed)
+    states = np.concatenate([tr.states for ds in demos.values() for tr in ds.trajectories])
+    low, high = env.action_space.low, env.action_space.high
+    budget = config.explore_steps if steps is None and segments is None else steps
+    out: list[Trajectory] = []
+    total = 0
+    while (budget is None or total < budget) and (segments is None or len(out) < segments):
+        if config.explore_from == "demonstrations":
+            env.reset(seed=int(rng.integers(2**31)))
+            obs = set_state(env, states[rng.integers(len(states))])
+        else:
+            obs, _ = env.reset(seed=int(rng.integers(2**31)))
+        obs_l, st_l, a_l, r_l = [np.asarray(obs, dtype=np.float64)], [get_state(env)], [], []
+        for _ in range(config.segment_steps):
+            a = rng.uniform(low, high).astype(env.action_space.dtype)
+            nxt, r, terminated, truncated, _ = env.step(a)
+            obs_l.append(np.asarray(nxt, dtype=np.float64))
+            st_l.append(get_state(env))
+            a_l.append(np.asarray(a, dtype=np.float64))
+            r_l.append(float(r))
+            total += 1
+            if terminated or truncated or (budget is not None and total >= budget):
+                break
+        out.append(Trajectory(np.array(obs_l), np.array(st_l), np.array(a_l), np.array(r_l)))
+    env.close()
+    return out
 
 
 def explore(
     make_imitator: EnvFactory, demos: Mapping[str, DemonstrationSet], config: IdFeasConfig, seed: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(s, a, s') of the imitator under uniform random actions: (M, obs), (M, act), (M, obs)."""
-    rng = np.random.default_rng(seed)
-    env = make_imitator()
-    env.reset(seed=seed)
-    states = np.concatenate([tr.states for ds in demos.values() for tr in ds.trajectories])
-    low, high = env.action_space.low, env.action_space.high
-    s_list, a_list, n_list = [], [], []
-    while len(s_list) < config.explore_steps:
-        if config.explore_from == "demonstrations":
-            env.reset(seed=int(rng.integers(2**31)))
-            obs = set_state(env, states[rng.integers(len(states))])
-        else:
-            obs, _ = env.reset(seed=int(rng.integers(2**31)))
-        for _ in range(config.segment_steps):
-            a = rng.uniform(low, high).astype(env.action_space.dtype)
-            nxt, _, terminated, truncated, _ = env.step(a)
-            s_list.append(np.asarray(obs, dtype=np.float64))
-            a_list.append(np.asarray(a, dtype=np.float64))
-            n_list.append(np.asarray(nxt, dtype=np.float64))
-            obs = nxt
-            if terminated or truncated or len(s_list) >= config.explore_steps:
-                break
-    env.close()
-    return np.array(s_list), np.array(a_list), np.array(n_list)
+    segs = exploration_segments(make_imitator, demos, config, seed)
+    s = np.concatenate([tr.observations[:-1] for tr in segs])
+    s_next = np.concatenate([tr.observations[1:] for tr in segs])
+    return s, np.concatenate([tr.actions for tr in segs]), s_next
+
+
+class _Residual(nn.Module):
+    """6 linear layers of ``width``, ReLU: in -> width, two blocks x + W2 relu(W1 x), -> out."""
+
+    def __init__(self, inputs: int, outputs: int, width: int) -> None:
+        super().__init__()
+        self.first = nn.Linear(inputs, width)
+        self.blocks = nn.ModuleList(
+            nn.Sequential(nn.Linear(width, width), nn.ReLU(), nn.Linear(width, width)) for _ in range(2)
+        )
+        self.last = nn.Linear(width, outputs)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        h = torch.relu(self.first(x))
+        for block in self.blocks:
+            h = torch.relu(h + block(h))
+        return self.last(h)
 
 
 class InverseDynamics(nn.Module):
     """g(s, s' - s) -> a, inputs standardised with the exploration's statistics."""
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], stats: dict[str, np.ndarray]) -> None:
+    def __init__(self, obs_dim: int, act_dim: int, config: IdFeasConfig, stats: dict[str, np.ndarray]) -> None:
         super().__init__()
-        sizes = [2 * obs_dim, *hidden, act_dim]
-        layers: list[nn.Module] = []
-        for i in range(len(sizes) - 1):
-            layers.append(nn.Linear(sizes[i], sizes[i + 1]))
-            if i < len(sizes) - 2:
-                layers.append(nn.Tanh())
-        self.net = nn.Sequential(*layers)
+        if config.network == "residual":
+            self.net: nn.Module = _Residual(2 * obs_dim, act_dim, config.width)
+        else:
+            sizes = [2 * obs_dim, *config.hidden, act_dim]
+            layers: list[nn.Module] = []
+            for i in range(len(sizes) - 1):
+                layers.append(nn.Linear(sizes[i], sizes[i + 1]))
+                if i < len(sizes) - 2:
+                    layers.append(nn.Tanh())
+            self.net = nn.Sequential(*layers)
         for k, v in stats.items():
             self.register_buffer(k, torch.as_tensor(v, dtype=torch.float32))
 
@@ -80,7 +126,7 @@ class InverseDynamics(nn.Module):
 def fit_inverse_dynamics(
     s: np.ndarray, a: np.ndarray, s_next: np.ndarray, config: IdFeasConfig, seed: int
 ) -> tuple[InverseDynamics, float]:
-    """Fit g on (s, s' - s) -> a by MSE with Adam; returns the model and its final training loss."""
+    """Fit g on (s, s' - s) -> a with Adam (``config.loss``); returns the model and its final training loss."""
     torch.manual_seed(seed)
     delta = s_next - s
     stats = {
@@ -89,7 +135,8 @@ def fit_inverse_dynamics(
         "d_mean": delta.mean(0),
         "d_std": delta.std(0) + 1e-6,
     }
-    model = InverseDynamics(s.shape[1], a.shape[1], config.hidden, stats)
+    model = InverseDynamics(s.shape[1], a.shape[1], config, stats)
+    loss_fn = nn.functional.smooth_l1_loss if config.loss == "smooth_l1" else nn.functional.mse_loss
     opt = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
     st, dt, at = (torch.as_tensor(x, dtype=torch.float32) for x in (s, delta, a))
     gen = torch.Generator().manual_seed(seed)
@@ -99,7 +146,7 @@ def fit_inverse_dynamics(
         total, count = 0.0, 0
         for i in range(0, len(st), config.batch_size):
             idx = perm[i : i + config.batch_size]
-            loss = nn.functional.mse_loss(model(st[idx], dt[idx]), at[idx])
+            loss = loss_fn(model(st[idx], dt[idx]), at[idx])
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -138,33 +185,61 @@ def tracking_errors(
     return errors / np.array(lengths)
 
 
-def id_feasibility(errors: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """1 - e / max e over every demonstration of every demonstrator, in [0, 1] (1 when all e = 0)."""
+def id_feasibility(errors: Mapping[str, np.ndarray], reference: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Feasibility in [0, 1] from the tracking errors of every demonstrator's demonstrations.
+
+    ``reference``: the replay errors of random-exploration trajectories; a demonstration then
+    scores 1 - (e - min) / (max - min) of them, clipped ('exploration'). None: 1 - e / max e over
+    every demonstration ('max'; 1 when all e = 0).
+    """
+    if reference is not None:
+        lo, hi = float(np.min(reference)), float(np.max(reference))
+        span = max(hi - lo, 1e-12)
+        return {n: np.clip(1.0 - (np.asarray(e) - lo) / span, 0.0, 1.0) for n, e in errors.items()}
     top = max(float(np.max(e)) for e in errors.values())
     if top <= 0:
         return {n: np.ones(len(e)) for n, e in errors.items()}
     return {n: np.clip(1.0 - np.asarray(e) / top, 0.0, 1.0) for n, e in errors.items()}
 
 
-def optimality(demos: Mapping[str, DemonstrationSet], neighbours: int) -> dict[str, np.ndarray]:
-    """RAL's optimality: exp(-gap^2 / (2 std(R)^2)), gap = max(0, best neighbour return - own)."""
+def optimality(
+    demos: Mapping[str, DemonstrationSet],
+    config: IdFeasConfig,
+    feasibility: Mapping[str, np.ndarray] | None = None,
+) -> dict[str, np.ndarray]:
+    """RAL's optimality exp(-gap^2 / (2 sigma^2)), gap = max(0, best compared return - own).
+
+    ``config.optimality`` 'feasible_neighbours': compared are the demonstrations with
+    ``feasibility`` above ``config.feasible_threshold`` whose initial observation lies within
+    ``config.radius`` (none: gap 0); 'nearest': the ``config.neighbours`` nearest by initial
+    observation, itself included. sigma: ``config.optimality_sigma`` (or the std of the returns).
+    """
     names = list(demos)
     starts = np.array([tr.observations[0] for n in names for tr in demos[n].trajectories])
     returns = np.array([tr.ret for n in names for tr in demos[n].trajectories])
-    std = returns.std()
-    if std <= 0:
-        out = np.ones(len(returns))
-    else:
-        d = np.linalg.norm(starts[:, None, :] - starts[None, :, :], axis=-1)
-        k = min(neighbours + 1, len(returns))  # itself included
+    sigma = returns.std() if config.optimality_sigma == "std" else float(config.optimality_sigma)
+    d = np.linalg.norm(starts[:, None, :] - starts[None, :, :], axis=-1)
+    if config.optimality == "nearest":
+        k = min(config.neighbours + 1, len(returns))  # itself included
         near = np.argsort(d, axis=1, kind="stable")[:, :k]
-        gap = np.maximum(0.0, returns[near].max(axis=1) - returns)
-        out = np.exp(-(gap**2) / (2 * std**2))
+        best = returns[near].max(axis=1)
+    else:
+        if feasibility is None:
+            raise ValueError("optimality 'feasible_neighbours' needs each demonstration's ID-Feas feasibility")
+        feasible = np.concatenate([np.asarray(feasibility[n]) for n in names]) > config.feasible_threshold
+        compared = (d <= config.radius) & feasible[None, :]
+        best = np.where(compared, returns[None, :], -np.inf).max(axis=1)
+    gap = np.maximum(0.0, np.where(np.isfinite(best), best - returns, 0.0))
+    out = np.ones(len(returns)) if sigma <= 0 else np.exp(-(gap**2) / (2 * sigma**2))
     res, i = {}, 0
     for n in names:
         res[n] = out[i : i + len(demos[n])]
         i += len(demos[n])
     return res
+
+
+REFERENCE_SEED_OFFSET = 10_007
+"""The reference trajectories' exploration seed is the fit's plus this, so they are held out."""
 
 
 def id_feas_weights(
@@ -178,11 +253,22 @@ def id_feas_weights(
     s, a, s_next = explore(make_imitator, demos, config, seed)
     model, loss = fit_inverse_dynamics(s, a, s_next, config, seed)
     errors = {n: tracking_errors(model, make_imitator, ds, config) for n, ds in demos.items()}
-    w = id_feasibility(errors)
-    if with_optimality:
-        opt = optimality(demos, config.neighbours)
-        w = {n: w[n] * opt[n] for n in w}
-    return w, {
+    diagnostics = {
         "inverse_dynamics_loss": loss,
         "mean_tracking_error": float(np.mean(np.concatenate(list(errors.values())))),
     }
+    reference = None
+    if config.normalise == "exploration":
+        segs = exploration_segments(
+            make_imitator, demos, config, seed + REFERENCE_SEED_OFFSET, segments=config.reference_trajectories
+        )
+        first = next(iter(demos.values()))
+        ref_set = DemonstrationSet(first.setting, "random-exploration", first.gym_id, tuple(segs), seed)
+        reference = tracking_errors(model, make_imitator, ref_set, config)
+        diagnostics["reference_error_min"] = float(reference.min())
+        diagnostics["reference_error_max"] = float(reference.max())
+    w = id_feasibility(errors, reference)
+    if with_optimality:
+        opt = optimality(demos, config, w)
+        w = {n: w[n] * opt[n] for n in w}
+    return w, diagnostics

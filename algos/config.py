@@ -302,11 +302,16 @@ class GaifoConfig(RLConfig):
 class IdFeasConfig(_Strict):
     """The ID-Feas and RAL baselines (Cao & Sadigh, RA-L 2021; PAPER.md, baselines).
 
-    Where that paper is silent the choices are ours and are options: exploration starts from
-    demonstration states (random actions from the imitator's own reset state rarely reach the
-    states a locomotion demonstration visits); the tracking error is normalised by its maximum
-    over all demonstrations; the optimality score compares a demonstration's return with its
-    nearest neighbours by initial state.
+    The defaults follow that paper's method: a 6-layer residual ReLU inverse-dynamics network of
+    width 100 fitted with the SmoothL1 loss at learning rate 0.01; the tracking error min-max
+    normalised between the replay errors of the imitator's own random-exploration trajectories
+    and clipped to [0, 1]; RAL's optimality a Gaussian (sigma 50) on the return gap to the best
+    feasible (ID-Feas above 0.1) demonstration whose initial state lies within a radius. Where the
+    method leaves a value open the choice is ours and an option: exploration starts from
+    demonstration states (random actions from the imitator's reset rarely reach the states a
+    locomotion demonstration visits), 50 held-out reference trajectories, radius 0.5. This
+    project's earlier variants stay as options: ``network: mlp``, ``loss: mse``,
+    ``normalise: max``, ``optimality: nearest``.
     """
 
     explore_steps: int = Field(20_000, ge=100)
@@ -314,16 +319,50 @@ class IdFeasConfig(_Strict):
     explore_from: Literal["demonstrations", "reset"] = "demonstrations"
     """Start each exploration segment on a random demonstration state, or on the env's reset."""
     segment_steps: int = Field(10, ge=1)
-    """Random-action steps per exploration segment before the next start."""
+    """Random-action steps per exploration segment before the next start (also the length of
+    each reference trajectory)."""
+    network: Literal["residual", "mlp"] = "residual"
+    """g(s, s' - s) -> a: 'residual', 6 linear layers of ``width`` with ReLU and skip connections
+    around the four hidden ones (the original); 'mlp', a tanh MLP of ``hidden``."""
+    width: int = Field(100, ge=1)
+    """Width of the residual network."""
     hidden: tuple[int, ...] = (256, 256)
-    """Hidden layer sizes of the inverse-dynamics MLP g(s, s' - s) -> a (tanh)."""
+    """Hidden layer sizes of the 'mlp' network."""
+    loss: Literal["smooth_l1", "mse"] = "smooth_l1"
+    """Regression loss of g on the exploration's actions."""
     epochs: int = Field(30, ge=1)
-    learning_rate: float = Field(1e-3, gt=0)
+    learning_rate: float = Field(0.01, gt=0)
+    """Adam learning rate of g (the original: 0.01)."""
     batch_size: int = Field(256, ge=1)
     horizon: int | Literal["full"] = "full"
     """Steps of each demonstration replayed through the inverse model ('full': all)."""
+    normalise: Literal["exploration", "max"] = "exploration"
+    """Feasibility from the tracking error e: 'exploration', 1 - (e - e_lo) / (e_hi - e_lo) clipped
+    to [0, 1], with e_lo and e_hi the least and the largest replay error of the reference
+    trajectories (random exploration held out from the fit: feasible by construction), as the
+    original; 'max', 1 - e / max e over the demonstrations (the worst demonstration gets 0)."""
+    reference_trajectories: int = Field(50, ge=2)
+    """Random-exploration trajectories replayed for 'exploration' (not fitted on)."""
+    optimality: Literal["feasible_neighbours", "nearest"] = "feasible_neighbours"
+    """RAL's optimality exp(-gap^2 / (2 sigma^2)), gap = max(0, best return of the compared
+    demonstrations - own): 'feasible_neighbours' compares with the demonstrations whose ID-Feas
+    feasibility exceeds ``feasible_threshold`` and whose initial state lies within ``radius``
+    (the original; none: gap 0); 'nearest' with the ``neighbours`` nearest by initial state,
+    feasible or not."""
+    feasible_threshold: float = Field(0.1, ge=0, le=1)
+    radius: float = Field(0.5, gt=0)
+    """Distance between initial observations within which a demonstration is a neighbour."""
+    optimality_sigma: float | Literal["std"] = 50.0
+    """The Gaussian's sigma (the original: 50), or 'std': the std of all returns."""
     neighbours: int = Field(5, ge=1)
-    """RAL optimality: demonstrations (by initial state) a return is compared with."""
+    """'nearest': demonstrations (by initial state) a return is compared with."""
+
+    @field_validator("optimality_sigma")
+    @classmethod
+    def _sigma_positive(cls, v: float | str) -> float | str:
+        if not isinstance(v, str) and not v > 0:
+            raise ValueError("must be > 0 or 'std'")
+        return v
 
     @field_validator("horizon")
     @classmethod

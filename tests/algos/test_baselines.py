@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from algos.baselines import explore, fit_inverse_dynamics, id_feasibility, optimality, tracking_errors
+from algos.baselines import (
+    exploration_segments,
+    explore,
+    fit_inverse_dynamics,
+    id_feasibility,
+    optimality,
+    tracking_errors,
+)
 from algos.config import IdFeasConfig
 from algos.pipeline import baseline_weights, load_demonstrations
 from envs import get_setting
@@ -37,26 +44,62 @@ def test_inverse_model_recovers_the_imitators_action(inverse_model):
 
 def test_id_feas_orders_feasible_demonstrators_first(demos, inverse_model):
     errors = {n: tracking_errors(inverse_model, SETTING.imitator.make, ds, CFG) for n, ds in demos.items()}
-    w = id_feasibility(errors)
-    mean = {n: float(v.mean()) for n, v in w.items()}
-    assert min(mean["rotated"], mean["weak"]) > max(mean["fast"], mean["ghost"]), mean
-    all_w = np.concatenate(list(w.values()))
-    assert all_w.min() == 0.0 and all_w.max() <= 1.0  # the worst replayed demonstration gets 0
     assert max(errors["rotated"].max(), errors["weak"].max()) < 0.05  # feasible: tracked closely
+    # the original's normalisation: between the replay errors of held-out random exploration
+    segs = exploration_segments(SETTING.imitator.make, demos, CFG, seed=99, segments=CFG.reference_trajectories)
+    assert len(segs) == 50 and all(len(tr) <= CFG.segment_steps for tr in segs)
+    ref_set = demos["rotated"].__class__("pointmass", "random", SETTING.imitator.gym_id, tuple(segs))
+    reference = tracking_errors(inverse_model, SETTING.imitator.make, ref_set, CFG)
+    w = id_feasibility(errors, reference)
+    mean = {n: float(v.mean()) for n, v in w.items()}
+    # the infeasible ones are tracked far worse than any trajectory the imitator made itself: 0
+    assert min(mean["rotated"], mean["weak"]) > 0.05 and max(mean["fast"], mean["ghost"]) == 0.0, mean
+    # a demonstration tracked worse than every reference trajectory scores 0, better than all 1
+    lo, hi = reference.min(), reference.max()
+    probe = id_feasibility({"x": np.array([lo / 2, hi * 2, (lo + hi) / 2])}, reference)["x"]
+    np.testing.assert_allclose(probe, [1.0, 0.0, 0.5])
+    # the earlier variant: 1 - e / max e over the demonstrations, so the worst one gets 0
+    w_max = id_feasibility(errors)
+    mean_max = {n: float(v.mean()) for n, v in w_max.items()}
+    assert min(mean_max["rotated"], mean_max["weak"]) > max(mean_max["fast"], mean_max["ghost"]), mean_max
+    all_w = np.concatenate(list(w_max.values()))
+    assert all_w.min() == 0.0 and all_w.max() <= 1.0
 
 
-def test_ral_is_id_feas_times_an_optimality_that_prefers_higher_returns(demos):
-    opt = optimality(demos, neighbours=5)
-    rets = np.array([tr.ret for ds in demos.values() for tr in ds.trajectories])
-    flat = np.concatenate(list(opt.values()))
-    assert np.all((flat > 0) & (flat <= 1)) and flat[np.argmax(rets)] == 1.0
-    # between the two feasible demonstrators alone, the faster has the higher returns: RAL prefers it
-    feasible = optimality({n: demos[n] for n in ("rotated", "weak")}, neighbours=5)
-    assert feasible["rotated"].mean() > feasible["weak"].mean()
+def test_ral_compares_returns_with_feasible_neighbours_only(demos):
+    # the fast demonstrator (infeasible) earns far more than the feasible rotated and weak ones
+    rets = {n: np.array([tr.ret for tr in ds.trajectories]) for n, ds in demos.items()}
+    assert rets["fast"].mean() > 2 * max(rets["rotated"].max(), rets["weak"].max())
+    labels = {n: np.full(len(ds), 1.0 if n in ("rotated", "weak") else 0.0) for n, ds in demos.items()}
+    std = IdFeasConfig(optimality_sigma="std")  # one sigma for both rules, so only the comparison differs
+    fair = optimality(demos, std, labels)
+    # compared with feasible neighbours only, the best feasible demonstration is not penalised
+    # for the infeasible ones' returns; the rest only for falling short of the feasible best
+    best = max(rets["rotated"].max(), rets["weak"].max())
+    for n in ("rotated", "weak"):
+        gap = best - rets[n]
+        np.testing.assert_allclose(fair[n], np.exp(-(gap**2) / (2 * std_of(demos) ** 2)))
+    assert fair["rotated"].max() == 1.0
+    # the earlier nearest-neighbour rule compares them with the fast demonstrations and penalises them
+    nearest = optimality(demos, std.model_copy(update={"optimality": "nearest"}))
+    assert nearest["rotated"].mean() < fair["rotated"].mean() - 0.05
+    # the original's sigma 50 is wide for the point mass's returns: optimality close to 1
+    assert np.concatenate(list(optimality(demos, IdFeasConfig(), labels).values())).min() > 0.9
+    with pytest.raises(ValueError, match="feasibility"):
+        optimality(demos, IdFeasConfig())
+
+
+def std_of(demos) -> float:
+    return float(np.std([tr.ret for ds in demos.values() for tr in ds.trajectories]))
+
+
+def test_ral_is_id_feas_times_its_optimality(demos):
     idf = baseline_weights("id_feas", SETTING, demos, CFG, seed=0)
     ral = baseline_weights("ral", SETTING, demos, CFG, seed=0)
+    opt = optimality(demos, CFG, idf)
     for n in demos:
         assert np.allclose(ral[n], idf[n] * opt[n])
+    assert {n: float(w.mean()) for n, w in idf.items()}["fast"] < 0.5
 
 
 def test_gail_is_uniform_and_oracle_follows_the_labels(demos):
