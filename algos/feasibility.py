@@ -8,6 +8,9 @@ over all pairs into p_w.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from typing import Any
+
 import numpy as np
 
 from algos.distances import get_metric
@@ -107,3 +110,35 @@ def pair_probabilities(weights: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     if not total > 0:
         raise ValueError("every demonstration has weight 0: nothing to imitate")
     return w / total
+
+
+def control_position(weights: Mapping[str, np.ndarray], control: str) -> tuple[int, float]:
+    """Where the positive control (the imitator's own trajectories, feasible by construction)
+    lands among the demonstrators: (rank, share), the demonstrators whose mean weight exceeds the
+    control's, and the share of all their demonstrations weighted above the control's median
+    weight. 0 and 0.0: no demonstration looks more feasible than the imitator itself. Uses no
+    feasibility label."""
+    own = np.asarray(weights[control], dtype=np.float64)
+    others = [np.asarray(w, dtype=np.float64) for n, w in weights.items() if n != control]
+    if not others:
+        raise ValueError("the control needs demonstrators to be compared with")
+    rank = sum(float(w.mean()) > float(own.mean()) for w in others)
+    return int(rank), float(np.mean(np.concatenate(others) > np.median(own)))
+
+
+def choose_by_control(rows: Sequence[Mapping[str, Any]], candidates: Sequence[str]) -> str:
+    """The label-free rule over candidate stage-1 options: the candidate whose rows (one per
+    seed: ``candidate``, ``control_rank``, ``control_share_above``) give the lowest mean rank,
+    then the lowest mean share; a tie keeps the one listed first (the paper's options)."""
+
+    def key(label: str) -> tuple[float, float, int]:
+        mine = [r for r in rows if r["candidate"] == label]
+        if not mine:
+            raise ValueError(f"candidate {label!r} has no rows")
+        return (
+            float(np.mean([r["control_rank"] for r in mine])),
+            float(np.mean([r["control_share_above"] for r in mine])),
+            list(candidates).index(label),
+        )
+
+    return min(candidates, key=key)

@@ -60,6 +60,29 @@ def build_demonstrator(
     return path
 
 
+CONTROL = "imitator"
+"""Name of the positive control: the imitator's own expert's trajectories, feasible by construction."""
+
+
+def imitator_demonstrations(
+    setting: Setting, count: int, experts_root: Path | None = None, seed: int | None = None
+) -> DemonstrationSet:
+    """``count`` trajectories of the imitator's own expert in its own dynamics (the positive
+    control of a feasibility score), made as the demonstrators' are: the point mass's planner
+    along ``setting.imitator_expert``'s route with the same action noise, or the committed
+    imitator expert (``experts_root/<imitator>``). Seeded after the demonstrators' episodes."""
+    seed = DEMO_SEED + 100_000 * len(setting.demonstrators) if seed is None else seed
+    if "route" in setting.imitator_expert:
+        env = setting.imitator.make()
+        ds = scripted_demonstrations(env, setting.name, CONTROL, setting.imitator_expert["route"], count, seed=seed)
+        env.close()
+        return ds
+    if experts_root is None:
+        raise ValueError(f"setting {setting.name!r} needs its imitator's trained expert: give experts_root")
+    expert = ExpertPolicy(Path(experts_root) / setting.imitator.name)
+    return expert_demonstrations(setting.imitator.make, expert, setting.name, CONTROL, count, seed=seed)
+
+
 def build_demonstrations(
     setting: Setting,
     root: Path,

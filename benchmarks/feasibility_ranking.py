@@ -54,9 +54,11 @@ def feasible_share(weights: dict[str, np.ndarray], demos: dict[str, Any], feasib
     return sum(mass[n] for n in feasible) / sum(mass.values())
 
 
-def run_one(setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache) -> dict[str, Any]:
+def run_one(
+    setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache, method: str = "ours"
+) -> dict[str, Any]:
     setting = get_setting(setting_name)
-    cfg = make_trial_config({"setting": setting_name, "seed": seed, "fmdp": fmdp})
+    cfg = make_trial_config({"setting": setting_name, "method": method, "seed": seed, "fmdp": fmdp})
     demos = load_demonstrations(setting, paths.data_dir(), cfg.demo_percentage, seed)
     t0 = time.perf_counter()
     results = score_all(setting_name, demos, cfg.fmdp, seed, cache=cache)
@@ -177,6 +179,12 @@ def main() -> None:
     ap.add_argument("--vary-setting", default="hopper")
     ap.add_argument("--skip-base", action="store_true", help="only the variations")
     ap.add_argument("--out", help="append one JSON line per run here")
+    ap.add_argument(
+        "--method",
+        default="ours",
+        choices=["ours", "ours-paper", "ours-tuned"],
+        help="whose stage-1 options: ours (chosen without labels), ours-paper, ours-tuned (label-chosen)",
+    )
     args = ap.parse_args()
     torch.set_num_threads(1)
     init_ray(None)
@@ -189,7 +197,7 @@ def main() -> None:
     for v in args.vary:
         plan += [(args.vary_setting, seed, {**base, **o}) for o in VARIATIONS[v] for seed in args.seeds]
     for setting_name, seed, fmdp in plan:
-        row = run_one(setting_name, seed, fmdp, cache)
+        row = run_one(setting_name, seed, fmdp, cache, args.method)
         line = json.dumps(row)
         print(line, flush=True)
         if args.out:

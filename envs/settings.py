@@ -64,7 +64,17 @@ class Setting:
     """How the imitator's own expert behaves (scripted: the planner's route); its return is the
     ceiling of every stage-2 result (``algos.experts.imitator_ceiling``)."""
     defaults: Mapping[str, Any] = field(default_factory=dict)
-    """Trial options that suit this setting's scale (budgets, gamma_f), over the paper's defaults."""
+    """Trial options that suit this setting's scale (budgets; the point mass's stage 2), over the
+    paper's defaults: every method gets them."""
+    label_free: Mapping[str, Any] = field(default_factory=dict)
+    """Stage-1 options of the method ``ours`` over the paper's, chosen by a rule that uses no
+    feasibility label (the positive control: benchmarks/positive_control.py) on seeds that do not
+    report, and frozen before evaluation. Empty: the rule kept the paper's options, or has not
+    been run on this setting; ``ours`` is then ``ours-paper``."""
+    tuned: Mapping[str, Any] = field(default_factory=dict)
+    """Stage-1 options chosen by looking at whether the demonstrators labelled feasible came out on
+    top (the ranking benchmark, on the seeds and demonstrations that then report): only the method
+    ``ours-tuned`` gets them, over ``defaults``. An upper bound that used the labels, never ours."""
     paper_demo_return: float | None = None
     """Expected return of the demonstrations in the paper (appendix Table 4), for comparison."""
 
@@ -80,6 +90,8 @@ class Setting:
             "name": self.name,
             "env": self.env,
             "horizon": self.horizon,
+            "label_free": {k: dict(v) for k, v in self.label_free.items()},
+            "tuned": {k: dict(v) for k, v in self.tuned.items()},
             "imitator": {"gym_id": self.imitator.gym_id, **dict(self.imitator.params)},
             "demonstrators": [
                 {
@@ -125,13 +137,15 @@ POINTMASS = Setting(
     ),
     horizon=50,
     imitator_expert={"route": best_route(+1.0)},
-    # gamma_f 0.99 as the paper's code uses for Swimmer: with 0.9 the first ten steps, where the
-    # ghost and the imitator still move alike, dominate D. Budgets fit the 2-core demo. Stage 2 is
-    # the paper's backbone with running observation normalisation, which kept the oracle's final
-    # return stable over seeds 0-4 (BENCHMARKS.md, "The point mass").
+    # Budgets fit the 2-core demo. Stage 2 is the paper's backbone with running observation
+    # normalisation, which kept the oracle's final return stable over seeds 0-4 (BENCHMARKS.md,
+    # "The point mass"). ours-tuned: gamma_f 0.99 (the paper's code's value for Swimmer), chosen
+    # because with 0.9 the first ten steps, where the ghost (infeasible) and the imitator still
+    # move alike, dominate D: a choice made with the labels.
+    tuned=MappingProxyType({"fmdp": {"gamma_f": 0.99}}),
     defaults=MappingProxyType(
         {
-            "fmdp": {"gamma_f": 0.99, "steps": 30_000, "batch_steps": 1_000, "n_envs": 4},
+            "fmdp": {"steps": 30_000, "batch_steps": 1_000, "n_envs": 4},
             "gaifo": {
                 "steps": 150_000,
                 "batch_steps": 2_000,
@@ -188,10 +202,11 @@ def _mujoco_setting(
     imitator: Variant,
     rows: list[tuple[str, Variant, int]],
     paper_return: float,
-    overrides: dict[str, dict[str, object]] | None = None,
+    tuned: dict[str, dict[str, object]] | None = None,
 ) -> Setting:
     """Demonstrators i..iv in the order of appendix Table 1: i and ii nearest the imitator.
-    ``overrides``: this setting's options per section (``fmdp``, ``weights``) over MUJOCO_DEFAULTS'."""
+    ``tuned``: this setting's label-chosen stage-1 options per section (``fmdp``, ``weights``),
+    for ``ours-tuned``."""
     demonstrators = tuple(
         Demonstrator(label, variant, count, feasible=k < 2) for k, (label, variant, count) in enumerate(rows)
     )
@@ -202,12 +217,8 @@ def _mujoco_setting(
         demonstrators=demonstrators,
         horizon=1000,
         paper_demo_return=paper_return,
-        defaults=MappingProxyType(
-            {
-                **MUJOCO_DEFAULTS,
-                **{k: {**MUJOCO_DEFAULTS.get(k, {}), **v} for k, v in (overrides or {}).items()},
-            }
-        ),
+        defaults=MUJOCO_DEFAULTS,
+        tuned=MappingProxyType(dict(tuned or {})),
     )
 
 
@@ -215,8 +226,8 @@ MUJOCO_DEFAULTS = MappingProxyType(
     {
         # A fifth of the paper's 5e5 f-MDP steps (what fits 2 cores), so 2000 steps per TRPO
         # update instead of 15000: 50 updates; 15000 would leave 6 and the ranking fails
-        # (BENCHMARKS.md). Everything else is the paper's (gamma_f 0.9, initial-state conditioning),
-        # but Swimmer, HalfCheetah and Hopper compare positions only, with the adaptive sigma (_POSITIONS_ONLY).
+        # (BENCHMARKS.md). Everything else is the paper's (gamma_f 0.9, initial-state conditioning);
+        # each setting's label-chosen stage-1 options are its ``tuned`` ones (ours-tuned only).
         "fmdp": {"steps": 100_000, "batch_steps": 2_000, "n_envs": 4},
         "gaifo": {"steps": 1_000_000, "n_envs": 4},
     }
@@ -276,7 +287,7 @@ MUJOCO_SETTINGS = (
             ("rot2_10", _swimmer(100, front=10), 500),
         ],
         106.0,
-        overrides={
+        tuned={
             "fmdp": {**_POSITIONS_ONLY["fmdp"], **_ALONG_THE_GAIT["fmdp"]},
             "weights": _POSITIONS_ONLY["weights"],
         },
@@ -292,7 +303,7 @@ MUJOCO_SETTINGS = (
             ("friction0.7", _walker(0.7), 500),
         ],
         3098.0,
-        overrides=_TIME_RELATIVE,
+        tuned=_TIME_RELATIVE,
     ),
     _mujoco_setting(
         "walker2d-second",
@@ -305,7 +316,7 @@ MUJOCO_SETTINGS = (
             ("friction29.9", _walker(29.9), 500),
         ],
         3720.0,
-        overrides=_ALONG_THE_GAIT,
+        tuned=_ALONG_THE_GAIT,
     ),
     _mujoco_setting(
         "halfcheetah-first",
@@ -318,7 +329,7 @@ MUJOCO_SETTINGS = (
             ("back0.05", _cheetah("back", 0.05), 500),
         ],
         3229.0,
-        overrides=_POSITIONS_ONLY,
+        tuned=_POSITIONS_ONLY,
     ),
     _mujoco_setting(
         "halfcheetah-second",
@@ -331,7 +342,7 @@ MUJOCO_SETTINGS = (
             ("back0.01", _cheetah("back", 0.01), 500),
         ],
         3337.0,
-        overrides=_POSITIONS_ONLY,
+        tuned=_POSITIONS_ONLY,
     ),
     _mujoco_setting(
         "hopper",
@@ -344,7 +355,7 @@ MUJOCO_SETTINGS = (
             ("gravity1", _hopper(1.0), 500),
         ],
         3460.0,
-        overrides=_POSITIONS_ONLY,
+        tuned=_POSITIONS_ONLY,
     ),
 )
 

@@ -29,11 +29,20 @@ GROUP_IGNORED = ("setting", "method", "seed")
 
 def config_labels(configs: Sequence[dict[str, Any]]) -> list[str]:
     """One label per (flattened) trial config: the keys that vary across ``configs`` other than
-    setting, method and seed, as ``k=v, k=v`` (sorted), or ``default`` when none vary."""
+    setting, method and seed, as ``k=v, k=v`` (sorted), or ``default`` when none vary. A key that
+    varies only from one method to another (the stage-1 options ``ours-tuned`` brings) belongs to
+    the method and labels nothing, so those methods stay comparable within one config."""
+
+    def varies(k: str, group: Sequence[dict[str, Any]]) -> bool:
+        return len({str(c.get(k)) for c in group}) > 1
+
+    by_method: dict[Any, list[dict[str, Any]]] = {}
+    for c in configs:
+        by_method.setdefault(c.get("method"), []).append(c)
     keys = sorted(
         k
         for k in {k for c in configs for k in c}
-        if k not in GROUP_IGNORED and len({str(c.get(k)) for c in configs}) > 1
+        if k not in GROUP_IGNORED and varies(k, configs) and any(varies(k, g) for g in by_method.values())
     )
     return [", ".join(f"{k}={c.get(k)}" for k in keys) or "default" for c in configs]
 

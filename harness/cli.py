@@ -101,12 +101,24 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--windows", type=int, help="start points per demonstration (1: s^d_0 only, the paper's)")
     f.add_argument("--percentage", type=float, help="demonstration percentage (subset by seed)")
     f.add_argument("--no-cache", action="store_true", help="train every f-MDP even if the cache has it")
+    f.add_argument(
+        "--method",
+        default="ours",
+        choices=["ours", "ours-paper", "ours-tuned"],
+        help="whose stage-1 options: ours (chosen without labels), ours-paper (the paper's) or "
+        "ours-tuned (the setting's label-chosen ones)",
+    )
     f.add_argument("--seed", type=int, default=0)
     f.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
     t = sub.add_parser("train", help="one trial: weights then weighted GAIfO")
     t.add_argument("setting")
-    t.add_argument("--method", default="ours", help="ours, gail, oracle, id_feas or ral")
+    t.add_argument(
+        "--method",
+        default="ours",
+        help="ours (stage-1 options chosen without labels), ours-paper (the paper's), ours-tuned "
+        "(the setting's label-chosen ones), gail, oracle, id_feas or ral",
+    )
     t.add_argument("--backbone", help="stage 2's preset: paper (TRPO, the paper's code), ppo or sac")
     t.add_argument("--steps", type=int, help="GAIfO environment steps")
     t.add_argument("--fmdp-steps", type=int, help="f-MDP training steps per demonstrator")
@@ -293,6 +305,7 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
 
     raw = {
         "setting": args.setting,
+        "method": args.method,
         "seed": args.seed,
         "fmdp": _drop_none(
             {
@@ -365,7 +378,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     from algos.experts import imitator_ceiling
     from envs import get_setting
     from harness import paths
-    from harness.config import Resources, make_trial_config
+    from harness.config import METHODS_NEEDING_FEASIBILITY, Resources, make_trial_config
     from harness.experts import experts_dir
     from harness.stages import actors_for
     from harness.sweep import init_ray
@@ -380,7 +393,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     }
     cfg = make_trial_config(raw)
     resources = Resources()
-    if cfg.method == "ours":  # stage 1's actors: a CPU each, as many as the cluster's CPUs hold
+    if cfg.method in METHODS_NEEDING_FEASIBILITY:  # stage 1's actors: a CPU each, as many as the cluster's CPUs hold
         init_ray(None)
         n = actors_for(len(get_setting(cfg.setting).demonstrators), 1.0, None)
         resources = Resources(actor_cpus=1.0, max_actors=n)

@@ -19,8 +19,13 @@ from algos.config import AcquisitionConfig, FmdpConfig, GaifoConfig, IdFeasConfi
 from envs import SETTINGS, get_setting
 from harness.errors import UsageError, describe_validation_error
 
-Method = Literal["ours", "gail", "oracle", "id_feas", "ral"]
-METHODS_NEEDING_FEASIBILITY = {"ours"}
+Method = Literal["ours", "ours-paper", "ours-tuned", "gail", "oracle", "id_feas", "ral"]
+METHODS_NEEDING_FEASIBILITY = {"ours", "ours-paper", "ours-tuned"}
+"""The f-MDP feasibility with three sets of stage-1 options over the setting's ``defaults``:
+``ours`` its ``label_free`` ones (chosen without labels), ``ours-paper`` the paper's, and
+``ours-tuned`` its ``tuned`` ones (chosen with the labels: an upper bound, never ours)."""
+STAGE1_OPTIONS = {"ours": "label_free", "ours-tuned": "tuned"}
+"""The Setting field whose options each method adds (the others add none)."""
 
 
 class TrialConfig(BaseModel):
@@ -65,7 +70,8 @@ def set_dotted(d: dict[str, Any], key: str, value: Any) -> None:
 
 
 def make_trial_config(raw: dict[str, Any], prefix: str = "") -> TrialConfig:
-    """Validate ``raw`` over the setting's defaults; raise UsageError naming the bad field."""
+    """Validate ``raw`` over the setting's defaults and the stage-1 options of its method
+    (STAGE1_OPTIONS); raise UsageError naming the bad field."""
     setting_name = raw.get("setting")
     if not isinstance(setting_name, str):
         raise UsageError(f"config field {prefix}setting: missing")
@@ -73,7 +79,11 @@ def make_trial_config(raw: dict[str, Any], prefix: str = "") -> TrialConfig:
         setting = get_setting(setting_name)
     except KeyError as exc:
         raise UsageError(str(exc.args[0])) from None
-    merged = deep_merge(dict(setting.defaults), raw)
+    base = dict(setting.defaults)
+    extra = STAGE1_OPTIONS.get(str(raw.get("method", "ours")))
+    if extra is not None:
+        base = deep_merge(base, {k: dict(v) for k, v in getattr(setting, extra).items()})
+    merged = deep_merge(base, raw)
     try:
         return TrialConfig.model_validate(merged)
     except ValidationError as exc:

@@ -71,3 +71,25 @@ def test_subset_is_deterministic_by_seed():
     key = lambda s: [t.observations[0].tobytes() for t in s.trajectories]  # noqa: E731
     assert key(a) == key(b)
     assert key(a) != key(c)
+
+
+def test_the_imitators_own_trajectories_are_made_in_its_dynamics_by_its_planner():
+    from algos.experts import imitator_ceiling
+    from algos.pipeline import CONTROL, imitator_demonstrations
+    from envs.physics import set_state
+
+    setting = get_setting("pointmass")
+    ds = imitator_demonstrations(setting, 5)
+    assert (ds.demonstrator, len(ds), ds.gym_id) == (CONTROL, 5, setting.imitator.gym_id)
+    # the planner with the demonstrators' action noise: close to the imitator's ceiling
+    mean = float(np.mean([tr.ret for tr in ds.trajectories]))
+    assert mean > 0.8 * imitator_ceiling(setting)
+    # every step is one the imitator made: replaying the actions in its env gives the same states
+    env = setting.imitator.make()
+    tr = ds.trajectories[0]
+    env.reset(seed=0)
+    set_state(env, tr.states[0])
+    for t, a in enumerate(tr.actions):
+        obs, *_ = env.step(a)
+        assert np.allclose(obs, tr.observations[t + 1])
+    env.close()

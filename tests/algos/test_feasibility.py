@@ -145,3 +145,27 @@ def test_unequal_length_rules_fill_the_missing_steps_as_documented():
     )
     with pytest.raises(ValueError, match="unequal_lengths"):
         discounted_distance(roll, demo, gamma, unequal_lengths="pad")
+
+
+def test_the_control_position_counts_who_looks_more_feasible_than_the_imitator():
+    from algos.feasibility import control_position
+
+    w = {"a": np.array([0.9, 0.8]), "b": np.array([0.1, 0.2]), "me": np.array([0.5, 0.7])}
+    assert control_position(w, "me") == (1, 0.5)  # a above it; 2 of 4 demonstrations above 0.6
+    assert control_position({"b": w["b"], "me": w["me"]}, "me") == (0, 0.0)
+    with pytest.raises(ValueError, match="demonstrators"):
+        control_position({"me": w["me"]}, "me")
+
+
+def test_the_rule_prefers_the_control_on_top_and_ties_keep_the_first_candidate():
+    from algos.feasibility import choose_by_control
+
+    def rows(label, ranks, shares):
+        return [{"candidate": label, "control_rank": r, "control_share_above": s} for r, s in zip(ranks, shares)]
+
+    both = rows("paper", [2, 1], [0.5, 0.4]) + rows("other", [0, 1], [0.1, 0.2])
+    assert choose_by_control(both, ["paper", "other"]) == "other"
+    tie = rows("paper", [0, 0], [0.1, 0.1]) + rows("other", [0, 0], [0.1, 0.1])
+    assert choose_by_control(tie, ["paper", "other"]) == "paper"
+    closer = rows("paper", [0, 0], [0.3, 0.3]) + rows("other", [0, 0], [0.1, 0.1])
+    assert choose_by_control(closer, ["paper", "other"]) == "other"  # the share breaks a tied rank

@@ -111,13 +111,20 @@ def test_imitator_put_onto_a_stored_demonstration_state_observes_the_stored_obse
         assert np.allclose(obs, stored.observations[t], atol=1e-12), t
 
 
-def test_setting_defaults_pair_positions_only_with_the_adaptive_sigma_and_a_user_value_wins():
+def test_ours_keeps_the_papers_stage1_options_and_only_ours_tuned_gets_the_label_chosen_ones():
+    from algos.config import FmdpConfig, WeightConfig
     from harness.config import make_trial_config
 
+    paper_fmdp = {k: v for k, v in FmdpConfig().model_dump().items() if k not in ("steps", "batch_steps", "n_envs")}
     positions_only = {"swimmer", "halfcheetah-first", "halfcheetah-second", "hopper"}
     assert positions_only < {s.name for s in MUJOCO}
     for setting in MUJOCO:
-        cfg = make_trial_config({"setting": setting.name})
+        for method in ("ours", "gail", "oracle", "id_feas", "ral"):
+            cfg = make_trial_config({"setting": setting.name, "method": method})
+            assert {k: v for k, v in cfg.fmdp.model_dump().items() if k in paper_fmdp} == paper_fmdp, method
+            assert cfg.weights == WeightConfig(), method
+            assert cfg.fmdp.steps == 100_000 and cfg.gaifo.steps == 1_000_000  # the shared MuJoCo budgets
+        cfg = make_trial_config({"setting": setting.name, "method": "ours-tuned"})
         if setting.name in positions_only:
             assert (cfg.fmdp.velocities, cfg.weights.sigma) == ("ignore", "adaptive"), setting.name
         elif setting.name == "walker2d-first":  # t/T conditioning, D / E, the adaptive sigma
@@ -128,9 +135,14 @@ def test_setting_defaults_pair_positions_only_with_the_adaptive_sigma_and_a_user
         if setting.name != "walker2d-first":
             assert (cfg.fmdp.conditioning, cfg.weights.distance) == ("initial", "raw"), setting.name
         assert cfg.fmdp.windows == (8 if setting.name in ("walker2d-second", "swimmer") else 1), setting.name
-        assert cfg.fmdp.steps == 100_000 and cfg.gaifo.steps == 1_000_000  # the shared MuJoCo budgets stay
+        assert cfg.fmdp.steps == 100_000 and cfg.gaifo.steps == 1_000_000
     pinned = make_trial_config(
-        {"setting": "swimmer", "weights": {"sigma": 5}, "fmdp": {"velocities": "count", "windows": 1}}
+        {
+            "setting": "swimmer",
+            "method": "ours-tuned",
+            "weights": {"sigma": 5},
+            "fmdp": {"velocities": "count", "windows": 1},
+        }
     )
     assert (pinned.fmdp.velocities, pinned.weights.sigma, pinned.fmdp.windows, pinned.fmdp.steps) == (
         "count",

@@ -95,3 +95,14 @@ def test_config_labels_name_only_what_varies():
     labels = config_labels(configs)
     assert set(labels) == {"weights.sigma=1.0", "weights.sigma=5.0"}
     assert config_labels([{"method": "ours", "seed": 0}, {"method": "gail", "seed": 1}]) == ["default", "default"]
+
+
+def test_options_a_method_brings_do_not_split_it_from_the_others():
+    # ours-tuned brings its setting's stage-1 options; gail keeps the paper's: one config
+    configs = [
+        {"method": "ours-tuned", "seed": s, "fmdp.velocities": "ignore", "weights.sigma": "adaptive"} for s in (0, 1)
+    ] + [{"method": "gail", "seed": s, "fmdp.velocities": "count", "weights.sigma": 5.0} for s in (0, 1)]
+    assert config_labels(configs) == ["default"] * 4
+    # what a grid varies within a method still labels the trials
+    grid = configs + [{"method": "gail", "seed": 2, "fmdp.velocities": "ignore", "weights.sigma": 5.0}]
+    assert config_labels(grid)[-1] == "fmdp.velocities=ignore"

@@ -1,0 +1,133 @@
+"""The positive control: a rule that picks a setting's stage-1 options without feasibility labels.
+
+The imitator's own expert, rolled out in the imitator's own dynamics, makes trajectories that are
+feasible by construction. A feasibility score worth trusting must weigh them at least as high as
+the best demonstrators, so each candidate set of stage-1 options is scored by where this control
+lands among the demonstrators: its rank (how many demonstrators have a higher mean weight than
+the control; 0 is best) and, to break ties, the share of all demonstrations weighted above the
+control's median weight. No demonstrator's feasibility label is read. The rule: the candidate with
+the lowest mean rank over the seeds, then the lowest mean share; a tie keeps the first candidate
+listed (the paper's options). Run it on seeds that no result reports (the default, 0-4: the
+choosing seeds; stage-2 results report 100 and up), then freeze the winner as the setting's
+``label_free`` options (``envs/settings.py``) before evaluating it.
+
+    .venv/bin/python benchmarks/positive_control.py --setting pointmass \\
+        [--candidates paper='{}' gamma0.99='{"fmdp": {"gamma_f": 0.99}}'] [--seeds 0 1 2 3 4]
+        [--control-count N] [--json-out FILE]
+
+A candidate is ``LABEL=JSON``: ``fmdp`` and ``weights`` sections over the setting's defaults and
+the paper's stage-1 options. The control is an extra "demonstrator" with its own f-MDP, trained
+and scored exactly as the others (same budget, same cache). The labels are printed beside the
+result for the reader, after the choice, and do not enter it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from typing import Any
+
+import numpy as np
+import torch
+
+from algos.feasibility import choose_by_control, control_position
+from algos.pipeline import CONTROL, imitator_demonstrations, load_demonstrations, weights_from_scores
+from envs import get_setting
+from harness import paths
+from harness.cache import FmdpCache
+from harness.config import make_trial_config
+from harness.experts import experts_dir
+from harness.stages import score_all
+from harness.sweep import init_ray
+
+
+def run(setting_name: str, label: str, options: dict[str, Any], seed: int, control_count: int) -> dict[str, Any]:
+    setting = get_setting(setting_name)
+    cfg = make_trial_config({"setting": setting_name, "method": "ours-paper", "seed": seed, **options})
+    demos = dict(load_demonstrations(setting, paths.data_dir()))
+    demos[CONTROL] = imitator_demonstrations(setting, control_count, experts_dir())
+    t0 = time.perf_counter()
+    results = score_all(setting_name, demos, cfg.fmdp, seed, cache=FmdpCache(paths.fmdp_cache_dir()))
+    distances = {n: r.scores.distances for n, r in results.items()}
+    excursions = None
+    if cfg.weights.distance == "relative":
+        from algos.fmdp import excursions as excursion_of
+
+        excursions = {n: excursion_of(setting.imitator.make, demos[n], cfg.fmdp) for n in demos}
+    weights = weights_from_scores(distances, cfg.weights, excursions)
+    rank, share = control_position(weights, CONTROL)
+    return {
+        "setting": setting_name,
+        "candidate": label,
+        "options": options,
+        "seed": seed,
+        "control_rank": rank,
+        "control_share_above": share,
+        "mean_weight": {n: float(np.mean(w)) for n, w in weights.items()},
+        "mean_distance": {n: float(np.mean(d)) for n, d in distances.items()},
+        "seconds": time.perf_counter() - t0,
+    }
+
+
+def table(rows: list[dict[str, Any]], chosen: str) -> str:
+    setting = get_setting(rows[0]["setting"])
+    names = [d.name for d in setting.demonstrators] + [CONTROL]
+    star = {d.name: "*" if d.feasible else "" for d in setting.demonstrators} | {CONTROL: " (control)"}
+    lines = [
+        "| candidate | seed | control rank | share above the control | mean weight per demonstrator "
+        "(* labelled feasible: shown, not used) |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        w = " / ".join(f"{n}{star[n]} {r['mean_weight'][n]:.3g}" for n in names)
+        lines.append(f"| {r['candidate']} | {r['seed']} | {r['control_rank']} | {r['control_share_above']:.2f} | {w} |")
+    lines.append("")
+    for label in dict.fromkeys(r["candidate"] for r in rows):
+        mine = [r for r in rows if r["candidate"] == label]
+        lines.append(
+            f"- {label}: mean rank {np.mean([r['control_rank'] for r in mine]):.2f}, mean share above "
+            f"{np.mean([r['control_share_above'] for r in mine]):.3f}" + (" **(chosen)**" if label == chosen else "")
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--setting", default="pointmass")
+    ap.add_argument(
+        "--candidates",
+        nargs="+",
+        default=["paper={}", 'gamma0.99={"fmdp": {"gamma_f": 0.99}}'],
+        metavar="LABEL=JSON",
+    )
+    ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
+    ap.add_argument(
+        "--control-count", type=int, help="control trajectories (default: the scarcest demonstrator's count)"
+    )
+    ap.add_argument("--json-out", help="also write the rows and the choice to this file")
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    setting = get_setting(args.setting)
+    count = args.control_count or min(d.count for d in setting.demonstrators)
+    candidates = {}
+    for item in args.candidates:
+        label, _, body = item.partition("=")
+        candidates[label] = json.loads(body or "{}")
+    init_ray(None)
+    rows = []
+    for label, options in candidates.items():
+        for seed in args.seeds:
+            row = run(args.setting, label, options, seed, count)
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    chosen = choose_by_control(rows, list(candidates))
+    print(f"\n{args.setting}, control: {count} trajectories of the imitator's own expert\n")
+    print(table(rows, chosen))
+    if args.json_out:
+        with open(args.json_out, "w") as f:
+            json.dump({"setting": args.setting, "control_count": count, "chosen": chosen, "rows": rows}, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
