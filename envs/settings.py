@@ -139,9 +139,11 @@ POINTMASS = Setting(
     imitator_expert={"route": best_route(+1.0)},
     # Budgets fit the 2-core demo. Stage 2 is the paper's backbone with running observation
     # normalisation, which kept the oracle's final return stable over seeds 0-4 (BENCHMARKS.md,
-    # "The point mass"). ours-tuned: gamma_f 0.99 (the paper's code's value for Swimmer), chosen
-    # because with 0.9 the first ten steps, where the ghost (infeasible) and the imitator still
-    # move alike, dominate D: a choice made with the labels.
+    # "The point mass"). ours: gamma_f 0.99, which the positive-control rule chose over the paper's
+    # 0.9 on seeds 0-4 without reading a label (benchmarks/positive_control.py; BENCHMARKS.md, "The
+    # positive control"). ours-tuned: the same gamma_f 0.99, first chosen because with 0.9 the
+    # first ten steps, where the ghost (infeasible) and the imitator still move alike, dominate D.
+    label_free=MappingProxyType({"fmdp": {"gamma_f": 0.99}}),
     tuned=MappingProxyType({"fmdp": {"gamma_f": 0.99}}),
     defaults=MappingProxyType(
         {

@@ -1,8 +1,8 @@
 # Stage 2's measured result on HalfCheetah first (the imitator's front-leg gears x0.01; the paper's
-# Table 2, 100 % column: GAIL 2443.6 against ours 2830.6): ours against gail, 5 seeds, 1e6 GAIfO
-# steps per trial (the weighted-GAIfO issue's budget), f-MDPs at 1e5 steps with this setting's
-# defaults (f_dis over positions only: the ranking holds in every seed, BENCHMARKS.md). sigma is
-# the adaptive rule: with positions only D is ~10x smaller than with the full state, and sigma 5
+# Table 2, 100 % column: GAIL 2443.6 against ours 2830.6): ours-tuned against gail, 5 seeds, 1e6
+# GAIfO steps per trial (the weighted-GAIfO issue's budget), f-MDPs at 1e5 steps with this
+# setting's label-chosen options (f_dis over positions only: the ranking holds in every seed,
+# BENCHMARKS.md) and the adaptive sigma: with positions only D is ~10x smaller than with the full state, and sigma 5
 # leaves ~85 % of p_w on the two infeasible demonstrators (they have 20x the trajectories);
 # adaptive sigma (~0.94 here) puts ~99 % on the two feasible ones (BENCHMARKS.md).
 # 10 trials; the oracle and id_feas profiles 5 more each on the same seeds. Profile `long`: ours and
@@ -10,15 +10,19 @@
 # section, which reads every budget up to 5e6 off the curves; about 4.6 h on 2 cores (the first
 # pair: 55 min), resumable.
 experiment: halfcheetah-first-methods
-description: ours (adaptive sigma) vs gail on HalfCheetah first, 5 seeds, 1e6 GAIfO steps
+description: ours-tuned (positions only, adaptive sigma) vs gail on HalfCheetah first, 5 seeds, 1e6 GAIfO steps
 base:
   setting: halfcheetah-first
-  weights: {sigma: adaptive}
   gaifo: {steps: 1000000}
 grid:
-  method: [ours, gail]
+  method: [ours-tuned, gail]
   seed: [0, 1, 2, 3, 4]
 profiles:
+  ours:
+    description: ours, the stage-1 options chosen without labels (on this setting the paper's), same seeds (5 trials)
+    grid:
+      method: [ours]
+      seed: [0, 1, 2, 3, 4]
   oracle:
     description: the oracle (only the two feasible demonstrators) on the same seeds (5 trials)
     grid:
@@ -30,9 +34,9 @@ profiles:
       method: [id_feas]
       seed: [0, 1, 2, 3, 4]
   long:
-    description: ours vs gail at 5e6 GAIfO steps, evaluated every 50k steps, pairs seed by seed (10 trials)
+    description: ours-tuned vs gail at 5e6 GAIfO steps, evaluated every 50k steps, pairs seed by seed (10 trials)
     base:
       gaifo: {steps: 5000000, eval_every: 10}
     grid:
       seed: [0, 1, 2, 3, 4]
-      method: [ours, gail]
+      method: [ours-tuned, gail]
