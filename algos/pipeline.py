@@ -25,8 +25,14 @@ DEMO_SEED = 0
 """Seed of the demonstrations themselves: fixed, so every trial imitates the same data."""
 
 
-def demonstration_path(root: Path, setting: str, demonstrator: str) -> Path:
-    return Path(root) / setting / f"{demonstrator}.npz"
+DRAW_SEED_STRIDE = 10_000_000
+"""Episode seeds of draw K start K times this after draw 0's (a demonstrator's count is far below it)."""
+
+
+def demonstration_path(root: Path, setting: str, demonstrator: str, draw: int = 0) -> Path:
+    """``<root>/<setting>/<demonstrator>.npz``; another draw from the same experts (``draw`` K > 0)
+    is ``<demonstrator>.draw<K>.npz``."""
+    return Path(root) / setting / (f"{demonstrator}.npz" if draw == 0 else f"{demonstrator}.draw{draw}.npz")
 
 
 def build_demonstrator(
@@ -36,16 +42,21 @@ def build_demonstrator(
     experts_root: Path | None = None,
     count: int | None = None,
     progress: Callable[[int], None] | None = None,
+    draw: int = 0,
 ) -> Path:
     """Roll one demonstrator's expert out into ``count`` (default: the setting's) demonstrations.
 
     Point-mass demonstrators have scripted experts; MuJoCo ones load ``experts_root/<variant>``.
-    Demonstrator k's episodes are seeded from ``DEMO_SEED + 100000 k``: the files are reproducible.
+    Demonstrator k's episodes are seeded from ``DEMO_SEED + 100000 k + DRAW_SEED_STRIDE draw``: the
+    files are reproducible, and draw K > 0 holds other episodes of the same experts (held out from
+    whatever was chosen on draw 0).
     """
+    if draw < 0:
+        raise ValueError(f"draw must be >= 0, got {draw}")
     k = [d.name for d in setting.demonstrators].index(name)
     d = setting.demonstrators[k]
     count = d.count if count is None else count
-    seed = DEMO_SEED + 100_000 * k
+    seed = DEMO_SEED + 100_000 * k + DRAW_SEED_STRIDE * draw
     if "route" in d.expert:
         env = d.variant.make()
         ds = scripted_demonstrations(env, setting.name, d.name, d.expert["route"], count, seed=seed, progress=progress)
@@ -55,7 +66,7 @@ def build_demonstrator(
             raise ValueError(f"setting {setting.name!r} needs trained experts: give experts_root")
         expert = ExpertPolicy(Path(experts_root) / d.variant.name)
         ds = expert_demonstrations(d.variant.make, expert, setting.name, d.name, count, seed=seed, progress=progress)
-    path = demonstration_path(root, setting.name, d.name)
+    path = demonstration_path(root, setting.name, d.name, draw)
     ds.save(path)
     return path
 
@@ -89,10 +100,11 @@ def build_demonstrations(
     experts_root: Path | None = None,
     counts: Mapping[str, int] | None = None,
     progress: Callable[[int], None] | None = None,
+    draw: int = 0,
 ) -> dict[str, Path]:
     """Every demonstrator of ``setting``, one after another; ``counts`` overrides the setting's."""
     return {
-        d.name: build_demonstrator(setting, d.name, root, experts_root, (counts or {}).get(d.name), progress)
+        d.name: build_demonstrator(setting, d.name, root, experts_root, (counts or {}).get(d.name), progress, draw)
         for d in setting.demonstrators
     }
 
@@ -103,19 +115,22 @@ def load_demonstrations(
     percentage: float = 100.0,
     seed: int = 0,
     build_missing: bool = True,
+    draw: int = 0,
 ) -> dict[str, DemonstrationSet]:
-    """Each demonstrator's demonstrations, subsampled to ``percentage`` deterministically by seed.
+    """Each demonstrator's demonstrations (draw ``draw``), subsampled to ``percentage``
+    deterministically by seed.
 
     Scripted settings (the point mass) are built on first use; others need ``harness demos build``.
     """
-    paths = {d.name: demonstration_path(root, setting.name, d.name) for d in setting.demonstrators}
+    paths = {d.name: demonstration_path(root, setting.name, d.name, draw) for d in setting.demonstrators}
     missing = [n for n, p in paths.items() if not p.exists()]
     scripted = all("route" in d.expert for d in setting.demonstrators)
     if missing and build_missing and scripted:
-        build_demonstrations(setting, root)
+        build_demonstrations(setting, root, draw=draw)
     elif missing:
+        flag = f" --draw {draw}" if draw else ""
         raise DemonstrationError(
-            f"demonstration file {paths[missing[0]]} does not exist (run `harness demos build {setting.name}`)"
+            f"demonstration file {paths[missing[0]]} does not exist (run `harness demos build {setting.name}{flag}`)"
         )
     out = {}
     for d in setting.demonstrators:

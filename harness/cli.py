@@ -59,6 +59,12 @@ def build_parser() -> argparse.ArgumentParser:
     b = dsub.add_parser("build", help="build settings' demonstrations from their experts")
     b.add_argument("settings", nargs="+", metavar="SETTING", help="setting names, or 'all'")
     b.add_argument("--count", type=int, help="at most this many demonstrations per demonstrator (a quick subset)")
+    b.add_argument(
+        "--draw",
+        type=int,
+        default=0,
+        help="another draw of episodes from the same experts (K > 0: <demonstrator>.drawK.npz; trials pick it with demo_draw)",
+    )
     im = dsub.add_parser("import", help="import a Minari dataset as one demonstrator's demonstrations")
     im.add_argument("setting")
     im.add_argument("demonstrator")
@@ -100,6 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--rollouts", type=int, help="K scoring rollouts per demonstration (stochastic dynamics)")
     f.add_argument("--windows", type=int, help="start points per demonstration (1: s^d_0 only, the paper's)")
     f.add_argument("--percentage", type=float, help="demonstration percentage (subset by seed)")
+    f.add_argument("--draw", type=int, help="which draw of demonstrations (harness demos build --draw K)")
     f.add_argument("--no-cache", action="store_true", help="train every f-MDP even if the cache has it")
     f.add_argument(
         "--method",
@@ -122,6 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--backbone", help="stage 2's preset: paper (TRPO, the paper's code), ppo or sac")
     t.add_argument("--steps", type=int, help="GAIfO environment steps")
     t.add_argument("--fmdp-steps", type=int, help="f-MDP training steps per demonstrator")
+    t.add_argument("--draw", type=int, default=0, help="which draw of demonstrations (harness demos build --draw K)")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
@@ -228,6 +236,8 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
     settings = [_setting(n) for n in names]
     if args.count is not None and args.count < 1:
         raise UsageError(f"--count must be >= 1, got {args.count}")
+    if args.draw < 0:
+        raise UsageError(f"--draw must be >= 0, got {args.draw}")
     for s in settings:
         for d in s.demonstrators:
             if "route" not in d.expert and not (experts_dir() / d.variant.name / "policy.zip").is_file():
@@ -244,9 +254,10 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
             experts_dir(),
             args.count,
             on_done=lambda s, d, p: (bar.update(1), print(f"{s}/{d}: {p}", flush=True)),
+            draw=args.draw,
         )
     print(f"\nbuilt {total} demonstrators in {time.perf_counter() - started:.0f} s\n")
-    print(return_table(settings, paths.data_dir()))
+    print(return_table(settings, paths.data_dir(), args.draw))
     return 0
 
 
@@ -323,9 +334,11 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
     }
     if args.percentage is not None:
         raw["demo_percentage"] = args.percentage
+    if args.draw is not None:
+        raw["demo_draw"] = args.draw
     cfg = make_trial_config(raw)
     setting = get_setting(cfg.setting)
-    full = load_demonstrations(setting, paths.data_dir())
+    full = load_demonstrations(setting, paths.data_dir(), draw=cfg.demo_draw)
     init_ray(None)
     bar = tqdm(
         total=len(full), desc=f"f-MDPs of {cfg.setting}", unit="demonstrator", disable=True if args.json else None
@@ -390,6 +403,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "gaifo": _drop_none({"steps": args.steps, "backbone": args.backbone}),
         "fmdp": _drop_none({"steps": args.fmdp_steps}),
+        "demo_draw": args.draw,
     }
     cfg = make_trial_config(raw)
     resources = Resources()
@@ -410,6 +424,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         "setting": cfg.setting,
         "seed": cfg.seed,
         "backbone": cfg.gaifo.backbone,
+        "demo_draw": cfg.demo_draw,
         "expected_return": final["eval/final_return"],
         "ceiling": imitator_ceiling(get_setting(cfg.setting), experts_dir()),
         "best_return": final["eval/best_return"],

@@ -38,6 +38,10 @@ class TrialConfig(BaseModel):
     seed: int = Field(0, ge=0)
     demo_percentage: float = Field(100.0, gt=0, le=100)
     """Percentage of each demonstrator's demonstrations used (subset deterministic by seed)."""
+    demo_draw: int = Field(0, ge=0)
+    """Which draw of demonstrations from the same experts: 0 the default files, K > 0 other
+    episodes (``harness demos build SETTING --draw K``; the point mass builds them itself), held
+    out from anything chosen on draw 0."""
     fmdp: FmdpConfig = FmdpConfig()
     weights: WeightConfig = WeightConfig()
     gaifo: GaifoConfig = GaifoConfig()

@@ -15,11 +15,12 @@ from envs import Setting, get_setting
 
 
 @ray.remote(num_cpus=1)
-def _build(setting: str, demonstrator: str, root: str, experts_root: str, count: int | None) -> str:
+def _build(setting: str, demonstrator: str, root: str, experts_root: str, count: int | None, draw: int) -> str:
     import torch
 
     torch.set_num_threads(1)
-    return str(build_demonstrator(get_setting(setting), demonstrator, Path(root), Path(experts_root), count))
+    s = get_setting(setting)
+    return str(build_demonstrator(s, demonstrator, Path(root), Path(experts_root), count, draw=draw))
 
 
 def build_many(
@@ -28,13 +29,15 @@ def build_many(
     experts_root: Path,
     count: int | None,
     on_done: Callable[[str, str, Path], None] | None = None,
+    draw: int = 0,
 ) -> dict[tuple[str, str], Path]:
-    """Every demonstrator of every setting, in parallel on the Ray cluster (at most ``count`` each)."""
+    """Every demonstrator of every setting, in parallel on the Ray cluster (at most ``count`` each;
+    draw ``draw``: ``algos.pipeline.build_demonstrator``)."""
     jobs = {}
     for s in settings:
         for d in s.demonstrators:
             n = None if count is None else min(count, d.count)
-            jobs[_build.remote(s.name, d.name, str(root), str(experts_root), n)] = (s.name, d.name)
+            jobs[_build.remote(s.name, d.name, str(root), str(experts_root), n, draw)] = (s.name, d.name)
     out = {}
     pending = list(jobs)
     while pending:
@@ -46,7 +49,7 @@ def build_many(
     return out
 
 
-def return_table(settings: list[Setting], root: Path) -> str:
+def return_table(settings: list[Setting], root: Path, draw: int = 0) -> str:
     """Markdown: mean return of each demonstrator's demonstrations against the paper's Table 4."""
     from algos.pipeline import demonstration_path
 
@@ -56,7 +59,7 @@ def return_table(settings: list[Setting], root: Path) -> str:
     ]
     for s in settings:
         for d in s.demonstrators:
-            path = demonstration_path(root, s.name, d.name)
+            path = demonstration_path(root, s.name, d.name, draw)
             if not path.exists():
                 continue
             rets = np.array([t.ret for t in DemonstrationSet.load(path).trajectories])

@@ -39,6 +39,11 @@ def dataset_summary(demos: DemonstrationSet) -> dict[str, Any]:
     }
 
 
+def demonstrations_key(setting: str, draw: int = 0) -> str:
+    """How provenance names one setting's demonstrations: the setting, with ``.draw<K>`` for K > 0."""
+    return setting if draw == 0 else f"{setting}.draw{draw}"
+
+
 def demonstrations_digest(summaries: Mapping[str, Mapping[str, Any]]) -> str:
     """sha256 over every demonstrator's content hash of one setting (one tag for the whole set)."""
     body = json.dumps({d: s["sha256"] for d, s in sorted(summaries.items())}, sort_keys=True)

@@ -20,7 +20,7 @@ from harness.config import Resources, SweepSpec, flatten, resolve_trial
 from harness.errors import UsageError
 from harness.localray import init_local
 from harness.plots import summary_figure
-from harness.provenance import dataset_summary, git_commit, provenance_tags
+from harness.provenance import dataset_summary, demonstrations_key, git_commit, provenance_tags
 from harness.tracking import MlflowTrialLogger, ensure_experiment, log_analysis, start_parent_run
 from harness.trial import trial_key, tune_trainable
 
@@ -141,9 +141,9 @@ def run_sweep(
     """
     trials = spec.trials()
     demonstrations: dict[str, dict[str, Any]] = {}
-    for name in sorted({t.setting for t in trials}):  # build or validate once, before any trial
-        demos = load_demonstrations(get_setting(name), paths.data_dir())
-        demonstrations[name] = {d: dataset_summary(ds) for d, ds in demos.items()}
+    for name, draw in sorted({(t.setting, t.demo_draw) for t in trials}):  # build or validate once, before any trial
+        demos = load_demonstrations(get_setting(name), paths.data_dir(), draw=draw)
+        demonstrations[demonstrations_key(name, draw)] = {d: dataset_summary(ds) for d, ds in demos.items()}
     provenance = {"git_commit": git_commit(), "description": spec.description, "demonstrations": demonstrations}
     experiment_id, parent = _start_or_resume(spec, spec.n_trials(), resume, provenance)
     init_ray(address)

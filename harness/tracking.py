@@ -23,7 +23,7 @@ from ray.tune import Callback
 from algos.pipeline import demonstration_path
 from harness import paths
 from harness.config import TrialConfig, flatten, resolve_trial
-from harness.provenance import provenance_tags
+from harness.provenance import demonstrations_key, provenance_tags
 
 METRIC_PREFIXES = ("eval/", "feasibility/")
 
@@ -142,16 +142,17 @@ class MlflowTrialLogger(Callback):
         cfg = TrialConfig.model_validate(resolved)
         label = search_label(trial.config) or self.labels.get(trial_key(resolved), "default")
         tags = {"trial_id": trial.trial_id, "setting": cfg.setting, "method": cfg.method, "config": label}
-        tags.update(provenance_tags(self.provenance, cfg.setting) if self.provenance else {})
+        demo_key = demonstrations_key(cfg.setting, cfg.demo_draw)
+        tags.update(provenance_tags(self.provenance, demo_key) if self.provenance else {})
         if self.parent_run_id:
             tags["mlflow.parentRunId"] = self.parent_run_id
         run = self.client.create_run(self.experiment_id, run_name=trial_run_name(cfg, label), tags=tags)
         self.run_ids[trial.trial_id] = run.info.run_id
         for key, value in flatten(cfg.model_dump(mode="json")).items():
             self.client.log_param(run.info.run_id, key, value)
-        demos = self.provenance.get("demonstrations", {}).get(cfg.setting)
+        demos = self.provenance.get("demonstrations", {}).get(demo_key)
         if demos:
-            self.client.log_inputs(run.info.run_id, datasets=demonstration_inputs(cfg.setting, demos))
+            self.client.log_inputs(run.info.run_id, datasets=demonstration_inputs(cfg.setting, demos, cfg.demo_draw))
 
     def on_trial_result(self, iteration: int, trials: list, trial: Any, result: dict, **info: Any) -> None:
         run_id = self.run_ids.get(trial.trial_id)
@@ -217,16 +218,16 @@ class MlflowTrialLogger(Callback):
             self.client.set_terminated(self.run_ids[trial.trial_id], "FAILED")
 
 
-def demonstration_inputs(setting: str, summaries: dict[str, dict[str, Any]]) -> list[DatasetInput]:
+def demonstration_inputs(setting: str, summaries: dict[str, dict[str, Any]], draw: int = 0) -> list[DatasetInput]:
     """One MLflow dataset input per demonstrator of ``setting``: its file, content hash, size."""
     out = []
     for name, summary in sorted(summaries.items()):
         profile = {k: v for k, v in summary.items() if k != "sha256"}
         dataset = Dataset(
-            name=f"{setting}/{name}",
+            name=f"{demonstrations_key(setting, draw)}/{name}",
             digest=summary["sha256"][:32],
             source_type="local",
-            source=str(demonstration_path(paths.data_dir(), setting, name)),
+            source=str(demonstration_path(paths.data_dir(), setting, name, draw)),
             schema=json.dumps({"format": "harness demonstrations, version 1", "obs_dim": summary["obs_dim"]}),
             profile=json.dumps(profile),
         )

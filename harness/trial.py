@@ -74,7 +74,7 @@ def run_trial(
     and resumed from if one is there; stage 1 is then read back from the cache.
     """
     setting = get_setting(cfg.setting)
-    full = load_demonstrations(setting, data_dir)
+    full = load_demonstrations(setting, data_dir, draw=cfg.demo_draw)
     stage1_kw: dict[str, Any] = {
         "cache": FmdpCache(cache_dir) if cache_dir else None,
         "actor_cpus": resources.actor_cpus,

@@ -93,3 +93,21 @@ def test_the_imitators_own_trajectories_are_made_in_its_dynamics_by_its_planner(
         obs, *_ = env.step(a)
         assert np.allclose(obs, tr.observations[t + 1])
     env.close()
+
+
+def test_another_draw_holds_other_episodes_of_the_same_experts(tmp_path):
+    from algos.pipeline import demonstration_path, load_demonstrations
+
+    setting = get_setting("pointmass")
+    first = load_demonstrations(setting, tmp_path)
+    second = load_demonstrations(setting, tmp_path, draw=1)  # the point mass builds it itself
+    assert demonstration_path(tmp_path, "pointmass", "ghost", 1).name == "ghost.draw1.npz"
+    for name in first:
+        assert len(first[name]) == len(second[name]) == setting.demonstrator(name).count
+        assert first[name].content_hash() != second[name].content_hash()
+        starts = {tuple(tr.observations[0]) for tr in first[name].trajectories}
+        assert not starts & {tuple(tr.observations[0]) for tr in second[name].trajectories}
+    # the same draw again is the same data
+    assert load_demonstrations(setting, tmp_path, draw=1)["ghost"].content_hash() == second["ghost"].content_hash()
+    with pytest.raises(DemonstrationError, match="--draw 2"):
+        load_demonstrations(get_setting("hopper"), tmp_path, draw=2)

@@ -24,16 +24,19 @@ def test_train_with_feasibility_weights(tmp_path, method):
 
 def test_train_picks_a_backbone_and_reports_the_ceiling(tmp_path):
     """--backbone sac trains the off-policy generator; --json gives the backbone and the
-    imitator's ceiling (the point mass's planner) beside the expected return."""
+    imitator's ceiling (the point mass's planner) beside the expected return. --draw 1 imitates
+    another draw of demonstrations, which the point mass builds on first use."""
     from algos.experts import imitator_ceiling
     from envs import get_setting
 
     proc = run_cli(
-        ["train", "pointmass", "--method", "oracle", "--backbone", "sac", "--steps", "400", "--json"], tmp_path
+        ["train", "pointmass", "--method", "oracle", "--backbone", "sac", "--steps", "400", "--draw", "1", "--json"],
+        tmp_path,
     )
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    assert out["backbone"] == "sac" and out["env_steps"] >= 400
+    assert out["backbone"] == "sac" and out["env_steps"] >= 400 and out["demo_draw"] == 1
+    assert (tmp_path / "data" / "pointmass" / "ghost.draw1.npz").is_file()
     assert out["ceiling"] == pytest.approx(imitator_ceiling(get_setting("pointmass")))
     assert out["ceiling"] > 4.0 and out["expected_return"] < out["ceiling"]
 
