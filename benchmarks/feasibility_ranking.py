@@ -55,11 +55,12 @@ def feasible_share(weights: dict[str, np.ndarray], demos: dict[str, Any], feasib
 
 
 def run_one(
-    setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache, method: str = "ours"
+    setting_name: str, seed: int, fmdp: dict[str, Any], cache: FmdpCache, method: str = "ours", draw: int = 0
 ) -> dict[str, Any]:
     setting = get_setting(setting_name)
-    cfg = make_trial_config({"setting": setting_name, "method": method, "seed": seed, "fmdp": fmdp})
-    demos = load_demonstrations(setting, paths.data_dir(), cfg.demo_percentage, seed)
+    raw = {"setting": setting_name, "method": method, "seed": seed, "fmdp": fmdp, "demo_draw": draw}
+    cfg = make_trial_config(raw)
+    demos = load_demonstrations(setting, paths.data_dir(), cfg.demo_percentage, seed, draw=draw)
     t0 = time.perf_counter()
     results = score_all(setting_name, demos, cfg.fmdp, seed, cache=cache)
     seconds = time.perf_counter() - t0
@@ -88,6 +89,8 @@ def run_one(
     infeas = [r for r in rows.values() if not r["feasible"]]
     return {
         "setting": setting_name,
+        "method": method,
+        "draw": draw,
         "seed": seed,
         "fmdp": fmdp,
         "horizon": cfg.fmdp.horizon_steps(1000),
@@ -185,6 +188,7 @@ def main() -> None:
         choices=["ours", "ours-paper", "ours-tuned"],
         help="whose stage-1 options: ours (chosen without labels), ours-paper, ours-tuned (label-chosen)",
     )
+    ap.add_argument("--draw", type=int, default=0, help="which draw of demonstrations (harness demos build --draw K)")
     args = ap.parse_args()
     torch.set_num_threads(1)
     init_ray(None)
@@ -197,7 +201,7 @@ def main() -> None:
     for v in args.vary:
         plan += [(args.vary_setting, seed, {**base, **o}) for o in VARIATIONS[v] for seed in args.seeds]
     for setting_name, seed, fmdp in plan:
-        row = run_one(setting_name, seed, fmdp, cache, args.method)
+        row = run_one(setting_name, seed, fmdp, cache, args.method, args.draw)
         line = json.dumps(row)
         print(line, flush=True)
         if args.out:
