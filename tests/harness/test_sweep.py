@@ -87,3 +87,6 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
     assert tables == from_file.markdown.split("## Returns", 1)[1]
     assert "| pointmass | default | ours | 1 |" in tables
     assert [r.curve for r in from_mlflow.runs] == [r.curve for r in from_file.runs]
+    import matplotlib.pyplot as plt
+
+    plt.close("all")  # the two reports' figures, never written
