@@ -84,7 +84,11 @@ def main() -> None:
     print(f"| setting | method | seed | {head} |")
     print("|---|---|---|" + "---|" * len(sigmas))
     for r in rows:
-        print(f"| {r['setting']} | {r['method']} | {r['seed']} | " + " | ".join(f"{r['share'][str(x)]:.2f}" for x in sigmas) + " |")
+        print(
+            f"| {r['setting']} | {r['method']} | {r['seed']} | "
+            + " | ".join(f"{r['share'][str(x)]:.2f}" for x in sigmas)
+            + " |"
+        )
     if missing:
         print("\nMissing: " + "; ".join(missing))
     if args.json_out:
