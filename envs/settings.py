@@ -205,10 +205,11 @@ def _mujoco_setting(
     rows: list[tuple[str, Variant, int]],
     paper_return: float,
     tuned: dict[str, dict[str, object]] | None = None,
+    label_free: dict[str, dict[str, object]] | None = None,
 ) -> Setting:
     """Demonstrators i..iv in the order of appendix Table 1: i and ii nearest the imitator.
     ``tuned``: this setting's label-chosen stage-1 options per section (``fmdp``, ``weights``),
-    for ``ours-tuned``."""
+    for ``ours-tuned``; ``label_free``: those the positive-control rule chose, for ``ours``."""
     demonstrators = tuple(
         Demonstrator(label, variant, count, feasible=k < 2) for k, (label, variant, count) in enumerate(rows)
     )
@@ -221,6 +222,7 @@ def _mujoco_setting(
         paper_demo_return=paper_return,
         defaults=MUJOCO_DEFAULTS,
         tuned=MappingProxyType(dict(tuned or {})),
+        label_free=MappingProxyType(dict(label_free or {})),
     )
 
 
@@ -358,6 +360,9 @@ MUJOCO_SETTINGS = (
         ],
         3460.0,
         tuned=_POSITIONS_ONLY,
+        # the positive-control rule's choice between the paper's options and these, seeds 0-4
+        # (benchmarks/positive_control.py; BENCHMARKS.md, "The positive control")
+        label_free=_POSITIONS_ONLY,
     ),
 )
 
