@@ -308,6 +308,9 @@ MUJOCO_SETTINGS = (
         ],
         3098.0,
         tuned=_TIME_RELATIVE,
+        # the positive-control rule's choice between the paper's options and these, seeds 0-4
+        # (benchmarks/positive_control.py; BENCHMARKS.md, "The positive control")
+        label_free=_TIME_RELATIVE,
     ),
     _mujoco_setting(
         "walker2d-second",

@@ -119,14 +119,18 @@ def test_ours_keeps_the_papers_stage1_options_and_only_ours_tuned_gets_the_label
     positions_only = {"swimmer", "halfcheetah-first", "halfcheetah-second", "hopper"}
     assert positions_only < {s.name for s in MUJOCO}
     for setting in MUJOCO:
-        # ours gets what the label-free rule chose (Hopper: positions only, adaptive sigma), no more
-        rule_chose = {"hopper": ({"velocities": "ignore"}, "adaptive")}.get(setting.name, ({}, 5.0))
+        # ours gets what the label-free rule chose (Hopper: positions only, adaptive sigma; Walker2d
+        # first: t/T conditioning, D / E, adaptive sigma), no more
+        rule_chose = {
+            "hopper": ({"velocities": "ignore"}, WeightConfig(sigma="adaptive")),
+            "walker2d-first": ({"conditioning": "time"}, WeightConfig(sigma="adaptive", distance="relative")),
+        }.get(setting.name, ({}, WeightConfig()))
         for method in ("ours", "ours-paper", "gail", "oracle", "id_feas", "ral"):
             cfg = make_trial_config({"setting": setting.name, "method": method})
-            fmdp, sigma = rule_chose if method == "ours" else ({}, 5.0)
+            fmdp, weights = rule_chose if method == "ours" else ({}, WeightConfig())
             expected = {**paper_fmdp, **fmdp}
             assert {k: v for k, v in cfg.fmdp.model_dump().items() if k in paper_fmdp} == expected, method
-            assert cfg.weights == WeightConfig(sigma=sigma), method
+            assert cfg.weights == weights, method
             assert cfg.fmdp.steps == 100_000 and cfg.gaifo.steps == 1_000_000  # the shared MuJoCo budgets
         cfg = make_trial_config({"setting": setting.name, "method": "ours-tuned"})
         if setting.name in positions_only:
