@@ -67,10 +67,10 @@ class Setting:
     """Trial options that suit this setting's scale (budgets; the point mass's stage 2), over the
     paper's defaults: every method gets them."""
     label_free: Mapping[str, Any] = field(default_factory=dict)
-    """Stage-1 options of the method ``ours`` over the paper's, chosen by a rule that uses no
-    feasibility label (the positive control: benchmarks/positive_control.py) on seeds that do not
-    report, and frozen before evaluation. Empty: the rule kept the paper's options, or has not
-    been run on this setting; ``ours`` is then ``ours-paper``."""
+    """Stage-1 options of the method ``ours`` over the paper's, chosen on seeds 0-4 by a rule that
+    reads no feasibility label (the positive control: benchmarks/positive_control.py), for
+    evaluation on seeds 100 and up and on other demonstration draws. Empty: the rule kept the
+    paper's options, or has not been run on this setting; ``ours`` is then ``ours-paper``."""
     tuned: Mapping[str, Any] = field(default_factory=dict)
     """Stage-1 options chosen by looking at whether the demonstrators labelled feasible came out on
     top (the ranking benchmark, on the seeds and demonstrations that then report): only the method
