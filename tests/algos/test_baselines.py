@@ -14,6 +14,7 @@ from algos.baselines import (
     tracking_errors,
 )
 from algos.config import IdFeasConfig
+from algos.demonstrations import DemonstrationSet
 from algos.pipeline import baseline_weights, load_demonstrations
 from envs import get_setting
 from envs.pointmass import STEP_LENGTH
@@ -48,7 +49,7 @@ def test_id_feas_orders_feasible_demonstrators_first(demos, inverse_model):
     # the original's normalisation: between the replay errors of held-out random exploration
     segs = exploration_segments(SETTING.imitator.make, demos, CFG, seed=99, segments=CFG.reference_trajectories)
     assert len(segs) == 50 and all(len(tr) <= CFG.segment_steps for tr in segs)
-    ref_set = demos["rotated"].__class__("pointmass", "random", SETTING.imitator.gym_id, tuple(segs))
+    ref_set = DemonstrationSet("pointmass", "random", SETTING.imitator.gym_id, tuple(segs))
     reference = tracking_errors(inverse_model, SETTING.imitator.make, ref_set, CFG)
     w = id_feasibility(errors, reference)
     mean = {n: float(v.mean()) for n, v in w.items()}
