@@ -140,8 +140,8 @@ POINTMASS = Setting(
     # Budgets fit the 2-core demo. Stage 2 is the paper's backbone with running observation
     # normalisation, which kept the oracle's final return stable over seeds 0-4 (BENCHMARKS.md,
     # "The point mass"). ours: gamma_f 0.99, which the positive-control rule chose over the paper's
-    # 0.9 on seeds 0-4 without reading a label (benchmarks/positive_control.py; BENCHMARKS.md, "The
-    # positive control"). ours-tuned: the same gamma_f 0.99, first chosen because with 0.9 the
+    # 0.9 on seeds 0-4 without reading a label (benchmarks/positive_control.py; BENCHMARKS.md, "Stage 1
+    # without labels"). ours-tuned: the same gamma_f 0.99, first chosen because with 0.9 the
     # first ten steps, where the ghost (infeasible) and the imitator still move alike, dominate D.
     label_free=MappingProxyType({"fmdp": {"gamma_f": 0.99}}),
     tuned=MappingProxyType({"fmdp": {"gamma_f": 0.99}}),
@@ -309,7 +309,7 @@ MUJOCO_SETTINGS = (
         3098.0,
         tuned=_TIME_RELATIVE,
         # the positive-control rule's choice between the paper's options and these, seeds 0-4
-        # (benchmarks/positive_control.py; BENCHMARKS.md, "The positive control")
+        # (benchmarks/positive_control.py; BENCHMARKS.md, "Stage 1 without labels")
         label_free=_TIME_RELATIVE,
     ),
     _mujoco_setting(
@@ -364,7 +364,7 @@ MUJOCO_SETTINGS = (
         3460.0,
         tuned=_POSITIONS_ONLY,
         # the positive-control rule's choice between the paper's options and these, seeds 0-4
-        # (benchmarks/positive_control.py; BENCHMARKS.md, "The positive control")
+        # (benchmarks/positive_control.py; BENCHMARKS.md, "Stage 1 without labels")
         label_free=_POSITIONS_ONLY,
     ),
 )
