@@ -1,4 +1,4 @@
-"""The README's scale plan, computed from the sweep specs and measured throughput.
+"""The scale plan (docs/GUIDE.md), computed from the sweep specs and measured throughput.
 
     .venv/bin/python benchmarks/scale_plan.py [--gaifo-rate 1100] [--fmdp-rate 2400] [--cpus 64]
 
@@ -6,7 +6,7 @@ For each spec under sweeps/ (at its full scale): trials, GAIfO CPU-hours (trial 
 GAIfO rate per CPU), distinct f-MDPs (one per setting, demonstrator, seed, demonstration subset
 and f-MDP options: what the cache trains) and their CPU-hours, and the wall time on --cpus CPUs with one CPU per trial
 (trials run in waves; a trial is one process, so its own length bounds the wall time). Rates are
-environment steps per second per CPU, measured (README, BENCHMARKS.md).
+environment steps per second per CPU, measured (docs/GUIDE.md, BENCHMARKS.md).
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ Experts live in ``experts/<variant>/`` (committed: a small policy, its observati
 budget can be raised in steps; ``--fresh`` starts over. With several seeds, each seed trains a
 candidate (from the same committed expert, in parallel) under ``experts/.candidates/`` and the one
 with the highest expected return replaces the committed expert only if it beats it: one PPO seed
-is a lottery on these bodies (README), and this keeps the best ticket.
+is a lottery on these bodies (docs/GUIDE.md), and this keeps the best ticket.
 """
 
 from __future__ import annotations
