@@ -28,7 +28,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/feasibility_parallelism.py
 
 lint: $(STAMP)
-	$(BIN)/ruff check . && $(BIN)/ruff format --check .
+	$(BIN)/ruff check . && $(BIN)/ruff format --check . && $(BIN)/mypy
 
 ui: $(STAMP)
 	$(BIN)/harness ui

@@ -22,6 +22,7 @@ from torch import nn
 
 from algos.config import IdFeasConfig
 from algos.demonstrations import DemonstrationSet, Trajectory
+from algos.seeds import REFERENCE_SEED_OFFSET
 from envs.physics import get_state, set_state
 
 EnvFactory = Callable[[], gym.Env]
@@ -42,7 +43,9 @@ def exploration_segments(
     env = make_imitator()
     env.reset(seed=seed)
     states = np.concatenate([tr.states for ds in demos.values() for tr in ds.trajectories])
-    low, high = env.action_space.low, env.action_space.high
+    space = env.action_space
+    assert isinstance(space, gym.spaces.Box), "id_feas explores a continuous action space"
+    low, high = space.low, space.high
     budget = config.explore_steps if steps is None and segments is None else steps
     out: list[Trajectory] = []
     total = 0
@@ -98,6 +101,11 @@ class _Residual(nn.Module):
 
 class InverseDynamics(nn.Module):
     """g(s, s' - s) -> a, inputs standardised with the exploration's statistics."""
+
+    s_mean: torch.Tensor  # buffers (register_buffer)
+    s_std: torch.Tensor
+    d_mean: torch.Tensor
+    d_std: torch.Tensor
 
     def __init__(self, obs_dim: int, act_dim: int, config: IdFeasConfig, stats: dict[str, np.ndarray]) -> None:
         super().__init__()
@@ -171,7 +179,9 @@ def tracking_errors(
             env.reset(seed=i)
             obs.append(set_state(env, trs[i].states[0]))
         obs_arr = np.array(obs)
-        low, high = envs[0].action_space.low, envs[0].action_space.high
+        space = envs[0].action_space
+        assert isinstance(space, gym.spaces.Box), "id_feas explores a continuous action space"
+        low, high = space.low, space.high
         for t in range(max(lengths[i] for i in idx)):
             live = [b for b, i in enumerate(idx) if t < lengths[i]]
             targets = np.array([trs[idx[b]].observations[t + 1] for b in live])
@@ -238,7 +248,6 @@ def optimality(
     return res
 
 
-REFERENCE_SEED_OFFSET = 10_007
 """The reference trajectories' exploration seed is the fit's plus this, so they are held out."""
 
 

@@ -14,11 +14,12 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from algos.demonstrations import DemonstrationSet, Trajectory, episode_returns, rollout
+from algos.seeds import EVAL_SEED_OFFSET, EXPERT_EVAL_SEED
 from envs.physics import get_state
 from envs.pointmass import STEP_LENGTH
 
@@ -93,7 +94,7 @@ def imitator_ceiling(setting: Any, experts_root: Path | None = None) -> float | 
         returns = []
         for k in range(CEILING_EPISODES):
             expert.reset()
-            returns += episode_returns(env, expert, 1, seed=10_000 + k)
+            returns += episode_returns(env, expert, 1, seed=EVAL_SEED_OFFSET + k)
         env.close()
         return float(np.mean(returns))
     meta = Path(experts_root) / setting.imitator.name / "meta.json" if experts_root is not None else None
@@ -164,6 +165,7 @@ def train_expert(
     """Train (or continue training) the expert in ``folder``; writes its three files atomically."""
     import torch
     from stable_baselines3 import PPO
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from algos.rl import quiet
@@ -191,13 +193,14 @@ def train_expert(
     if resume and (folder / "policy.zip").is_file():
         old = ExpertPolicy(folder)
         model.policy.load_state_dict(old.policy.state_dict())
-        venv.obs_rms.mean, venv.obs_rms.var = old.mean.copy(), old.var.copy()
-        venv.obs_rms.count = float(old.meta.get("obs_count", 1e4))
+        live = cast(RunningMeanStd, venv.obs_rms)
+        live.mean, live.var = old.mean.copy(), old.var.copy()
+        live.count = float(old.meta.get("obs_count", 1e4))
         previous = int(old.meta.get("steps", 0))
     started = time.perf_counter()
     model.learn(total_timesteps=config.steps)
     seconds = time.perf_counter() - started
-    rms = venv.obs_rms
+    rms = cast(RunningMeanStd, venv.obs_rms)
     tmp = folder.with_name(folder.name + ".tmp")
     tmp.mkdir(parents=True, exist_ok=True)
     model.policy.save(str(tmp / "policy.zip"))
@@ -212,7 +215,7 @@ def train_expert(
     }
     (tmp / "meta.json").write_text(json.dumps(meta, indent=2))
     expert = ExpertPolicy(tmp)
-    returns = episode_returns(make_env(), expert, config.eval_episodes, seed=50_000)
+    returns = episode_returns(make_env(), expert, config.eval_episodes, seed=EXPERT_EVAL_SEED)
     meta.update({"return_mean": float(np.mean(returns)), "return_std": float(np.std(returns)), "returns": returns})
     (tmp / "meta.json").write_text(json.dumps(meta, indent=2))
     if folder.exists():

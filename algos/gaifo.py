@@ -23,7 +23,7 @@ import shutil
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -32,6 +32,8 @@ from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper, VecNormalize
 from torch import nn
@@ -40,6 +42,7 @@ from algos.config import GaifoConfig
 from algos.demonstrations import DemonstrationSet, episode_returns
 from algos.feasibility import pair_probabilities
 from algos.rl import make_algorithm, quiet
+from algos.seeds import EVAL_SEED_OFFSET
 
 EnvFactory = Callable[[], gym.Env]
 CHECKPOINT_GENERATOR = "generator.zip"
@@ -91,7 +94,7 @@ class AbsorbingState(gym.Wrapper):
         return np.append(obs, 0.0), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        dim = self.observation_space.shape[0] - 1
+        dim = int(np.prod(self.observation_space.shape or (1,))) - 1
         if self._absorbed:
             return self.absorbing(dim), 0.0, False, True, {"absorbing": True}
         obs, reward, terminated, truncated, info = self.env.step(action)
@@ -211,7 +214,7 @@ class DiscriminatorReward(VecEnvWrapper):
         self.pairs_next: list[np.ndarray] = []
 
     def reset(self) -> np.ndarray:
-        obs = self.venv.reset()
+        obs = cast(np.ndarray, self.venv.reset())
         self._last = np.asarray(obs, dtype=np.float64).copy()
         return obs
 
@@ -294,6 +297,11 @@ def evaluate(
     returns = episode_returns(env, lambda obs: policy.predict(prep(obs), deterministic=True)[0], episodes, seed)
     env.close()
     return float(np.mean(returns))
+
+
+def _replay(model: BaseAlgorithm) -> DiscriminatorReplayBuffer:
+    """An off-policy generator's replay buffer (``make_algorithm`` gave it this class)."""
+    return cast(DiscriminatorReplayBuffer, cast(OffPolicyAlgorithm, model).replay_buffer)
 
 
 @dataclass
@@ -418,7 +426,7 @@ class WeightedGaifo:
     def _normalize(self, obs: np.ndarray) -> np.ndarray:
         """Observations standardised by the current running statistics (never updates them)."""
         assert self.vecnorm is not None
-        return self.vecnorm.normalize_obs(obs)
+        return cast(np.ndarray, self.vecnorm.normalize_obs(obs))
 
     def _make_model(self) -> BaseAlgorithm:
         c = self.config
@@ -430,7 +438,7 @@ class WeightedGaifo:
     def _attach_buffer(self, model: BaseAlgorithm) -> None:
         if self.off_policy:
             form = self.config.reward
-            model.replay_buffer.reward_fn = lambda s, s_next: self.discriminator.reward(s, s_next, form)
+            _replay(model).reward_fn = lambda s, s_next: self.discriminator.reward(s, s_next, form)
 
     # checkpoints -----------------------------------------------------------------------------
     def save(self, path: Path) -> None:
@@ -441,8 +449,8 @@ class WeightedGaifo:
         tmp.mkdir(parents=True)
         self.model.save(tmp / CHECKPOINT_GENERATOR)
         if self.off_policy:
-            self.model.replay_buffer.save_arrays(tmp / CHECKPOINT_REPLAY)
-        rms = self.vecnorm.obs_rms if self.vecnorm is not None else None
+            _replay(self.model).save_arrays(tmp / CHECKPOINT_REPLAY)
+        rms = cast(RunningMeanStd, self.vecnorm.obs_rms) if self.vecnorm is not None else None
         torch.save(
             {
                 "discriminator": self.discriminator.state_dict(),
@@ -471,12 +479,11 @@ class WeightedGaifo:
         state = torch.load(path / CHECKPOINT_STATE, weights_only=False)
         self.model = quiet(type(self.model).load(path / CHECKPOINT_GENERATOR, env=self.venv, device="cpu"))
         if self.off_policy:
-            self.model.replay_buffer.load_arrays(path / CHECKPOINT_REPLAY)
+            _replay(self.model).load_arrays(path / CHECKPOINT_REPLAY)
             self._attach_buffer(self.model)
         if self.vecnorm is not None:
-            rms = state["obs_rms"]
-            self.vecnorm.obs_rms.mean, self.vecnorm.obs_rms.var = rms["mean"], rms["var"]
-            self.vecnorm.obs_rms.count = rms["count"]
+            rms, live = state["obs_rms"], cast(RunningMeanStd, self.vecnorm.obs_rms)
+            live.mean, live.var, live.count = rms["mean"], rms["var"], rms["count"]
         self.discriminator.load_state_dict(state["discriminator"])
         self.disc_opt.load_state_dict(state["disc_opt"])
         self.rng.bit_generator.state = state["rng"]
@@ -503,7 +510,7 @@ class WeightedGaifo:
         """The generator's pairs one discriminator step sees: on-policy the iteration's rollout
         (all of it, each step), off-policy ``disc_batch`` pairs from the replay buffer."""
         if self.off_policy:
-            return self.model.replay_buffer.sample_pairs(self.config.disc_batch, self.rng)
+            return _replay(self.model).sample_pairs(self.config.disc_batch, self.rng)
         return self.reward_env.take_pairs()
 
     def update_discriminator(self) -> float:
@@ -534,7 +541,9 @@ class WeightedGaifo:
 
     def record_eval(self, steps: int, on_eval: Callable[[int, float], None] | None = None) -> float:
         normalize = self._normalize if self.vecnorm is not None else None
-        ret = evaluate(self.model, self.make_imitator, self.config.eval_episodes, 10_000 + self.seed, normalize)
+        ret = evaluate(
+            self.model, self.make_imitator, self.config.eval_episodes, EVAL_SEED_OFFSET + self.seed, normalize
+        )
         self.result.curve.append((int(steps), ret))
         if self.checkpoint_dir:
             self.save(self.checkpoint_dir)

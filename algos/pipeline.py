@@ -19,14 +19,8 @@ from algos.experts import ExpertPolicy, expert_demonstrations, scripted_demonstr
 from algos.feasibility import adaptive_sigma, feasibility_weights
 from algos.fmdp import Scores, excursions, score_demonstrations, train_fmdp
 from algos.gaifo import ExpertPairs, ImitationResult, WeightedGaifo
+from algos.seeds import demonstration_seed
 from envs import Setting
-
-DEMO_SEED = 0
-"""Seed of the demonstrations themselves: fixed, so every trial imitates the same data."""
-
-
-DRAW_SEED_STRIDE = 10_000_000
-"""Episode seeds of draw K start K times this after draw 0's (a demonstrator's count is far below it)."""
 
 
 def demonstration_path(root: Path, setting: str, demonstrator: str, draw: int = 0) -> Path:
@@ -47,16 +41,16 @@ def build_demonstrator(
     """Roll one demonstrator's expert out into ``count`` (default: the setting's) demonstrations.
 
     Point-mass demonstrators have scripted experts; MuJoCo ones load ``experts_root/<variant>``.
-    Demonstrator k's episodes are seeded from ``DEMO_SEED + 100000 k + DRAW_SEED_STRIDE draw``: the
-    files are reproducible, and draw K > 0 holds other episodes of the same experts (held out from
-    whatever was chosen on draw 0).
+    Demonstrator k's episodes are seeded from ``seeds.demonstration_seed(k, draw)``: the files are
+    reproducible, and draw K > 0 holds other episodes of the same experts (held out from whatever
+    was chosen on draw 0).
     """
     if draw < 0:
         raise ValueError(f"draw must be >= 0, got {draw}")
     k = [d.name for d in setting.demonstrators].index(name)
     d = setting.demonstrators[k]
     count = d.count if count is None else count
-    seed = DEMO_SEED + 100_000 * k + DRAW_SEED_STRIDE * draw
+    seed = demonstration_seed(k, draw)
     if "route" in d.expert:
         env = d.variant.make()
         ds = scripted_demonstrations(env, setting.name, d.name, d.expert["route"], count, seed=seed, progress=progress)
@@ -82,7 +76,7 @@ def imitator_demonstrations(
     control of a feasibility score), made as the demonstrators' are: the point mass's planner
     along ``setting.imitator_expert``'s route with the same action noise, or the committed
     imitator expert (``experts_root/<imitator>``). Seeded after the demonstrators' episodes."""
-    seed = DEMO_SEED + 100_000 * len(setting.demonstrators) if seed is None else seed
+    seed = demonstration_seed(len(setting.demonstrators)) if seed is None else seed
     if "route" in setting.imitator_expert:
         env = setting.imitator.make()
         ds = scripted_demonstrations(env, setting.name, CONTROL, setting.imitator_expert["route"], count, seed=seed)
@@ -135,7 +129,7 @@ def load_demonstrations(
     out = {}
     for d in setting.demonstrators:
         ds = DemonstrationSet.load(paths[d.name], expect_setting=setting.name, expect_demonstrator=d.name)
-        want = setting.imitator.make().observation_space.shape
+        want = tuple(setting.imitator.make().observation_space.shape or ())
         if (ds.obs_dim,) != want:
             raise DemonstrationError(
                 f"demonstration file {paths[d.name]} has observations of width {ds.obs_dim}, "

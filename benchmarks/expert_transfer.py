@@ -17,6 +17,7 @@ Needs the committed experts only (no demonstrations).
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 import numpy as np
 import torch
@@ -30,7 +31,7 @@ SEED = 500_000
 """Reset seeds of the episodes (not those of the built demonstrations)."""
 
 
-def transfer(setting_name: str, episodes: int) -> list[dict[str, object]]:
+def transfer(setting_name: str, episodes: int) -> list[dict[str, Any]]:
     setting = get_setting(setting_name)
     rows = []
     for d in setting.demonstrators:

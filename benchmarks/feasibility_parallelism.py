@@ -24,6 +24,7 @@ import multiprocessing
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import ray
 import torch
@@ -107,7 +108,7 @@ def main() -> None:
             score_all(args.setting, demos, cfg.fmdp, rep, actor_cpus=2 / actors, max_actors=actors)
         return time.perf_counter() - t0
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     for rep in range(args.repeats):
         # the order alternates, so neither side always runs on a machine the other just warmed
         if rep % 2 == 0:

@@ -16,8 +16,9 @@ import json
 import math
 from pathlib import Path
 
+from algos.trial import METHODS
 from envs import get_setting
-from harness.config import METHODS_NEEDING_FEASIBILITY, load_sweep_spec
+from harness.config import load_sweep_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -28,7 +29,7 @@ def plan(path: Path, gaifo_rate: float, fmdp_rate: float, cpus: int) -> dict:
     gaifo_h = [t.gaifo.steps / gaifo_rate / 3600 for t in trials]
     fmdps: dict[str, int] = {}
     for t in trials:
-        if t.method in METHODS_NEEDING_FEASIBILITY:
+        if METHODS[t.method].uses_fmdp:
             # an f-MDP per subset unless it trains on the full sets (fmdp.train_on 'all')
             subset = t.demo_percentage if t.fmdp.train_on == "subset" else 100.0
             key = [t.setting, t.seed, subset, t.fmdp.model_dump(mode="json")]

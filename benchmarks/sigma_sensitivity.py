@@ -23,11 +23,11 @@ from algos.config import WeightConfig
 from algos.demonstrations import DemonstrationError
 from algos.fmdp import excursions
 from algos.pipeline import load_demonstrations, weights_from_scores
+from algos.seeds import fmdp_seed
 from envs import SETTINGS, get_setting
 from harness import paths
 from harness.cache import FmdpCache, fmdp_key, key_inputs
 from harness.config import make_trial_config
-from harness.stages import demonstrator_seed
 
 
 def feasible_share(weights: dict[str, np.ndarray], demos: dict[str, Any], feasible: set[str]) -> float:
@@ -42,7 +42,7 @@ def shares(setting_name: str, method: str, seed: int, sigmas: list[Any], cache: 
     demos = load_demonstrations(setting, paths.data_dir())
     distances = {}
     for k, (name, ds) in enumerate(demos.items()):
-        found = cache.get(fmdp_key(key_inputs(setting, name, ds, cfg.fmdp, demonstrator_seed(seed, k))))
+        found = cache.get(fmdp_key(key_inputs(setting, name, ds, cfg.fmdp, fmdp_seed(seed, k))))
         if found is None:
             return None
         distances[name] = found.distances

@@ -239,7 +239,7 @@ MUJOCO_DEFAULTS = MappingProxyType(
 """Trial options of the MuJoCo settings over the paper's defaults: local-scale budgets."""
 
 
-_POSITIONS_ONLY = {"fmdp": {"velocities": "ignore"}, "weights": {"sigma": "adaptive"}}
+_POSITIONS_ONLY: dict[str, dict[str, object]] = {"fmdp": {"velocities": "ignore"}, "weights": {"sigma": "adaptive"}}
 """f_dis over qpos alone where the changed parameter limits positions (joint range, a motor's
 gear): with the velocities counted, D on Swimmer and HalfCheetah follows how fast a demonstration
 moves, and the ranking fails in every seed; without them it held in every seed (BENCHMARKS.md;
@@ -254,7 +254,7 @@ Without the velocities D is ~10x smaller, and the paper's sigma 5 (set for full-
 82-88% of p_w on the infeasible demonstrators, which have 10-20x the trajectories; the adaptive
 sigma (the robot code's rule) puts 98-99% on the feasible ones (BENCHMARKS.md, p_w table)."""
 
-_ALONG_THE_GAIT = {"fmdp": {"windows": 8}}
+_ALONG_THE_GAIT: dict[str, dict[str, object]] = {"fmdp": {"windows": 8}}
 """Walker2d second (imitator friction 0.9) and Swimmer score 8 windows along each demonstration
 instead of its first 66 steps only, its start from rest. Walker2d second: from s^d_0 alone the
 ranking failed in 3 of 3 seeds, the slow high-friction gaits being the easiest to track; with 8
@@ -264,7 +264,7 @@ mid-stroke back-joint swings out of the imitator's +-10 deg (D 12-13 against 1-4
 keeps s^d_0: windows made it worse (0 of 3, the smooth friction0.7 gait the easiest to track on a
 grippy floor). Chosen on the ranking benchmark itself (BENCHMARKS.md, "Windows")."""
 
-_TIME_RELATIVE = {
+_TIME_RELATIVE: dict[str, dict[str, object]] = {
     "fmdp": {"conditioning": "time"},
     "weights": {"distance": "relative", "sigma": "adaptive"},
 }

@@ -18,6 +18,7 @@ import numpy as np
 
 from algos.config import AcquisitionConfig
 from algos.demonstrations import DemonstrationSet
+from algos.seeds import acquisition_rng
 
 
 def allocate(budget: int, scores: Mapping[str, float], capacity: Mapping[str, int]) -> dict[str, int]:
@@ -60,7 +61,7 @@ def acquire(
     so the budget is spent evenly). The further demonstrations of a demonstrator are the next ones
     of the same permutation as its initial ones, so a larger budget extends a smaller one's set.
     """
-    perm = {name: np.random.default_rng([seed, k]).permutation(len(ds)) for k, (name, ds) in enumerate(full.items())}
+    perm = {name: acquisition_rng(seed, k).permutation(len(ds)) for k, (name, ds) in enumerate(full.items())}
     start = {n: min(config.initial, len(ds)) for n, ds in full.items()}
     initial = {n: full[n].select(perm[n][: start[n]]) for n in full}
     if config.mode == "feasibility" and estimate is not None:

@@ -1,27 +1,23 @@
-"""The sweep's analysis: mean +- std per method over seeds, Welch p-values (Holm-corrected), IQM
-with stratified bootstrap CIs and the probability of improvement (Agarwal et al. 2021, the rliable
-definitions, computed here with numpy and scipy), mean weights per demonstrator."""
+"""The statistics of every table: mean +- std per method over seeds, Welch p-values
+(Holm-corrected), IQM with stratified bootstrap CIs and the probability of improvement (Agarwal
+et al. 2021, the rliable definitions, computed here with numpy and scipy), mean weights per
+demonstrator, and the same along the learning curves. The sweep's analysis run (``summarise``)
+and ``harness report`` both compute them here, over harness.results.TrialRecord."""
 
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from scipy import stats
 
+from harness.results import TrialRecord
 
-@dataclass(frozen=True)
-class TrialOutcome:
-    method: str
-    seed: int
-    final_return: float
-    mean_weights: dict[str, float]
-    setting: str = ""
-    config: str = "default"
-    """What else varies in the sweep besides method and seed (config_label), e.g. ``weights.sigma=5``."""
+REFERENCE = "ours"
+"""The method every baseline is compared with."""
 
 
 GROUP_IGNORED = ("setting", "method", "seed")
@@ -77,7 +73,11 @@ def iqm(x: Sequence[float]) -> float:
 
 
 def stratified_bootstrap_ci(
-    groups: Sequence[Sequence[float]], statistic=iqm, reps: int = 2000, seed: int = 0, level: float = 0.95
+    groups: Sequence[Sequence[float]],
+    statistic: Callable[[Any], float] = iqm,
+    reps: int = 2000,
+    seed: int = 0,
+    level: float = 0.95,
 ) -> tuple[float, float]:
     """Percentile CI of ``statistic`` over the pooled runs, resampling runs within each group
     (a group: one setting's seeds) with replacement, as rliable's stratified bootstrap."""
@@ -92,77 +92,129 @@ def stratified_bootstrap_ci(
 
 def probability_of_improvement(x: Sequence[float], y: Sequence[float]) -> float:
     """P(X > Y) + P(X = Y) / 2 for one run of each: the Mann-Whitney U of x over y, / (n m)."""
-    x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
-    greater = (x[:, None] > y[None, :]).sum() + 0.5 * (x[:, None] == y[None, :]).sum()
-    return float(greater / (len(x) * len(y)))
+    a, b = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    greater = (a[:, None] > b[None, :]).sum() + 0.5 * (a[:, None] == b[None, :]).sum()
+    return float(greater / (len(a) * len(b)))
 
 
-def summarise(outcomes: Sequence[TrialOutcome], reference: str = "ours") -> tuple[dict[str, float], str]:
+Key = tuple[str, str, str]
+"""(setting, config, method): one group of seeds."""
+
+
+def groups(records: Sequence[TrialRecord]) -> dict[Key, list[TrialRecord]]:
+    """The records by (setting, config, method), in the records' order."""
+    out: dict[Key, list[TrialRecord]] = defaultdict(list)
+    for r in records:
+        out[(r.setting, r.config, r.method)].append(r)
+    return dict(out)
+
+
+@dataclass(frozen=True)
+class ReturnSummary:
+    """The final returns of one group of seeds."""
+
+    n: int
+    mean: float
+    std: float
+    """Sample std (ddof 1); 0 with one seed."""
+    iqm: float
+    ci: tuple[float, float] | None
+    """The IQM's 95% stratified bootstrap CI; None with one seed."""
+
+
+def describe(returns: Sequence[float]) -> ReturnSummary:
+    x = [float(v) for v in returns]
+    std = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
+    return ReturnSummary(len(x), float(np.mean(x)), std, iqm(x), stratified_bootstrap_ci([x]) if len(x) > 1 else None)
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """The reference method against one other in the same setting and config."""
+
+    other: str
+    p: float
+    """Welch's two-sided p over seeds (nan with fewer than 2 seeds a side)."""
+    p_holm: float
+    """Holm-corrected over the comparisons of the group."""
+    prob_improvement: float
+
+
+def compare(reference: Sequence[float], others: Mapping[str, Sequence[float]]) -> dict[str, Comparison]:
+    """The reference's final returns against each other method's, Holm over ``others``; sorted by name."""
+    raw = {m: welch_p_value(reference, y) for m, y in sorted(others.items())}
+    adj = holm(raw)
+    return {m: Comparison(m, raw[m], adj[m], probability_of_improvement(reference, others[m])) for m in raw}
+
+
+def mean_weight(records: Sequence[TrialRecord], demonstrator: str) -> float:
+    """A demonstrator's mean weight over the records (nan where a record has none)."""
+    return float(np.mean([r.mean_weights.get(demonstrator, np.nan) for r in records]))
+
+
+def demonstrators_of(records: Sequence[TrialRecord]) -> list[str]:
+    return sorted({d for r in records for d in r.mean_weights})
+
+
+def summarise(records: Sequence[TrialRecord], reference: str = REFERENCE) -> tuple[dict[str, float], str]:
     """Metrics for the parent run and markdown tables of returns and weights per method, one per
     setting and config. With a single group the metrics are ``summary/<method>/...`` and
     ``stats/.../<reference>_vs_<method>``; with several, ``<setting>/<config>/`` comes after
     ``summary/`` and ``stats/<kind>/``. Holm's correction runs within each group."""
-    groups: dict[tuple[str, str], list[TrialOutcome]] = defaultdict(list)
-    for o in outcomes:
-        groups[(o.setting, o.config)].append(o)
-    if len(groups) <= 1:
-        return _summarise_group(outcomes, "", reference)
+    by_group: dict[tuple[str, str], list[TrialRecord]] = defaultdict(list)
+    for o in records:
+        by_group[(o.setting, o.config)].append(o)
+    if len(by_group) <= 1:
+        return _summarise_group(records, "", reference)
     metrics: dict[str, float] = {}
     parts = []
-    for (setting, config), group in sorted(groups.items()):
+    for (setting, config), group in sorted(by_group.items()):
         m, table = _summarise_group(group, f"{setting}/{metric_safe(config)}/", reference)
         metrics.update(m)
         parts.append(f"{setting}, {config}:\n\n{table}")
     return metrics, "\n\n".join(parts)
 
 
-def _summarise_group(outcomes: Sequence[TrialOutcome], group: str, reference: str) -> tuple[dict[str, float], str]:
-    by_method: dict[str, list[TrialOutcome]] = defaultdict(list)
-    for o in outcomes:
+def _summarise_group(records: Sequence[TrialRecord], group: str, reference: str) -> tuple[dict[str, float], str]:
+    by_method: dict[str, list[TrialRecord]] = defaultdict(list)
+    for o in records:
         by_method[o.method].append(o)
-    demonstrators = sorted({d for o in outcomes for d in o.mean_weights})
+    demonstrators = demonstrators_of(records)
+    returns = {m: [o.final_return for o in by_method[m]] for m in sorted(by_method)}
     metrics: dict[str, float] = {}
     header = ["method", "seeds", "expected return (mean +- std)", *(f"w({d})" for d in demonstrators)]
+    header.append("IQM [95% bootstrap CI]")
     rows = []
-    for method in sorted(by_method):
-        rets = [o.final_return for o in by_method[method]]
-        mean, std = float(np.mean(rets)), float(np.std(rets, ddof=1)) if len(rets) > 1 else 0.0
-        metrics[f"summary/{group}{method}/return_mean"] = mean
-        metrics[f"summary/{group}{method}/return_std"] = std
-        cells = [method, str(len(rets)), f"{mean:.2f} +- {std:.2f}"]
+    for method, rets in returns.items():
+        s = describe(rets)
+        metrics[f"summary/{group}{method}/return_mean"] = s.mean
+        metrics[f"summary/{group}{method}/return_std"] = s.std
+        cells = [method, str(s.n), f"{s.mean:.2f} +- {s.std:.2f}"]
         for d in demonstrators:
-            w = float(np.mean([o.mean_weights.get(d, np.nan) for o in by_method[method]]))
+            w = mean_weight(by_method[method], d)
             metrics[f"summary/{group}{method}/mean_weight/{d}"] = w
             cells.append(f"{w:.3f}")
-        rows.append(cells)
-    for method, row in zip(sorted(by_method), rows):
-        rets = [o.final_return for o in by_method[method]]
-        metrics[f"summary/{group}{method}/return_iqm"] = iqm(rets)
-        if len(rets) > 1:
-            lo, hi = stratified_bootstrap_ci([rets])
-            metrics[f"summary/{group}{method}/return_iqm_ci_low"] = lo
-            metrics[f"summary/{group}{method}/return_iqm_ci_high"] = hi
-            row.append(f"{iqm(rets):.2f} [{lo:.2f}, {hi:.2f}]")
+        metrics[f"summary/{group}{method}/return_iqm"] = s.iqm
+        if s.ci is not None:
+            metrics[f"summary/{group}{method}/return_iqm_ci_low"] = s.ci[0]
+            metrics[f"summary/{group}{method}/return_iqm_ci_high"] = s.ci[1]
+            cells.append(f"{s.iqm:.2f} [{s.ci[0]:.2f}, {s.ci[1]:.2f}]")
         else:
-            row.append(f"{iqm(rets):.2f}")
-    header.append("IQM [95% bootstrap CI]")
+            cells.append(f"{s.iqm:.2f}")
+        rows.append(cells)
     notes = []
-    if reference in by_method:
-        ref = [o.final_return for o in by_method[reference]]
-        raw = {}
-        for method in sorted(by_method):
-            if method != reference:
-                other = [o.final_return for o in by_method[method]]
-                raw[method] = welch_p_value(ref, other)
-                metrics[f"stats/p_value/{group}{reference}_vs_{method}"] = raw[method]
-                pi = probability_of_improvement(ref, other) if min(len(ref), len(other)) > 1 else float("nan")
-                metrics[f"stats/prob_improvement/{group}{reference}_vs_{method}"] = pi
-        for method, adj in holm(raw).items():
-            metrics[f"stats/p_value_holm/{group}{reference}_vs_{method}"] = adj
+    if reference in returns:
+        ref = returns[reference]
+        comparisons = compare(ref, {m: y for m, y in returns.items() if m != reference})
+        for method, c in comparisons.items():
+            # the parent run logs no probability of improvement over a single run
+            pi = c.prob_improvement if min(len(ref), len(returns[method])) > 1 else float("nan")
+            metrics[f"stats/p_value/{group}{reference}_vs_{method}"] = c.p
+            metrics[f"stats/prob_improvement/{group}{reference}_vs_{method}"] = pi
+            metrics[f"stats/p_value_holm/{group}{reference}_vs_{method}"] = c.p_holm
             notes.append(
-                f"{reference} vs {method}: Welch p = {raw[method]:.3g}, Holm-corrected {adj:.3g} "
-                f"({len(raw)} comparisons), P({reference} > {method}) = "
-                f"{metrics[f'stats/prob_improvement/{group}{reference}_vs_{method}']:.2f}"
+                f"{reference} vs {method}: Welch p = {c.p:.3g}, Holm-corrected {c.p_holm:.3g} "
+                f"({len(comparisons)} comparisons), P({reference} > {method}) = {pi:.2f}"
             )
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
@@ -172,13 +224,56 @@ def _summarise_group(outcomes: Sequence[TrialOutcome], group: str, reference: st
     return metrics, "\n".join(lines)
 
 
-def outcome_from_result(config: dict[str, Any], metrics: dict[str, Any], label: str = "default") -> TrialOutcome:
-    weights = {
-        k.split("/")[1]: float(v)
-        for k, v in metrics.items()
-        if k.startswith("feasibility/") and k.endswith("/mean_weight")
-    }
-    trial = config["trial"]
-    return TrialOutcome(
-        trial["method"], int(trial["seed"]), float(metrics["eval/final_return"]), weights, trial["setting"], label
+@dataclass
+class BudgetComparison:
+    """The reference against one baseline at every step that all their trials evaluated."""
+
+    setting: str
+    config: str
+    baseline: str
+    steps: np.ndarray
+    ours: np.ndarray  # (seeds, steps)
+    other: np.ndarray
+    p: np.ndarray  # Welch p per step
+
+    def significant(self) -> np.ndarray:
+        """Steps where ours' mean is above the baseline's at p < 0.05 (not corrected over steps)."""
+        return (self.ours.mean(axis=0) > self.other.mean(axis=0)) & (self.p < 0.05)
+
+
+def budget_comparisons(records: Sequence[TrialRecord], reference: str = REFERENCE) -> list[BudgetComparison]:
+    """Along the learning curves: at an evaluated step t, every trial's evaluation there is what a
+    trial with budget t would have ended on, so Welch's p over seeds at t says whether that
+    budget would have put the reference above the baseline."""
+    by_key = groups(records)
+    out = []
+    for (setting, config, method), rs in by_key.items():
+        ref = by_key.get((setting, config, reference))
+        if method == reference or not ref or len(ref) < 2 or len(rs) < 2:
+            continue
+        curves = [dict(r.curve) for r in ref + rs]
+        common = sorted(set.intersection(*(set(c) for c in curves)) - {0})
+        if not common:
+            continue
+        ys = np.array([[c[t] for t in common] for c in curves])
+        ours, other = ys[: len(ref)], ys[len(ref) :]
+        p = np.array([welch_p_value(list(ours[:, i]), list(other[:, i])) for i in range(len(common))])
+        out.append(BudgetComparison(setting, config, method, np.array(common), ours, other, p))
+    return out
+
+
+def block_means(records: Sequence[TrialRecord], blocks: int = 5) -> tuple[float, list[float]] | None:
+    """The mean return over each of ``blocks`` equal blocks of the budget (each run's evaluations
+    in (k, k+1] x budget / blocks averaged, then the runs; nan where none), steadier than one
+    evaluation, and the budget: the shortest of the records' curves. None without evaluations."""
+    end = min(max((t for t, _ in r.curve), default=0) for r in records)
+    if end <= 0:
+        return None
+    edges = np.linspace(0, end, blocks + 1)
+    per_run = np.array(
+        [
+            [np.mean([y for t, y in r.curve if lo < t <= hi] or [np.nan]) for lo, hi in zip(edges[:-1], edges[1:])]
+            for r in records
+        ]
     )
+    return float(end), [float(col[np.isfinite(col)].mean()) if np.isfinite(col).any() else np.nan for col in per_run.T]

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from algos.demonstrations import DemonstrationError
+from algos.trial import METHODS
 from harness.errors import UsageError
 
 DEMO_SPEC: dict[str, Any] = {
@@ -111,9 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument(
         "--method",
         default="ours",
-        choices=["ours", "ours-paper", "ours-tuned"],
-        help="whose stage-1 options: ours (chosen without labels), ours-paper (the paper's) or "
-        "ours-tuned (the setting's label-chosen ones)",
+        choices=[m.name for m in METHODS.values() if m.uses_fmdp],
+        help="whose stage-1 options: " + "; ".join(f"{m.name} ({m.summary})" for m in METHODS.values() if m.uses_fmdp),
     )
     f.add_argument("--seed", type=int, default=0)
     f.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -123,8 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument(
         "--method",
         default="ours",
-        help="ours (stage-1 options chosen without labels), ours-paper (the paper's), ours-tuned "
-        "(the setting's label-chosen ones), gail, oracle, id_feas or ral",
+        help="; ".join(f"{m.name} ({m.summary})" for m in METHODS.values()),
     )
     t.add_argument("--backbone", help="stage 2's preset: paper (TRPO, the paper's code), ppo or sac")
     t.add_argument("--steps", type=int, help="GAIfO environment steps")
@@ -248,14 +247,12 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     total = sum(len(s.demonstrators) for s in settings)
     with tqdm(total=total, desc="demonstrators", unit="file", disable=None) as bar:
-        build_many(
-            settings,
-            paths.data_dir(),
-            experts_dir(),
-            args.count,
-            on_done=lambda s, d, p: (bar.update(1), print(f"{s}/{d}: {p}", flush=True)),
-            draw=args.draw,
-        )
+
+        def done(setting: str, demonstrator: str, path: Path) -> None:
+            bar.update(1)
+            print(f"{setting}/{demonstrator}: {path}", flush=True)
+
+        build_many(settings, paths.data_dir(), experts_dir(), args.count, on_done=done, draw=args.draw)
     print(f"\nbuilt {total} demonstrators in {time.perf_counter() - started:.0f} s\n")
     print(return_table(settings, paths.data_dir(), args.draw))
     return 0
@@ -306,12 +303,13 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from algos.pipeline import feasibility_weights_of, load_demonstrations
+    from algos.pipeline import load_demonstrations
+    from algos.trial import trial_weights
     from envs import get_setting
     from harness import paths
     from harness.cache import FmdpCache
     from harness.config import make_trial_config
-    from harness.stages import stage1
+    from harness.stages import ray_scorer
     from harness.sweep import init_ray
 
     raw = {
@@ -343,19 +341,12 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
     bar = tqdm(
         total=len(full), desc=f"f-MDPs of {cfg.setting}", unit="demonstrator", disable=True if args.json else None
     )
-    scores, results = stage1(
-        cfg.setting,
-        full,
-        cfg.demo_percentage / 100.0,
-        cfg.seed,
-        cfg.fmdp,
-        cache=None if args.no_cache else FmdpCache(paths.fmdp_cache_dir()),
-        progress=lambda n: bar.update(1),
-    )
+    cache = None if args.no_cache else FmdpCache(paths.fmdp_cache_dir())
+    tw = trial_weights(cfg, full, ray_scorer(cache, progress=lambda n: bar.update(1)))
     bar.close()
-    demos = {n: ds.subset(cfg.demo_percentage / 100.0, cfg.seed) for n, ds in full.items()}
-    weights = feasibility_weights_of(setting, demos, scores, cfg.fmdp, cfg.weights)
-    out = {
+    assert tw.distances is not None and tw.stage1 is not None  # an f-MDP method (the parser's choices)
+    scores, results, weights = tw.distances, tw.stage1, tw.weights
+    out: dict[str, Any] = {
         "setting": cfg.setting,
         "seed": cfg.seed,
         "fmdp": cfg.fmdp.model_dump(mode="json"),
@@ -391,8 +382,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     from algos.experts import imitator_ceiling
     from envs import get_setting
     from harness import paths
-    from harness.config import METHODS_NEEDING_FEASIBILITY, Resources, make_trial_config
+    from harness.config import Resources, make_trial_config
     from harness.experts import experts_dir
+    from harness.results import ENV_STEPS, EVAL_RETURN, TrialResult
     from harness.stages import actors_for
     from harness.sweep import init_ray
     from harness.trial import run_trial
@@ -407,17 +399,17 @@ def cmd_train(args: argparse.Namespace) -> int:
     }
     cfg = make_trial_config(raw)
     resources = Resources()
-    if cfg.method in METHODS_NEEDING_FEASIBILITY:  # stage 1's actors: a CPU each, as many as the cluster's CPUs hold
+    if METHODS[cfg.method].uses_fmdp:  # stage 1's actors: a CPU each, as many as the cluster's CPUs hold
         init_ray(None)
         n = actors_for(len(get_setting(cfg.setting).demonstrators), 1.0, None)
         resources = Resources(actor_cpus=1.0, max_actors=n)
     bar = tqdm(total=cfg.gaifo.steps, desc=f"{cfg.method} on {cfg.setting}", unit="step", disable=None)
 
     def report(r: dict[str, Any]) -> None:
-        bar.update(r["env_steps"] - bar.n)
-        bar.set_postfix(ret=f"{r['eval/return']:.2f}")
+        bar.update(r[ENV_STEPS] - bar.n)
+        bar.set_postfix(ret=f"{r[EVAL_RETURN]:.2f}")
 
-    final = run_trial(cfg, paths.data_dir(), resources, report, paths.fmdp_cache_dir())
+    result = TrialResult.from_metrics(run_trial(cfg, paths.data_dir(), resources, report, paths.fmdp_cache_dir()))
     bar.close()
     out = {
         "method": cfg.method,
@@ -425,12 +417,12 @@ def cmd_train(args: argparse.Namespace) -> int:
         "seed": cfg.seed,
         "backbone": cfg.gaifo.backbone,
         "demo_draw": cfg.demo_draw,
-        "expected_return": final["eval/final_return"],
+        "expected_return": result.final_return,
         "ceiling": imitator_ceiling(get_setting(cfg.setting), experts_dir()),
-        "best_return": final["eval/best_return"],
-        "env_steps": final["env_steps"],
-        "mean_weights": {k.split("/")[1]: v for k, v in final.items() if k.endswith("/mean_weight")},
-        "curve": json.loads(final["weights_json"])["curve"],
+        "best_return": result.best_return,
+        "env_steps": result.env_steps,
+        "mean_weights": result.mean_weights,
+        "curve": result.curve,
     }
     if args.json:
         print(json.dumps(out))

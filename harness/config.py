@@ -1,8 +1,9 @@
 """The trial and sweep schema, validated once at the edge (CLI or sweep spec).
 
-A trial is a setting, a method, a seed, a demonstration percentage and the options of each stage
-(algos.config). Its defaults are the paper's, overlaid by the setting's own ``defaults`` (budgets
-that fit its scale), overlaid by what the user gives.
+A trial (algos.trial.TrialConfig) is a setting, a method, a seed, a demonstration percentage and
+the options of each stage (algos.config). Its defaults are the paper's, overlaid by the setting's
+own ``defaults`` (budgets that fit its scale) and its method's stage-1 options, overlaid by what
+the user gives.
 """
 
 from __future__ import annotations
@@ -13,55 +14,12 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from algos.config import AcquisitionConfig, FmdpConfig, GaifoConfig, IdFeasConfig, WeightConfig, deep_merge
-from envs import SETTINGS, get_setting
+from algos.config import deep_merge
+from algos.trial import METHODS, TrialConfig
+from envs import get_setting
 from harness.errors import UsageError, describe_validation_error
-
-Method = Literal["ours", "ours-paper", "ours-tuned", "gail", "oracle", "id_feas", "ral"]
-METHODS_NEEDING_FEASIBILITY = {"ours", "ours-paper", "ours-tuned"}
-"""The f-MDP feasibility with three sets of stage-1 options over the setting's ``defaults``:
-``ours`` its ``label_free`` ones (chosen without labels), ``ours-paper`` the paper's, and
-``ours-tuned`` its ``tuned`` ones (chosen with the labels: an upper bound, never ours)."""
-STAGE1_OPTIONS = {"ours": "label_free", "ours-tuned": "tuned"}
-"""The Setting field whose options each method adds (the others add none)."""
-
-
-class TrialConfig(BaseModel):
-    """Everything that determines one trial."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    setting: str
-    method: Method = "ours"
-    seed: int = Field(0, ge=0)
-    demo_percentage: float = Field(100.0, gt=0, le=100)
-    """Percentage of each demonstrator's demonstrations used (subset deterministic by seed)."""
-    demo_draw: int = Field(0, ge=0)
-    """Which draw of demonstrations from the same experts: 0 the default files, K > 0 other
-    episodes (``harness demos build SETTING --draw K``; the point mass builds them itself), held
-    out from anything chosen on draw 0."""
-    fmdp: FmdpConfig = FmdpConfig()
-    weights: WeightConfig = WeightConfig()
-    gaifo: GaifoConfig = GaifoConfig()
-    id_feas: IdFeasConfig = IdFeasConfig()
-    """Options of the id_feas and ral baselines (unused by the other methods)."""
-    acquisition: AcquisitionConfig | None = None
-    """Start from a few demonstrations per demonstrator and acquire more under a budget (D.2)."""
-
-    @model_validator(mode="after")
-    def _acquisition_uses_every_demonstration(self) -> TrialConfig:
-        if self.acquisition is not None and self.demo_percentage != 100:
-            raise ValueError("acquisition chooses its own demonstrations: leave demo_percentage at 100")
-        return self
-
-    @field_validator("setting")
-    @classmethod
-    def _known_setting(cls, v: str) -> str:
-        if v not in SETTINGS:
-            raise ValueError(f"unknown setting {v!r} (known: {', '.join(sorted(SETTINGS))})")
-        return v
 
 
 def set_dotted(d: dict[str, Any], key: str, value: Any) -> None:
@@ -75,7 +33,7 @@ def set_dotted(d: dict[str, Any], key: str, value: Any) -> None:
 
 def make_trial_config(raw: dict[str, Any], prefix: str = "") -> TrialConfig:
     """Validate ``raw`` over the setting's defaults and the stage-1 options of its method
-    (STAGE1_OPTIONS); raise UsageError naming the bad field."""
+    (``algos.trial.METHODS``); raise UsageError naming the bad field."""
     setting_name = raw.get("setting")
     if not isinstance(setting_name, str):
         raise UsageError(f"config field {prefix}setting: missing")
@@ -84,7 +42,8 @@ def make_trial_config(raw: dict[str, Any], prefix: str = "") -> TrialConfig:
     except KeyError as exc:
         raise UsageError(str(exc.args[0])) from None
     base = dict(setting.defaults)
-    extra = STAGE1_OPTIONS.get(str(raw.get("method", "ours")))
+    method = METHODS.get(str(raw.get("method", "ours")))
+    extra = method.stage1_options if method is not None else None
     if extra is not None:
         base = deep_merge(base, {k: dict(v) for k, v in getattr(setting, extra).items()})
     merged = deep_merge(base, raw)
@@ -147,20 +106,22 @@ class Distribution(BaseModel):
     def to_tune(self) -> Any:
         from ray import tune
 
+        low, high, values = float(self.low or 0.0), float(self.high or 0.0), list(self.values or [])
         if self.type == "uniform":
-            return tune.uniform(self.low, self.high)
+            return tune.uniform(low, high)
         if self.type == "loguniform":
-            return tune.loguniform(self.low, self.high)
+            return tune.loguniform(low, high)
         if self.type == "randint":
-            return tune.randint(int(self.low), int(self.high))  # high excluded
-        return tune.choice(list(self.values))
+            return tune.randint(int(low), int(high))  # high excluded
+        return tune.choice(values)
 
     def corners(self) -> list[Any]:
         """Values that bound what the search may sample (to validate the trial config up front)."""
         if self.type == "choice":
-            return list(self.values)
+            return list(self.values or [])
+        low, high = float(self.low or 0.0), float(self.high or 0.0)  # set: the validator checked
         if self.type == "randint":
-            return [int(self.low), int(self.high) - 1]
+            return [int(low), int(high) - 1]
         return [self.low, self.high]
 
 

@@ -1,9 +1,10 @@
-"""Figures for the MLflow UI: returns per method and mean weight per demonstrator, at a glance."""
+"""Every figure: the sweep's summary and the report's (returns, weights, learning curves, p over
+the budget) from harness.results.TrialRecord, and a trial's weight histograms and f-MDP rollouts."""
 
 from __future__ import annotations
 
-from collections import defaultdict
 from collections.abc import Sequence
+from typing import Any
 
 import matplotlib
 
@@ -11,33 +12,109 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+from scipy import stats  # noqa: E402
 
-from harness.analysis import TrialOutcome  # noqa: E402
+from harness.analysis import REFERENCE, budget_comparisons, demonstrators_of, groups, mean_weight  # noqa: E402
+from harness.results import TrialRecord  # noqa: E402
 
 
-def summary_figure(outcomes: Sequence[TrialOutcome]) -> Figure:
-    """Left: final expected return per method (mean, std, each seed). Right: weights per demonstrator."""
-    by_method: dict[str, list[TrialOutcome]] = defaultdict(list)
-    for o in outcomes:
-        by_method[o.method].append(o)
-    methods = sorted(by_method)
-    demonstrators = sorted({d for o in outcomes for d in o.mean_weights})
+def close(fig: Figure) -> None:
+    plt.close(fig)
+
+
+def budget_figure(runs: Sequence[TrialRecord]) -> Figure:
+    """Welch p of ours against each baseline over the budget (log scale), with the 0.05 line;
+    filled markers where ours' mean is above the baseline's."""
+    comparisons = budget_comparisons(runs)
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    for b in comparisons:
+        above = b.ours.mean(axis=0) > b.other.mean(axis=0)
+        label = f"{b.setting}: {REFERENCE} vs {b.baseline}" + ("" if b.config == "default" else f" ({b.config})")
+        (line,) = ax.plot(b.steps, b.p, label=label)
+        ax.scatter(b.steps[above], b.p[above], color=line.get_color(), s=14)
+        ax.scatter(b.steps[~above], b.p[~above], facecolors="none", edgecolors=line.get_color(), s=14)
+    ax.axhline(0.05, color="black", linestyle="--", linewidth=1)
+    ax.set_yscale("log")
+    ax.set_xlabel("budget: environment steps")
+    ax.set_ylabel("Welch p over seeds")
+    ax.set_title(f"{REFERENCE} against each baseline over the budget (filled: {REFERENCE} ahead)")
+    if comparisons:
+        ax.legend(fontsize=8)
+    return fig
+
+
+def learning_curves(runs: Sequence[TrialRecord]) -> Figure:
+    """Expected return against environment steps per setting: the mean over seeds of each method
+    and config, with a 95% t confidence band (seeds' curves interpolated onto common steps)."""
+    settings = sorted({r.setting for r in runs})
+    fig, axes = plt.subplots(1, len(settings), figsize=(6 * len(settings), 4), constrained_layout=True, squeeze=False)
+    for ax, setting in zip(axes[0], settings):
+        for (s, config, method), rs in groups(runs).items():
+            if s != setting or not rs[0].curve:
+                continue
+            steps = np.array([p[0] for p in rs[0].curve], dtype=float)
+            ys = np.array([np.interp(steps, [p[0] for p in r.curve], [p[1] for p in r.curve]) for r in rs if r.curve])
+            mean = ys.mean(axis=0)
+            (line,) = ax.plot(steps, mean, label=f"{_label(config, method)}, n={len(ys)}")
+            if len(ys) > 1:
+                half = stats.t.ppf(0.975, len(ys) - 1) * ys.std(axis=0, ddof=1) / np.sqrt(len(ys))
+                ax.fill_between(steps, mean - half, mean + half, color=line.get_color(), alpha=0.2)
+        ax.set_title(f"{setting}: learning curves (band: 95% CI over seeds)")
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel("expected return (deterministic episodes)")
+        ax.legend(fontsize=8)
+    return fig
+
+
+def _label(config: str, method: str) -> str:
+    return method if config == "default" else f"{method} ({config})"
+
+
+def draw_returns(ax: Any, records: Sequence[TrialRecord]) -> None:
+    """Final return per (setting, config, method): bars mean +- std, dots the seeds."""
+    by_key = groups(records)
+    keys = list(by_key)
+    for i, k in enumerate(keys):
+        x = np.array([r.final_return for r in by_key[k]])
+        ax.bar(i, x.mean(), yerr=x.std(ddof=1) if len(x) > 1 else 0, capsize=5, alpha=0.6)
+        ax.scatter(np.full(len(x), i), x, color="black", s=12, zorder=3)
+    ax.set_xticks(range(len(keys)), [m if c == "default" else f"{m}\n{c}" for _, c, m in keys], fontsize=8)
+    ax.set_ylabel("final expected return")
+    ax.set_title("return per method (bars: mean +- std; dots: seeds)")
+
+
+def draw_weights(ax: Any, records: Sequence[TrialRecord]) -> None:
+    """Mean weight per demonstrator, one bar per (setting, config, method) that recorded weights."""
+    by_key = {k: v for k, v in groups(records).items() if any(r.mean_weights for r in v)}
+    demonstrators = demonstrators_of(records)
+    width = 0.8 / max(1, len(by_key))
+    for i, ((_, c, m), rs) in enumerate(by_key.items()):
+        w = [mean_weight(rs, d) for d in demonstrators]
+        ax.bar(np.arange(len(demonstrators)) + i * width, w, width, label=_label(c, m))
+    ax.set_xticks(np.arange(len(demonstrators)) + width * (len(by_key) - 1) / 2, demonstrators)
+    ax.set_ylabel("mean weight")
+    ax.set_title("weight per demonstrator" if by_key else "weight per demonstrator (none recorded)")
+    if by_key:
+        ax.legend(fontsize=8)
+
+
+def returns_figure(records: Sequence[TrialRecord]) -> Figure:
+    fig, ax = plt.subplots(figsize=(max(5, 1.2 * len(groups(records))), 4), constrained_layout=True)
+    draw_returns(ax, records)
+    return fig
+
+
+def weights_figure(records: Sequence[TrialRecord]) -> Figure:
+    fig, ax = plt.subplots(figsize=(max(5, 1.5 * len(demonstrators_of(records))), 4), constrained_layout=True)
+    draw_weights(ax, records)
+    return fig
+
+
+def summary_figure(records: Sequence[TrialRecord]) -> Figure:
+    """The sweep's analysis run, at a glance: returns (left) and weights per demonstrator (right)."""
     fig, (ax_r, ax_w) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
-    for i, m in enumerate(methods):
-        rets = np.array([o.final_return for o in by_method[m]])
-        ax_r.bar(i, rets.mean(), yerr=rets.std(ddof=1) if len(rets) > 1 else 0, capsize=6, alpha=0.6)
-        ax_r.scatter(np.full(len(rets), i), rets, color="black", s=12, zorder=3)
-    ax_r.set_xticks(range(len(methods)), methods)
-    ax_r.set_ylabel("expected return (final)")
-    ax_r.set_title("return per method (bars: mean +- std, dots: seeds)")
-    width = 0.8 / max(1, len(methods))
-    for i, m in enumerate(methods):
-        w = [np.mean([o.mean_weights.get(d, np.nan) for o in by_method[m]]) for d in demonstrators]
-        ax_w.bar(np.arange(len(demonstrators)) + i * width, w, width, label=m)
-    ax_w.set_xticks(np.arange(len(demonstrators)) + width * (len(methods) - 1) / 2, demonstrators)
-    ax_w.set_ylabel("mean feasibility weight")
-    ax_w.set_title("weight per demonstrator")
-    ax_w.legend()
+    draw_returns(ax_r, records)
+    draw_weights(ax_w, records)
     return fig
 
 

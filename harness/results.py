@@ -1,4 +1,9 @@
-"""Small committed results files: what a sweep found, readable without the MLflow store.
+"""The results contract: the names a trial's results go by, the record every table is made from,
+and the small committed results files.
+
+A trial reports flat dicts to Ray Tune (each evaluation, then one final result); the MLflow
+logger, the sweep's analysis, ``harness train --json``, the results files and ``harness report``
+all read them through the names and functions here, so a metric is spelled in one place.
 
 ``results/<experiment>/trials.json`` is written when a sweep ends: per finished trial its config,
 final and best return, learning curve and mean weight per demonstrator, with the git commit and
@@ -10,10 +15,134 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from harness import paths
+
+# Metrics: what a trial reports, and the names MLflow shows.
+EVAL_RETURN = "eval/return"
+"""Expected return of one evaluation (deterministic episodes, true reward), against ENV_STEPS."""
+FINAL_RETURN = "eval/final_return"
+"""The last evaluation's return: in the final result only (its presence marks a finished trial)."""
+BEST_RETURN = "eval/best_return"
+ENV_STEPS = "env_steps"
+"""GAIfO environment steps so far: the step of every metric, the scheduler's time."""
+FMDP_TRAINED = "feasibility/fmdp_trained"
+FMDP_CACHED = "feasibility/fmdp_cached"
+METRIC_PREFIXES = ("eval/", "feasibility/")
+"""Keys of a result that are logged as MLflow metrics; the others are the fields below."""
+
+# Fields of a result that are not metrics.
+DETAIL = "weights_json"
+"""The final result's detail as a JSON string (TrialDetail): weights and D per demonstration,
+stage 1's cache keys and example rollouts, the acquisition and the learning curve."""
+RESUMED_CURVE = "resumed_curve"
+"""A resumed trial's first result: the evaluations its checkpoint holds (JSON [[step, return]])."""
+DONE = "done"
+"""True in the final result."""
+REPLAYED = "replayed"
+"""True when a finished trial's final result is reported again from its done marker."""
+
+# MLflow tags.
+TAG_ROLE = "role"
+ROLE_ANALYSIS = "analysis"
+"""The sweep's parent run, which holds the analysis."""
+TAG_TRIAL_ID = "trial_id"
+TAG_SETTING = "setting"
+TAG_METHOD = "method"
+TAG_CONFIG = "config"
+"""What varies in the sweep besides method and seed (harness.analysis.config_labels)."""
+TAG_RESUMED_AT = "resumed_at_step"
+
+
+def mean_weight_key(demonstrator: str) -> str:
+    """The metric of a demonstrator's mean weight."""
+    return f"feasibility/{demonstrator}/mean_weight"
+
+
+def acquired_key(demonstrator: str) -> str:
+    """The metric of how many of a demonstrator's demonstrations the acquisition acquired."""
+    return f"feasibility/{demonstrator}/acquired"
+
+
+def mean_weights(metrics: Mapping[str, Any]) -> dict[str, float]:
+    """Every demonstrator's mean weight in a result or an MLflow run's metrics."""
+    return {
+        k.split("/")[1]: float(v)
+        for k, v in metrics.items()
+        if k.startswith("feasibility/") and k.endswith("/mean_weight")
+    }
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """A trial's final result, typed (``from_metrics`` of what it reported)."""
+
+    final_return: float
+    best_return: float
+    env_steps: int
+    mean_weights: dict[str, float]
+    detail: dict[str, Any]
+    """The DETAIL field decoded: ``curve`` ([[step, return]]), ``weights``, ``distances``, ..."""
+
+    @property
+    def curve(self) -> list[list[float]]:
+        return list(self.detail.get("curve") or [])
+
+    @classmethod
+    def from_metrics(cls, m: Mapping[str, Any]) -> TrialResult:
+        return cls(
+            float(m[FINAL_RETURN]),
+            float(m.get(BEST_RETURN, m[FINAL_RETURN])),
+            int(m.get(ENV_STEPS, 0)),
+            mean_weights(m),
+            json.loads(m.get(DETAIL) or "{}"),
+        )
+
+
+def is_final(m: Mapping[str, Any] | None) -> bool:
+    """Whether a result (or an MLflow run's metrics) is a finished trial's."""
+    return m is not None and FINAL_RETURN in m
+
+
+@dataclass
+class TrialRecord:
+    """One finished trial as every table and statistic sees it: from a sweep's final results,
+    from MLflow runs or from a results file (the one record type of harness.analysis and
+    harness.report)."""
+
+    setting: str
+    method: str
+    seed: int
+    final_return: float
+    mean_weights: dict[str, float] = field(default_factory=dict)
+    config: str = "default"
+    """What varies besides method and seed (harness.analysis.config_labels), e.g. ``weights.sigma=5``."""
+    best_return: float = float("nan")
+    curve: list[tuple[int, float]] = field(default_factory=list)
+    params: dict[str, str] = field(default_factory=dict)
+    """The flattened trial config as strings (MLflow params)."""
+    run_id: str = ""
+
+
+def record_from_result(trial: Mapping[str, Any], m: Mapping[str, Any], config: str = "default") -> TrialRecord:
+    """The record of a trial (its config dict) from its final result."""
+    from harness.config import flatten
+
+    r = TrialResult.from_metrics(m)
+    return TrialRecord(
+        str(trial["setting"]),
+        str(trial["method"]),
+        int(trial["seed"]),
+        r.final_return,
+        r.mean_weights,
+        config,
+        r.best_return,
+        sorted((int(s), float(x)) for s, x in r.curve),
+        {k: str(v) for k, v in flatten(dict(trial)).items()},
+    )
 
 
 def results_dir(experiment: str) -> Path:
@@ -27,18 +156,19 @@ def write_sweep_results(
     table: str,
     provenance: Mapping[str, Any],
 ) -> Path:
+    demonstrations: dict[str, dict[str, dict[str, Any]]] = dict(provenance.get("demonstrations") or {})
     """``finished``: (trial config, final result) of every finished trial; ``provenance``: the
     sweep's (harness.provenance: commit, demonstrations). Returns the file."""
-    trials = []
+    trials: list[dict[str, Any]] = []
     for trial, m in finished:
-        extra = json.loads(m.get("weights_json", "{}"))
+        r = TrialResult.from_metrics(m)
         trials.append(
             {
                 "trial": dict(trial),
-                "final_return": float(m["eval/final_return"]),
-                "best_return": float(m["eval/best_return"]),
-                "mean_weights": {k.split("/")[1]: float(v) for k, v in m.items() if k.endswith("/mean_weight")},
-                "curve": extra.get("curve"),
+                "final_return": r.final_return,
+                "best_return": r.best_return,
+                "mean_weights": r.mean_weights,
+                "curve": r.detail.get("curve"),
             }
         )
     out = results_dir(experiment) / "trials.json"
@@ -48,8 +178,7 @@ def write_sweep_results(
         "description": description,
         "git_commit": provenance.get("git_commit"),
         "demonstrations": {
-            name: {d: summary["sha256"] for d, summary in demos.items()}
-            for name, demos in provenance.get("demonstrations", {}).items()
+            name: {d: summary["sha256"] for d, summary in demos.items()} for name, demos in demonstrations.items()
         },
         "trials": sorted(trials, key=lambda t: (t["trial"]["method"], t["trial"]["seed"])),
         "table": table,
@@ -58,3 +187,35 @@ def write_sweep_results(
     tmp.write_text(json.dumps(body, indent=1))
     tmp.replace(out)
     return out
+
+
+def load_results(path: str | Path) -> tuple[dict[str, Any], list[TrialRecord]]:
+    """The header (experiment, description, git commit, demonstration hashes) and the trials of a
+    ``results/<experiment>/trials.json``, or of the folder holding it, as records with the params
+    the MLflow runs carry (the flattened config, as strings). UsageError if it is not one."""
+    from harness.errors import UsageError
+
+    path = Path(path)
+    file = path / "trials.json" if path.is_dir() else path
+    if not file.is_file():
+        raise UsageError(f"no results file {file}")
+    try:
+        body = json.loads(file.read_text())
+        header = {k: body[k] for k in ("experiment", "description", "git_commit", "demonstrations")}
+        records = []
+        for t in body["trials"]:
+            cfg = t["trial"]
+            metrics = {
+                FINAL_RETURN: t["final_return"],
+                BEST_RETURN: t["best_return"],
+                DETAIL: json.dumps({"curve": t.get("curve")}),
+                **{mean_weight_key(k): v for k, v in t["mean_weights"].items()},
+            }
+            rec = record_from_result(cfg, metrics)
+            rec.run_id = f"{body['experiment']}/{cfg['method']}-seed{cfg['seed']}"
+            records.append(rec)
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise UsageError(f"{file} is not a results file of harness sweep --results ({exc})") from None
+    if not records:
+        raise UsageError(f"{file} holds no trials")
+    return header, records

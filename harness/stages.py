@@ -7,28 +7,17 @@ an actor takes the entry's lock, so two trials that miss the same key at once tr
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
-import numpy as np
 import ray
 
 from algos.config import FmdpConfig
 from algos.demonstrations import DemonstrationSet
 from algos.fmdp import Scores
+from algos.seeds import fmdp_seed
+from algos.trial import Stage1Result, Stage1Scorer
 from envs import get_setting
 from harness.cache import FmdpCache, fmdp_key, key_inputs
-
-
-@dataclass(frozen=True)
-class DemonstratorScores:
-    """Stage 1's outcome for one demonstrator."""
-
-    scores: Scores
-    key: str
-    trained: bool
-    """False when the cache had it."""
 
 
 def _train_and_score(setting: str, demos: DemonstrationSet, config: FmdpConfig, seed: int) -> tuple[Scores, object]:
@@ -64,11 +53,6 @@ class FmdpActor:
         )
 
 
-def demonstrator_seed(seed: int, k: int) -> int:
-    """The f-MDP seed of the k-th demonstrator of a trial with ``seed``."""
-    return seed * 1000 + k
-
-
 def actors_for(n_demonstrators: int, actor_cpus: float, max_actors: int | None) -> int:
     """How many actors train ``n_demonstrators`` f-MDPs: one per demonstrator, up to ``max_actors``.
 
@@ -90,7 +74,7 @@ def score_all(
     actor_cpus: float = 1.0,
     max_actors: int | None = None,
     progress: Callable[[str], None] | None = None,
-) -> dict[str, DemonstratorScores]:
+) -> dict[str, Stage1Result]:
     """Stage 1 for every demonstrator, one actor per demonstrator up to ``max_actors`` at once.
 
     When there are more demonstrators than actors, a free actor takes the next one (more actors
@@ -98,39 +82,39 @@ def score_all(
     parallelism). Inside a Tune trial the actors land in the trial's placement group (its bundles
     must hold them); outside one they take ``actor_cpus`` from the cluster, and ``max_actors``
     None fits them to its CPUs (``actors_for``). Demonstrator k trains with seed
-    ``seed * 1000 + k`` whichever actor trains it, so a trial's seed fixes every f-MDP.
+    ``seeds.fmdp_seed(seed, k)`` whichever actor trains it.
     """
     s = get_setting(setting)
     names = list(demos)
     keys, inputs, out = {}, {}, {}
     for k, name in enumerate(names):
-        inputs[name] = key_inputs(s, name, demos[name], config, demonstrator_seed(seed, k))
+        inputs[name] = key_inputs(s, name, demos[name], config, fmdp_seed(seed, k))
         keys[name] = fmdp_key(inputs[name])
         found = cache.get(keys[name]) if cache else None
         if found is not None:
-            out[name] = DemonstratorScores(found, keys[name], trained=False)
+            out[name] = Stage1Result(found, keys[name], trained=False)
             if progress:
                 progress(name)
     queue = [(k, n) for k, n in enumerate(names) if n not in out]
     if queue:
         n_actors = actors_for(len(queue), actor_cpus, max_actors)
-        actors = [FmdpActor.options(num_cpus=actor_cpus).remote() for _ in range(n_actors)]
+        actors = [FmdpActor.options(num_cpus=actor_cpus).remote() for _ in range(n_actors)]  # type: ignore[attr-defined]
         root = str(cache.root) if cache else None
         try:
-            pending = {}
+            pending: dict[ray.ObjectRef, tuple[str, ray.actor.ActorHandle]] = {}
             free = list(actors)
             while queue or pending:
                 while queue and free:
                     k, name = queue.pop(0)
                     actor = free.pop()
                     ref = actor.score.remote(
-                        setting, demos[name], config, demonstrator_seed(seed, k), root, keys[name], inputs[name]
+                        setting, demos[name], config, fmdp_seed(seed, k), root, keys[name], inputs[name]
                     )
                     pending[ref] = (name, actor)
                 done, _ = ray.wait(list(pending), num_returns=1)
                 name, actor = pending.pop(done[0])
                 scores, trained = ray.get(done[0])
-                out[name] = DemonstratorScores(scores, keys[name], trained)
+                out[name] = Stage1Result(scores, keys[name], trained)
                 free.append(actor)
                 if progress:
                     progress(name)
@@ -140,23 +124,19 @@ def score_all(
     return {n: out[n] for n in names}
 
 
-def stage1(
-    setting: str,
-    demos: Mapping[str, DemonstrationSet],
-    fraction: float,
-    seed: int,
-    config: FmdpConfig,
-    **kwargs: Any,
-) -> tuple[dict[str, np.ndarray], dict[str, DemonstratorScores]]:
-    """D of each demonstrator's seed-``seed`` subset of ``fraction`` of ``demos`` (the full sets).
+def ray_scorer(
+    cache: FmdpCache | None = None,
+    actor_cpus: float = 1.0,
+    max_actors: int | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Stage1Scorer:
+    """``score_all`` with these options, as the stage-1 scorer of algos.trial."""
 
-    ``config.train_on`` 'subset' trains the f-MDPs on the subsets; 'all' trains them on the full
-    sets (their cache keys do not depend on the fraction) and picks the subset's scores.
-    ``kwargs`` go to ``score_all``. Returns (D per demonstrator over its subset, stage-1 results).
-    """
-    idx = {n: ds.subset_indices(fraction, seed) for n, ds in demos.items()}
-    train_sets = dict(demos) if config.train_on == "all" else {n: ds.select(idx[n]) for n, ds in demos.items()}
-    results = score_all(setting, train_sets, config, seed, **kwargs)
-    if config.train_on == "all":
-        return {n: r.scores.distances[idx[n]] for n, r in results.items()}, results
-    return {n: r.scores.distances for n, r in results.items()}, results
+    def score(
+        setting: str, demos: Mapping[str, DemonstrationSet], config: FmdpConfig, seed: int
+    ) -> dict[str, Stage1Result]:
+        return score_all(
+            setting, demos, config, seed, cache=cache, actor_cpus=actor_cpus, max_actors=max_actors, progress=progress
+        )
+
+    return score

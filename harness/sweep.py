@@ -15,12 +15,13 @@ from ray import tune
 from algos.pipeline import load_demonstrations
 from envs import get_setting
 from harness import paths
-from harness.analysis import TrialOutcome, config_labels, outcome_from_result, summarise
+from harness.analysis import config_labels, summarise
 from harness.config import Resources, SweepSpec, flatten, resolve_trial
 from harness.errors import UsageError
 from harness.localray import init_local
 from harness.plots import summary_figure
 from harness.provenance import dataset_summary, demonstrations_key, git_commit, provenance_tags
+from harness.results import ENV_STEPS, EVAL_RETURN, TrialRecord, is_final, record_from_result, write_sweep_results
 from harness.tracking import MlflowTrialLogger, ensure_experiment, log_analysis, start_parent_run
 from harness.trial import trial_key, tune_trainable
 
@@ -59,9 +60,10 @@ def make_scheduler(spec: SweepSpec, trials: list[Any]) -> Any:
     from ray.tune.schedulers import ASHAScheduler
 
     sch = spec.scheduler
+    assert sch is not None
     return ASHAScheduler(
-        time_attr="env_steps",
-        metric="eval/return",
+        time_attr=ENV_STEPS,
+        metric=EVAL_RETURN,
         mode="max",
         max_t=max(t.gaifo.steps for t in trials),  # a trial's last result is its final one (harness.trial)
         grace_period=sch.grace_steps,
@@ -129,8 +131,8 @@ def run_sweep(
     use_cache: bool = True,
     resume: bool = False,
     write_results: bool = False,
-) -> tuple[list[TrialOutcome], dict[str, float], str]:
-    """Run every trial of ``spec``; returns the outcomes, the analysis metrics and its table.
+) -> tuple[list[TrialRecord], dict[str, float], str]:
+    """Run every trial of ``spec``; returns the finished trials' records, the analysis metrics and its table.
 
     ``use_cache``: read and fill the f-MDP cache (paths.fmdp_cache_dir()), so trials that differ
     only in what comes after stage 1 (sigma, method options) train each f-MDP once.
@@ -166,7 +168,7 @@ def run_sweep(
 
         param_space["trial"] = spec.base
         param_space["search"] = {k: d.to_tune() for k, d in spec.search.space.items()}
-        searcher = OptunaSearch(metric="eval/return", mode="max", seed=spec.search.seed)
+        searcher = OptunaSearch(metric=EVAL_RETURN, mode="max", seed=spec.search.seed)
         tune_config["search_alg"] = ConcurrencyLimiter(searcher, max_concurrent=spec.search.max_concurrent)
         tune_config["num_samples"] = spec.search.num_samples
     if spec.scheduler is not None:
@@ -193,17 +195,18 @@ def run_sweep(
             ),
         )
     grid = tuner.fit()
-    finished, stopped = [], 0
-    for result in grid:
-        if result.error is None and result.metrics and "eval/final_return" in result.metrics:
-            finished.append((resolve_trial(result.config), result.metrics))
-        elif result.error is None and result.metrics and "eval/return" in result.metrics:
+    finished: list[tuple[dict[str, Any], dict[str, Any]]] = []
+    stopped = 0
+    for result in (grid[i] for i in range(len(grid))):
+        if result.error is None and result.metrics is not None and is_final(result.metrics):
+            finished.append((resolve_trial(result.config or {}), result.metrics))
+        elif result.error is None and result.metrics and EVAL_RETURN in result.metrics:
             stopped += 1  # ended by the scheduler before its budget
     if labels:  # a grid: what varies across the whole grid, as the MLflow runs are named
         names = [labels.get(trial_key(t), "default") for t, _ in finished]
     else:  # a search: what varies across the finished samples
         names = config_labels([flatten(t) for t, _ in finished])
-    outcomes = [outcome_from_result({"trial": t}, m, lab) for (t, m), lab in zip(finished, names)]
+    outcomes = [record_from_result(t, m, lab) for (t, m), lab in zip(finished, names)]
     metrics, table = summarise(outcomes)
     metrics["summary/trials_failed"] = float(len(grid) - len(outcomes) - stopped)
     metrics["summary/trials_stopped_early"] = float(stopped)
@@ -212,7 +215,5 @@ def run_sweep(
         table += f"\n\nCeiling on {name}: the imitator's own expert (the point mass: its planner) returns {ret:.2f}."
     log_analysis(parent, metrics, table, summary_figure(outcomes) if outcomes else None)
     if write_results:
-        from harness.results import write_sweep_results
-
         write_sweep_results(spec.experiment, spec.description, finished, table, provenance)
     return outcomes, metrics, table

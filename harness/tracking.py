@@ -24,8 +24,23 @@ from algos.pipeline import demonstration_path
 from harness import paths
 from harness.config import TrialConfig, flatten, resolve_trial
 from harness.provenance import demonstrations_key, provenance_tags
-
-METRIC_PREFIXES = ("eval/", "feasibility/")
+from harness.results import (
+    DETAIL,
+    DONE,
+    ENV_STEPS,
+    EVAL_RETURN,
+    FINAL_RETURN,
+    METRIC_PREFIXES,
+    REPLAYED,
+    RESUMED_CURVE,
+    ROLE_ANALYSIS,
+    TAG_CONFIG,
+    TAG_METHOD,
+    TAG_RESUMED_AT,
+    TAG_ROLE,
+    TAG_SETTING,
+    TAG_TRIAL_ID,
+)
 
 
 def client() -> MlflowClient:
@@ -101,7 +116,9 @@ class MlflowTrialLogger(Callback):
         }
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__init__(state["experiment_id"], state["parent_run_id"], state.get("labels"), state.get("provenance"))
+        MlflowTrialLogger.__init__(
+            self, state["experiment_id"], state["parent_run_id"], state.get("labels"), state.get("provenance")
+        )
 
     @property
     def client(self) -> MlflowClient:
@@ -110,7 +127,7 @@ class MlflowTrialLogger(Callback):
         return self._client
 
     def _existing_run(self, trial_id: str) -> Any:
-        query = f"tags.trial_id = '{trial_id}'"
+        query = f"tags.{TAG_TRIAL_ID} = '{trial_id}'"
         if self.parent_run_id:
             query += f" and tags.mlflow.parentRunId = '{self.parent_run_id}'"
         runs = self.client.search_runs([self.experiment_id], filter_string=query, max_results=1)
@@ -124,7 +141,7 @@ class MlflowTrialLogger(Callback):
             self.run_ids[trial.trial_id] = existing.info.run_id
             if existing.info.status == "FINISHED":
                 self.finished.add(trial.trial_id)
-            elif "eval/final_return" in existing.data.metrics:
+            elif FINAL_RETURN in existing.data.metrics:
                 # the trial's last result reached the run, but the driver died before it closed
                 # the run: it is finished (its trial replays from its done marker)
                 self.client.set_terminated(existing.info.run_id, "FINISHED")
@@ -133,7 +150,7 @@ class MlflowTrialLogger(Callback):
                 self.client.update_run(existing.info.run_id, status="RUNNING")
                 # what the run has already is not logged a second time (a trial without a
                 # checkpoint starts over from step 0)
-                history = self.client.get_metric_history(existing.info.run_id, "eval/return")
+                history = self.client.get_metric_history(existing.info.run_id, EVAL_RETURN)
                 self.logged_until[trial.trial_id] = max((m.step for m in history), default=-1)
             return
         from harness.trial import trial_key
@@ -141,7 +158,7 @@ class MlflowTrialLogger(Callback):
         resolved = resolve_trial(trial.config)
         cfg = TrialConfig.model_validate(resolved)
         label = search_label(trial.config) or self.labels.get(trial_key(resolved), "default")
-        tags = {"trial_id": trial.trial_id, "setting": cfg.setting, "method": cfg.method, "config": label}
+        tags = {TAG_TRIAL_ID: trial.trial_id, TAG_SETTING: cfg.setting, TAG_METHOD: cfg.method, TAG_CONFIG: label}
         demo_key = demonstrations_key(cfg.setting, cfg.demo_draw)
         tags.update(provenance_tags(self.provenance, demo_key) if self.provenance else {})
         if self.parent_run_id:
@@ -158,38 +175,38 @@ class MlflowTrialLogger(Callback):
         run_id = self.run_ids.get(trial.trial_id)
         if run_id is None or trial.trial_id in self.finished:
             return
-        if result.get("replayed") and "eval/final_return" in self.client.get_run(run_id).data.metrics:
+        if result.get(REPLAYED) and FINAL_RETURN in self.client.get_run(run_id).data.metrics:
             return  # a finished trial's stored result, logged already before the driver died
         if trial.trial_id in self.logged_until and trial.trial_id not in self.resumed_at:
             # the first result after a resume: > 0 when the trial continued from a checkpoint
-            self.resumed_at[trial.trial_id] = int(result.get("env_steps", 0))
-            self.client.set_tag(run_id, "resumed_at_step", str(self.resumed_at[trial.trial_id]))
-        step = int(result.get("env_steps", 0))
-        if not result.get("done") and step <= self.logged_until.get(trial.trial_id, -1):
+            self.resumed_at[trial.trial_id] = int(result.get(ENV_STEPS, 0))
+            self.client.set_tag(run_id, TAG_RESUMED_AT, str(self.resumed_at[trial.trial_id]))
+        step = int(result.get(ENV_STEPS, 0))
+        if not result.get(DONE) and step <= self.logged_until.get(trial.trial_id, -1):
             return
         if trial.trial_id in self.logged_until:  # resumed: evaluations the checkpoint holds but the run lacks
             self._fill_gap(run_id, trial.trial_id, result, step)
         for key, value in result.items():
             if key.startswith(METRIC_PREFIXES) and isinstance(value, (int, float)) and math.isfinite(value):
                 self.client.log_metric(run_id, key, float(value), step=step)
-        if result.get("weights_json"):
-            data = json.loads(result["weights_json"])
+        if result.get(DETAIL):
+            data = json.loads(result[DETAIL])
             self.client.log_dict(run_id, data, "feasibility.json")
             self._log_feasibility_figures(run_id, data)
 
     def _fill_gap(self, run_id: str, trial_id: str, result: dict, step: int) -> None:
         """Log the evaluations between the run's last logged one and ``step`` from the curve the
         result carries (a resumed trial's first result, or the final one), once."""
-        if result.get("resumed_curve"):
-            curve = json.loads(result["resumed_curve"])
-        elif result.get("weights_json"):
-            curve = json.loads(result["weights_json"]).get("curve") or []
+        if result.get(RESUMED_CURVE):
+            curve = json.loads(result[RESUMED_CURVE])
+        elif result.get(DETAIL):
+            curve = json.loads(result[DETAIL]).get("curve") or []
         else:
             curve = []
         last = self.logged_until[trial_id]
         for s, ret in curve:
             if last < int(s) < step:
-                self.client.log_metric(run_id, "eval/return", float(ret), step=int(s))
+                self.client.log_metric(run_id, EVAL_RETURN, float(ret), step=int(s))
         self.logged_until[trial_id] = max(last, step)
 
     def _log_feasibility_figures(self, run_id: str, data: dict[str, Any]) -> None:
@@ -239,7 +256,7 @@ def start_parent_run(
     experiment_id: str, spec_name: str, params: dict[str, Any], tags: dict[str, str] | None = None
 ) -> str:
     c = client()
-    run = c.create_run(experiment_id, run_name=f"{spec_name}-analysis", tags={"role": "analysis", **(tags or {})})
+    run = c.create_run(experiment_id, run_name=f"{spec_name}-analysis", tags={TAG_ROLE: ROLE_ANALYSIS, **(tags or {})})
     for k, v in params.items():
         c.log_param(run.info.run_id, k, v)
     return run.info.run_id

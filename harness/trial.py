@@ -8,23 +8,39 @@ import shutil
 import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from algos.gaifo import checkpoint_curve, has_checkpoint
-from algos.pipeline import baseline_weights, feasibility_weights_of, imitate, load_demonstrations
+from algos.pipeline import load_demonstrations
+from algos.trial import METHODS, Stage1Result, Stage1Scorer, TrialConfig, TrialWeights, trial_weights
+from algos.trial import run_trial as run_algos_trial
 from envs import get_setting
 from harness.acquisition import acquire
 from harness.cache import FmdpCache
-from harness.config import METHODS_NEEDING_FEASIBILITY, Resources, TrialConfig, resolve_trial
-from harness.stages import DemonstratorScores, stage1
+from harness.config import Resources, resolve_trial
+from harness.results import (
+    BEST_RETURN,
+    DETAIL,
+    DONE,
+    ENV_STEPS,
+    EVAL_RETURN,
+    FINAL_RETURN,
+    FMDP_CACHED,
+    FMDP_TRAINED,
+    REPLAYED,
+    RESUMED_CURVE,
+    acquired_key,
+    mean_weight_key,
+)
+from harness.stages import ray_scorer
 
 EXAMPLE_STEPS = 200
 """Steps of the example f-MDP rollout a trial reports per demonstrator (for its plot)."""
 
 
-def stage1_record(results: Mapping[str, DemonstratorScores]) -> dict[str, Any]:
+def stage1_record(results: Mapping[str, Stage1Result]) -> dict[str, Any]:
     """What a trial reports of stage 1 beyond the weights: cache keys and one example rollout each."""
     return {
         n: {
@@ -39,24 +55,17 @@ def stage1_record(results: Mapping[str, DemonstratorScores]) -> dict[str, Any]:
 
 
 def _feasibility_estimate(
-    cfg: TrialConfig, setting: Any, stage1_kw: dict[str, Any]
+    cfg: TrialConfig, scorer: Stage1Scorer
 ) -> Callable[[dict[str, Any]], dict[str, float]] | None:
     """Mean weight per demonstrator of a few demonstrations, by the trial's own method (for the
     acquisition); None for methods that define no feasibility (gail, oracle)."""
-    if cfg.method in METHODS_NEEDING_FEASIBILITY:
+    if not METHODS[cfg.method].estimates_feasibility:
+        return None
 
-        def ours(initial: dict[str, Any]) -> dict[str, float]:
-            scores, _ = stage1(cfg.setting, initial, 1.0, cfg.seed, cfg.fmdp, **stage1_kw)
-            weights = feasibility_weights_of(setting, initial, scores, cfg.fmdp, cfg.weights)
-            return {n: float(np.mean(w)) for n, w in weights.items()}
+    def estimate(initial: dict[str, Any]) -> dict[str, float]:
+        return {n: float(np.mean(w)) for n, w in trial_weights(cfg, initial, scorer).weights.items()}
 
-        return ours
-    if cfg.method in ("id_feas", "ral"):
-        return lambda initial: {
-            n: float(np.mean(w))
-            for n, w in baseline_weights(cfg.method, setting, initial, cfg.id_feas, cfg.seed).items()
-        }
-    return None
+    return estimate
 
 
 def run_trial(
@@ -67,7 +76,8 @@ def run_trial(
     cache_dir: Path | None = None,
     checkpoint_dir: Path | None = None,
 ) -> dict[str, Any]:
-    """Run one trial, calling ``report`` with each evaluation and once with the final summary.
+    """Run one trial (algos.trial.run_trial, stage 1 on Ray actors), calling ``report`` with each
+    evaluation and once with the final summary (the metric names of harness.results).
 
     ``cache_dir``: the f-MDP cache (harness.cache) to read and fill; None trains every f-MDP.
     ``checkpoint_dir``: GAIfO's checkpoint, written after every evaluation (before ``report``)
@@ -75,30 +85,19 @@ def run_trial(
     """
     setting = get_setting(cfg.setting)
     full = load_demonstrations(setting, data_dir, draw=cfg.demo_draw)
-    stage1_kw: dict[str, Any] = {
-        "cache": FmdpCache(cache_dir) if cache_dir else None,
-        "actor_cpus": resources.actor_cpus,
-        "max_actors": resources.max_actors,
-    }
+    scorer = ray_scorer(FmdpCache(cache_dir) if cache_dir else None, resources.actor_cpus, resources.max_actors)
     acquisition: dict[str, Any] | None = None
-    if cfg.acquisition is not None:  # from here on the acquired sets are all the trial has
-        full, acquisition = acquire(full, cfg.acquisition, cfg.seed, _feasibility_estimate(cfg, setting, stage1_kw))
-    fraction = cfg.demo_percentage / 100.0
-    demos = {n: ds.subset(fraction, cfg.seed) for n, ds in full.items()}
-    scores: dict[str, np.ndarray] | None = None
-    stage1_info: dict[str, Any] | None = None
     feas: dict[str, float] = {}
-    if acquisition is not None:
-        feas.update({f"feasibility/{n}/acquired": float(c) for n, c in acquisition["acquired_total"].items()})
-    if cfg.method in METHODS_NEEDING_FEASIBILITY:
-        scores, results = stage1(cfg.setting, full, fraction, cfg.seed, cfg.fmdp, **stage1_kw)
-        weights = feasibility_weights_of(setting, demos, scores, cfg.fmdp, cfg.weights)
-        stage1_info = stage1_record(results)
-        feas["feasibility/fmdp_trained"] = float(sum(r.trained for r in results.values()))
-        feas["feasibility/fmdp_cached"] = float(sum(not r.trained for r in results.values()))
-    else:
-        weights = baseline_weights(cfg.method, setting, demos, cfg.id_feas, cfg.seed)
-    feas.update({f"feasibility/{n}/mean_weight": float(np.mean(w)) for n, w in weights.items()})
+    if cfg.acquisition is not None:  # from here on the acquired sets are all the trial has
+        full, acquisition = acquire(full, cfg.acquisition, cfg.seed, _feasibility_estimate(cfg, scorer))
+        acquired = cast(dict[str, int], acquisition["acquired_total"])
+        feas.update({acquired_key(n): float(c) for n, c in acquired.items()})
+
+    def on_weights(tw: TrialWeights) -> None:
+        if tw.stage1 is not None:
+            feas[FMDP_TRAINED] = float(sum(r.trained for r in tw.stage1.values()))
+            feas[FMDP_CACHED] = float(sum(not r.trained for r in tw.stage1.values()))
+        feas.update({mean_weight_key(n): float(np.mean(w)) for n, w in tw.weights.items()})
 
     # A resumed trial's first result carries the evaluations its checkpoint holds: the driver
     # may have died before it logged the last of them (MlflowTrialLogger fills that gap)
@@ -106,29 +105,29 @@ def run_trial(
 
     def on_eval(steps: int, ret: float) -> None:
         if steps < cfg.gaifo.steps:  # the last evaluation is reported with the final result below, as one
-            resumed = {"resumed_curve": json.dumps(restored)} if restored else {}
+            resumed = {RESUMED_CURVE: json.dumps(restored)} if restored else {}
             restored.clear()
-            report({"eval/return": ret, "env_steps": steps, **feas, **resumed})
+            report({EVAL_RETURN: ret, ENV_STEPS: steps, **feas, **resumed})
 
-    result = imitate(setting, demos, weights, cfg.gaifo, cfg.seed, on_eval=on_eval, checkpoint_dir=checkpoint_dir)
+    tw, result = run_algos_trial(cfg, full, scorer, on_eval, checkpoint_dir, on_weights)
     final = {  # the last evaluation and the trial's summary in one result (a scheduler may stop here)
-        "eval/return": result.final_return,
-        "eval/final_return": result.final_return,
-        "eval/best_return": result.best_return,
-        "env_steps": result.curve[-1][0],
+        EVAL_RETURN: result.final_return,
+        FINAL_RETURN: result.final_return,
+        BEST_RETURN: result.best_return,
+        ENV_STEPS: result.curve[-1][0],
         **feas,
-        "weights_json": json.dumps(
+        DETAIL: json.dumps(
             {
-                "weights": {n: w.tolist() for n, w in weights.items()},
-                "distances": {n: d.tolist() for n, d in scores.items()} if scores else None,
+                "weights": {n: w.tolist() for n, w in tw.weights.items()},
+                "distances": {n: d.tolist() for n, d in tw.distances.items()} if tw.distances else None,
                 "method": cfg.method,
                 "feasible": {d.name: d.feasible for d in setting.demonstrators},
-                "fmdp": stage1_info,
+                "fmdp": stage1_record(tw.stage1) if tw.stage1 is not None else None,
                 "acquisition": acquisition,
                 "curve": result.curve,
             }
         ),
-        "done": True,
+        DONE: True,
     }
     report(final)
     return final
@@ -162,7 +161,7 @@ def tune_trainable(config: dict[str, Any]) -> None:
     trial = resolve_trial(config)
     key = trial_key(trial)
     if done_dir is not None and (done_dir / f"{key}.json").exists():
-        tune.report({**json.loads((done_dir / f"{key}.json").read_text()), "replayed": True})
+        tune.report({**json.loads((done_dir / f"{key}.json").read_text()), REPLAYED: True})
         return
     cfg = TrialConfig.model_validate(trial)
     cache = config.get("cache_dir")
@@ -179,9 +178,9 @@ def tune_trainable(config: dict[str, Any]) -> None:
             shutil.copytree(d, checkpoint_dir)
 
     def report(metrics: dict[str, Any]) -> None:
-        if metrics.get("done") and done_dir is not None:
+        if metrics.get(DONE) and done_dir is not None:
             write_done_marker(done_dir, key, metrics)
-        if checkpoint_dir.exists() and not metrics.get("done"):
+        if checkpoint_dir.exists() and not metrics.get(DONE):
             tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(str(checkpoint_dir)))
         else:
             tune.report(metrics)

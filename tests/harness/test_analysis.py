@@ -9,7 +9,6 @@ import pytest
 from scipy import stats
 
 from harness.analysis import (
-    TrialOutcome,
     config_labels,
     holm,
     iqm,
@@ -18,6 +17,7 @@ from harness.analysis import (
     summarise,
     welch_p_value,
 )
+from harness.results import TrialRecord
 
 A = [74.1, 80.3, 69.8, 77.5, 72.0]
 B = [31.2, 55.0, 12.4, 40.8, 25.1]
@@ -53,9 +53,9 @@ def test_iqm_bootstrap_and_probability_of_improvement():
 
 
 def test_summary_logs_corrected_p_values_and_iqm():
-    outcomes = [TrialOutcome("ours", i, r, {}) for i, r in enumerate(A)]
-    outcomes += [TrialOutcome("gail", i, r, {}) for i, r in enumerate(B)]
-    outcomes += [TrialOutcome("oracle", i, r + 1.0, {}) for i, r in enumerate(A)]
+    outcomes = [TrialRecord("", "ours", i, r) for i, r in enumerate(A)]
+    outcomes += [TrialRecord("", "gail", i, r) for i, r in enumerate(B)]
+    outcomes += [TrialRecord("", "oracle", i, r + 1.0) for i, r in enumerate(A)]
     metrics, table = summarise(outcomes)
     raw = {m: welch_p_value(A, other) for m, other in (("gail", B), ("oracle", [r + 1 for r in A]))}
     assert metrics["stats/p_value/ours_vs_gail"] == pytest.approx(raw["gail"])
@@ -70,8 +70,8 @@ def test_summary_logs_corrected_p_values_and_iqm():
 def test_summarise_groups_by_setting_and_config_and_corrects_within_each():
     outcomes = []
     for config, shift in (("weights.sigma=1.0", 0.0), ("weights.sigma=5.0", 10.0)):
-        outcomes += [TrialOutcome("ours", i, r + shift, {}, "pointmass", config) for i, r in enumerate(A)]
-        outcomes += [TrialOutcome("gail", i, r, {}, "pointmass", config) for i, r in enumerate(B)]
+        outcomes += [TrialRecord("pointmass", "ours", i, r + shift, config=config) for i, r in enumerate(A)]
+        outcomes += [TrialRecord("pointmass", "gail", i, r, config=config) for i, r in enumerate(B)]
     metrics, table = summarise(outcomes)
     g1, g5 = "pointmass/weights.sigma:1.0/", "pointmass/weights.sigma:5.0/"
     assert metrics[f"summary/{g1}ours/return_mean"] == pytest.approx(np.mean(A))

@@ -10,11 +10,12 @@ from mlflow.tracking import MlflowClient
 
 from algos.config import FmdpConfig
 from algos.pipeline import load_demonstrations
+from algos.trial import stage1
 from envs import get_setting
 from harness import paths
 from harness.cache import FmdpCache, fmdp_key, key_inputs
 from harness.config import make_trial_config, sweep_spec_from_dict
-from harness.stages import FmdpActor, score_all, stage1
+from harness.stages import FmdpActor, ray_scorer, score_all
 from harness.sweep import run_sweep
 
 SETTING = get_setting("pointmass")
@@ -116,14 +117,14 @@ def test_percentage_subsets_train_their_own_fmdps_by_default(ray_local, harness_
     full = load_demonstrations(SETTING, paths.data_dir())
     cache = FmdpCache(paths.fmdp_cache_dir())
     for fraction in (0.5, 1.0, 0.5):
-        d, results = stage1("pointmass", full, fraction, 0, cfg.fmdp, cache=cache, actor_cpus=0.5)
+        d, results = stage1("pointmass", full, fraction, 0, cfg.fmdp, ray_scorer(cache, actor_cpus=0.5))
         assert len(d["ghost"]) == (50 if fraction == 0.5 else 100)
         # trained on the subset alone: the entry's demonstrations are the subset's
         assert results["ghost"].scores.distances.shape == (len(d["ghost"]),)
     assert len(cache.trainings()) == 8  # 2 subsets x 4 demonstrators; the repeated 50% is cached
     all_cfg = cfg.fmdp.model_copy(update={"train_on": "all"})
-    d_all, _ = stage1("pointmass", full, 0.5, 0, all_cfg, cache=cache, actor_cpus=0.5)
-    d_full, _ = stage1("pointmass", full, 1.0, 0, all_cfg, cache=cache, actor_cpus=0.5)
+    d_all, _ = stage1("pointmass", full, 0.5, 0, all_cfg, ray_scorer(cache, actor_cpus=0.5))
+    d_full, _ = stage1("pointmass", full, 1.0, 0, all_cfg, ray_scorer(cache, actor_cpus=0.5))
     idx = full["ghost"].subset_indices(0.5, 0)
     assert np.array_equal(d_all["ghost"], d_full["ghost"][idx])  # the subset's scores, picked
     # the 100% set is the same for both values: train_on 'all' reused the subset rule's entries

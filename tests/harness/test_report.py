@@ -8,20 +8,15 @@ import pytest
 from mlflow.tracking import MlflowClient
 from scipy import stats
 
+from harness.analysis import budget_comparisons
 from harness.errors import UsageError
-from harness.report import (
-    TrialRun,
-    block_means_table,
-    budget_comparisons,
-    budget_table,
-    build_report,
-    pivot_table,
-)
+from harness.report import block_means_table, budget_table, build_report, pivot_table
+from harness.results import TrialRecord
 
 
-def run(method: str, seed: int, ret: float, curve: list[tuple[int, float]] | None = None, **params: str) -> TrialRun:
+def run(method: str, seed: int, ret: float, curve: list[tuple[int, float]] | None = None, **params: str) -> TrialRecord:
     config = ",".join(f"{k}={v}" for k, v in sorted(params.items())) or "default"
-    return TrialRun(
+    return TrialRecord(
         run_id=f"{method}-{seed}-{config}",
         setting="swimmer",
         method=method,
@@ -30,7 +25,7 @@ def run(method: str, seed: int, ret: float, curve: list[tuple[int, float]] | Non
         final_return=ret,
         best_return=ret,
         curve=curve or [(0, 0.0), (100, ret)],
-        weights={},
+        mean_weights={},
         config=config,
     )
 
@@ -63,7 +58,7 @@ def test_no_pivot_when_nothing_or_more_than_one_thing_varies():
 STEPS = list(range(0, 1001, 100))  # evaluations at 0, 100, ..., 1000
 
 
-def curve_runs(method: str, returns: dict[int, list[float]]) -> list[TrialRun]:
+def curve_runs(method: str, returns: dict[int, list[float]]) -> list[TrialRecord]:
     """One run per seed; returns[t] holds each seed's evaluation at step t."""
     n = len(next(iter(returns.values())))
     return [run(method, s, returns[STEPS[-1]][s], [(t, returns[t][s]) for t in STEPS]) for s in range(n)]

@@ -1,0 +1,233 @@
+"""One trial of the method without Ray or MLflow: its typed config, the method registry and the
+recipe from demonstrations to weights to the imitator.
+
+``trial_weights`` turns a trial's method and demonstrations into one weight per demonstration,
+and ``run_trial`` adds weighted GAIfO. Stage 1 (one f-MDP per demonstrator) is whatever
+``Stage1Scorer`` the caller passes: ``score_locally`` trains the f-MDPs one after another here;
+harness.stages hands in Ray actors and the f-MDP cache. So ``algos`` alone reproduces a trial,
+and the harness (``harness train``, ``harness feasibility``, a sweep's trials) holds no copy of it.
+
+A method is one entry of ``METHODS``: adding one touches that registry (and its test) only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from algos.config import AcquisitionConfig, FmdpConfig, GaifoConfig, IdFeasConfig, WeightConfig
+from algos.demonstrations import DemonstrationSet
+from algos.seeds import fmdp_seed
+from envs import SETTINGS, Setting, get_setting
+
+if TYPE_CHECKING:  # the registry and the config stay light to import (the command line's help)
+    from algos.fmdp import Scores
+    from algos.gaifo import ImitationResult
+
+
+@dataclass(frozen=True)
+class Method:
+    """One way to weigh the demonstrations."""
+
+    name: str
+    summary: str
+    """One line for the command line's help."""
+    stage1_options: str | None = None
+    """The Setting field (``label_free``, ``tuned``) whose stage-1 options this method adds over
+    the setting's defaults; None adds none."""
+    uses_fmdp: bool = False
+    """Weights from the f-MDP feasibility (stage 1); otherwise from ``baseline``."""
+    baseline: Callable[[Setting, Mapping[str, DemonstrationSet], TrialConfig], dict[str, np.ndarray]] | None = None
+    estimates_feasibility: bool = True
+    """Whether its weights estimate feasibility, so that an acquisition can spend its budget by
+    them (gail's uniform weights and the oracle's labels do not)."""
+
+
+def _baseline(name: str) -> Callable[[Setting, Mapping[str, DemonstrationSet], TrialConfig], dict[str, np.ndarray]]:
+    def weights(setting: Setting, demos: Mapping[str, DemonstrationSet], cfg: TrialConfig) -> dict[str, np.ndarray]:
+        from algos.pipeline import baseline_weights
+
+        return baseline_weights(name, setting, demos, cfg.id_feas, cfg.seed)
+
+    return weights
+
+
+METHODS: dict[str, Method] = {
+    m.name: m
+    for m in (
+        Method("ours", "stage-1 options chosen without labels", "label_free", uses_fmdp=True),
+        Method("ours-paper", "the paper's stage-1 options", None, uses_fmdp=True),
+        Method(
+            "ours-tuned",
+            "the setting's label-chosen stage-1 options (an upper bound that used the labels)",
+            "tuned",
+            uses_fmdp=True,
+        ),
+        Method("gail", "uniform weights", baseline=_baseline("gail"), estimates_feasibility=False),
+        Method("oracle", "the setting's feasibility labels", baseline=_baseline("oracle"), estimates_feasibility=False),
+        Method("id_feas", "inverse-dynamics feasibility", baseline=_baseline("id_feas")),
+        Method("ral", "id_feas times optimality", baseline=_baseline("ral")),
+    )
+}
+"""Every method a trial can run, by name."""
+
+
+class TrialConfig(BaseModel):
+    """Everything that determines one trial."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    setting: str
+    method: str = "ours"
+    """A name in METHODS."""
+    seed: int = Field(0, ge=0)
+    demo_percentage: float = Field(100.0, gt=0, le=100)
+    """Percentage of each demonstrator's demonstrations used (subset deterministic by seed)."""
+    demo_draw: int = Field(0, ge=0)
+    """Which draw of demonstrations from the same experts: 0 the default files, K > 0 other
+    episodes (``harness demos build SETTING --draw K``; the point mass builds them itself), held
+    out from anything chosen on draw 0."""
+    fmdp: FmdpConfig = FmdpConfig()
+    weights: WeightConfig = WeightConfig()
+    gaifo: GaifoConfig = GaifoConfig()
+    id_feas: IdFeasConfig = IdFeasConfig()
+    """Options of the id_feas and ral baselines (unused by the other methods)."""
+    acquisition: AcquisitionConfig | None = None
+    """Start from a few demonstrations per demonstrator and acquire more under a budget (D.2)."""
+
+    @model_validator(mode="after")
+    def _acquisition_uses_every_demonstration(self) -> TrialConfig:
+        if self.acquisition is not None and self.demo_percentage != 100:
+            raise ValueError("acquisition chooses its own demonstrations: leave demo_percentage at 100")
+        return self
+
+    @field_validator("setting")
+    @classmethod
+    def _known_setting(cls, v: str) -> str:
+        if v not in SETTINGS:
+            raise ValueError(f"unknown setting {v!r} (known: {', '.join(sorted(SETTINGS))})")
+        return v
+
+    @field_validator("method")
+    @classmethod
+    def _known_method(cls, v: str) -> str:
+        if v not in METHODS:
+            raise ValueError(f"unknown method {v!r} (known: {', '.join(METHODS)})")
+        return v
+
+
+@dataclass(frozen=True)
+class Stage1Result:
+    """Stage 1's outcome for one demonstrator."""
+
+    scores: Scores
+    key: str = ""
+    """Its f-MDP cache key (empty without a cache)."""
+    trained: bool = True
+    """False when the cache had it."""
+
+
+Stage1Scorer = Callable[[str, Mapping[str, DemonstrationSet], FmdpConfig, int], Mapping[str, Stage1Result]]
+"""(setting, demonstrations per demonstrator, f-MDP options, trial seed) -> each demonstrator's
+stage-1 result, demonstrator k's f-MDP seeded ``seeds.fmdp_seed(seed, k)``."""
+
+
+def score_locally(
+    setting: str, demos: Mapping[str, DemonstrationSet], config: FmdpConfig, seed: int
+) -> dict[str, Stage1Result]:
+    """Stage 1 here, one demonstrator after another, no cache."""
+    from algos.pipeline import score_demonstrator
+
+    s = get_setting(setting)
+    return {
+        name: Stage1Result(score_demonstrator(s, ds, config, fmdp_seed(seed, k))[0])
+        for k, (name, ds) in enumerate(demos.items())
+    }
+
+
+def stage1(
+    setting: str,
+    demos: Mapping[str, DemonstrationSet],
+    fraction: float,
+    seed: int,
+    config: FmdpConfig,
+    score_all: Stage1Scorer = score_locally,
+) -> tuple[dict[str, np.ndarray], Mapping[str, Stage1Result]]:
+    """D of each demonstrator's seed-``seed`` subset of ``fraction`` of ``demos`` (the full sets).
+
+    ``config.train_on`` 'subset' trains the f-MDPs on the subsets; 'all' trains them on the full
+    sets (their cache keys do not depend on the fraction) and picks the subset's scores.
+    Returns (D per demonstrator over its subset, stage-1 results).
+    """
+    idx = {n: ds.subset_indices(fraction, seed) for n, ds in demos.items()}
+    train_sets = dict(demos) if config.train_on == "all" else {n: ds.select(idx[n]) for n, ds in demos.items()}
+    results = score_all(setting, train_sets, config, seed)
+    if config.train_on == "all":
+        return {n: r.scores.distances[idx[n]] for n, r in results.items()}, results
+    return {n: r.scores.distances for n, r in results.items()}, results
+
+
+@dataclass(frozen=True)
+class TrialWeights:
+    """What weighs a trial's demonstrations."""
+
+    demos: dict[str, DemonstrationSet]
+    """The trial's demonstrations: each demonstrator's seed-``seed`` subset of ``demo_percentage``."""
+    weights: dict[str, np.ndarray]
+    """One weight per demonstration of ``demos``."""
+    distances: dict[str, np.ndarray] | None = None
+    """D per demonstration (methods with an f-MDP)."""
+    stage1: Mapping[str, Stage1Result] | None = None
+
+
+def trial_weights(
+    cfg: TrialConfig,
+    full: Mapping[str, DemonstrationSet],
+    score_all: Stage1Scorer = score_locally,
+) -> TrialWeights:
+    """The weights of ``cfg``'s method on ``full`` (every demonstrator's full set, or what the
+    acquisition acquired), over the trial's subset."""
+    from algos.pipeline import feasibility_weights_of
+
+    setting = get_setting(cfg.setting)
+    fraction = cfg.demo_percentage / 100.0
+    demos = {n: ds.subset(fraction, cfg.seed) for n, ds in full.items()}
+    method = METHODS[cfg.method]
+    if method.uses_fmdp:
+        distances, results = stage1(cfg.setting, full, fraction, cfg.seed, cfg.fmdp, score_all)
+        weights = feasibility_weights_of(setting, demos, distances, cfg.fmdp, cfg.weights)
+        return TrialWeights(demos, weights, distances, results)
+    assert method.baseline is not None, f"method {method.name} has neither an f-MDP nor a baseline"
+    return TrialWeights(demos, method.baseline(setting, demos, cfg))
+
+
+def run_trial(
+    cfg: TrialConfig,
+    full: Mapping[str, DemonstrationSet],
+    score_all: Stage1Scorer = score_locally,
+    on_eval: Callable[[int, float], None] | None = None,
+    checkpoint_dir: Path | None = None,
+    on_weights: Callable[[TrialWeights], Any] | None = None,
+) -> tuple[TrialWeights, ImitationResult]:
+    """Weights, then weighted GAIfO on the imitator. ``on_weights`` sees the weights before GAIfO
+    starts; ``on_eval`` and ``checkpoint_dir`` as in algos.pipeline.imitate."""
+    from algos.pipeline import imitate
+
+    tw = trial_weights(cfg, full, score_all)
+    if on_weights is not None:
+        on_weights(tw)
+    result = imitate(
+        get_setting(cfg.setting),
+        tw.demos,
+        tw.weights,
+        cfg.gaifo,
+        cfg.seed,
+        on_eval=on_eval,
+        checkpoint_dir=checkpoint_dir,
+    )
+    return tw, result
