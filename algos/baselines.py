@@ -13,7 +13,7 @@ variants.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 
 import gymnasium as gym
 import numpy as np
@@ -22,10 +22,9 @@ from torch import nn
 
 from algos.config import IdFeasConfig
 from algos.demonstrations import DemonstrationSet, Trajectory
+from algos.nets import EnvFactory, Residual, mlp
 from algos.seeds import REFERENCE_SEED_OFFSET
 from envs.physics import get_state, set_state
-
-EnvFactory = Callable[[], gym.Env]
 
 
 def exploration_segments(
@@ -81,24 +80,6 @@ def explore(
     return s, np.concatenate([tr.actions for tr in segs]), s_next
 
 
-class _Residual(nn.Module):
-    """6 linear layers of ``width``, ReLU: in -> width, two blocks x + W2 relu(W1 x), -> out."""
-
-    def __init__(self, inputs: int, outputs: int, width: int) -> None:
-        super().__init__()
-        self.first = nn.Linear(inputs, width)
-        self.blocks = nn.ModuleList(
-            nn.Sequential(nn.Linear(width, width), nn.ReLU(), nn.Linear(width, width)) for _ in range(2)
-        )
-        self.last = nn.Linear(width, outputs)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        h = torch.relu(self.first(x))
-        for block in self.blocks:
-            h = torch.relu(h + block(h))
-        return self.last(h)
-
-
 class InverseDynamics(nn.Module):
     """g(s, s' - s) -> a, inputs standardised with the exploration's statistics."""
 
@@ -110,15 +91,9 @@ class InverseDynamics(nn.Module):
     def __init__(self, obs_dim: int, act_dim: int, config: IdFeasConfig, stats: dict[str, np.ndarray]) -> None:
         super().__init__()
         if config.network == "residual":
-            self.net: nn.Module = _Residual(2 * obs_dim, act_dim, config.width)
+            self.net: nn.Module = Residual(2 * obs_dim, act_dim, config.width)
         else:
-            sizes = [2 * obs_dim, *config.hidden, act_dim]
-            layers: list[nn.Module] = []
-            for i in range(len(sizes) - 1):
-                layers.append(nn.Linear(sizes[i], sizes[i + 1]))
-                if i < len(sizes) - 2:
-                    layers.append(nn.Tanh())
-            self.net = nn.Sequential(*layers)
+            self.net = mlp([2 * obs_dim, *config.hidden, act_dim])
         for k, v in stats.items():
             self.register_buffer(k, torch.as_tensor(v, dtype=torch.float32))
 

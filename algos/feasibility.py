@@ -88,7 +88,7 @@ def adaptive_sigma(distances: np.ndarray, middle: float = 0.8, divisor: float = 
     return float(sigma) if sigma > 1e-12 else 1.0
 
 
-def feasibility_weights(distances: np.ndarray, sigma: float, c: float | None = None) -> np.ndarray:
+def distance_weights(distances: np.ndarray, sigma: float, c: float | None = None) -> np.ndarray:
     """w = exp((-D - C) / sigma), C = -min D unless given. distances: (N,) -> (N,) in (0, e^50]."""
     d = np.asarray(distances, dtype=np.float64)
     if d.ndim != 1 or len(d) == 0:

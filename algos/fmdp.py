@@ -11,7 +11,6 @@ termination (an unhealthy Hopper) is ignored, its simulator goes on.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,10 +24,9 @@ from algos.config import FmdpConfig
 from algos.demonstrations import DemonstrationSet
 from algos.distances import get_metric
 from algos.feasibility import discounted_distance
+from algos.nets import EnvFactory
 from algos.rl import make_algorithm
 from envs.physics import horizontal_root_dims, set_state, velocity_dims
-
-EnvFactory = Callable[[], gym.Env]
 
 
 def _conditioning(kind: str, demo_obs: np.ndarray, start: int, t: int) -> np.ndarray:

@@ -16,7 +16,7 @@ from algos.baselines import id_feas_weights
 from algos.config import FmdpConfig, GaifoConfig, IdFeasConfig, WeightConfig
 from algos.demonstrations import DemonstrationError, DemonstrationSet
 from algos.experts import ExpertPolicy, expert_demonstrations, scripted_demonstrations
-from algos.feasibility import adaptive_sigma, feasibility_weights
+from algos.feasibility import adaptive_sigma, distance_weights
 from algos.fmdp import Scores, excursions, score_demonstrations, train_fmdp
 from algos.gaifo import ExpertPairs, ImitationResult, WeightedGaifo
 from algos.seeds import demonstration_seed
@@ -160,7 +160,7 @@ def relative_distances(scores: Mapping[str, np.ndarray], excursions: Mapping[str
     return {n: np.asarray(scores[n]) / np.maximum(excursions[n], RELATIVE_FLOOR) for n in scores}
 
 
-def weights_from_scores(
+def demonstrator_weights(
     scores: Mapping[str, np.ndarray],
     config: WeightConfig,
     excursions: Mapping[str, np.ndarray] | None = None,
@@ -168,7 +168,7 @@ def weights_from_scores(
     """w per trajectory for every demonstrator; C = -min D and sigma taken over all of them.
 
     With ``config.distance`` 'relative', D / E is weighed instead, E from ``excursions`` (same
-    shapes as ``scores``: see ``algos.fmdp.excursions`` and ``feasibility_weights_of``).
+    shapes as ``scores``: see ``excursions_for``).
     """
     names = list(scores)
     if config.distance == "relative":
@@ -182,7 +182,7 @@ def weights_from_scores(
         sigma = adaptive_sigma(all_d, order="index")
     else:
         sigma = float(config.sigma)
-    w = feasibility_weights(all_d, sigma)
+    w = distance_weights(all_d, sigma)
     out, i = {}, 0
     for n in names:
         out[n] = w[i : i + len(scores[n])]
@@ -190,19 +190,14 @@ def weights_from_scores(
     return out
 
 
-def feasibility_weights_of(
-    setting: Setting,
-    demos: Mapping[str, DemonstrationSet],
-    scores: Mapping[str, np.ndarray],
-    fmdp: FmdpConfig,
-    config: WeightConfig,
-) -> dict[str, np.ndarray]:
-    """``weights_from_scores`` for the demonstrations ``demos`` that ``scores`` scored, with their
-    excursions computed when ``config.distance`` is 'relative'."""
-    exc = None
-    if config.distance == "relative":
-        exc = {n: excursions(setting.imitator.make, demos[n], fmdp) for n in scores}
-    return weights_from_scores(scores, config, exc)
+def excursions_for(
+    setting: Setting, demos: Mapping[str, DemonstrationSet], fmdp: FmdpConfig, config: WeightConfig
+) -> dict[str, np.ndarray] | None:
+    """E of every demonstration of ``demos`` (``algos.fmdp.excursions``) when ``config.distance``
+    is 'relative', what ``demonstrator_weights`` then needs; None otherwise."""
+    if config.distance != "relative":
+        return None
+    return {n: excursions(setting.imitator.make, demos[n], fmdp) for n in demos}
 
 
 BASELINES = ("gail", "oracle", "id_feas", "ral")

@@ -4,7 +4,7 @@ recipe from demonstrations to weights to the imitator.
 ``trial_weights`` turns a trial's method and demonstrations into one weight per demonstration,
 and ``run_trial`` adds weighted GAIfO. Stage 1 (one f-MDP per demonstrator) is whatever
 ``Stage1Scorer`` the caller passes: ``score_locally`` trains the f-MDPs one after another here;
-harness.stages hands in Ray actors and the f-MDP cache. So ``algos`` alone reproduces a trial,
+harness.stage1 hands in Ray actors and the f-MDP cache. So ``algos`` alone reproduces a trial,
 and the harness (``harness train``, ``harness feasibility``, a sweep's trials) holds no copy of it.
 
 A method is one entry of ``METHODS``: adding one touches that registry (and its test) only.
@@ -38,8 +38,8 @@ class Method:
     summary: str
     """One line for the command line's help."""
     stage1_options: str | None = None
-    """The Setting field (``label_free``, ``tuned``) whose stage-1 options this method adds over
-    the setting's defaults; None adds none."""
+    """Which of the setting's fragments (algos.presets: ``label_free``, ``tuned``) this method adds
+    over the setting's budget; None adds none (the paper's stage-1 options)."""
     uses_fmdp: bool = False
     """Weights from the f-MDP feasibility (stage 1); otherwise from ``baseline``."""
     baseline: Callable[[Setting, Mapping[str, DemonstrationSet], TrialConfig], dict[str, np.ndarray]] | None = None
@@ -192,7 +192,7 @@ def trial_weights(
 ) -> TrialWeights:
     """The weights of ``cfg``'s method on ``full`` (every demonstrator's full set, or what the
     acquisition acquired), over the trial's subset."""
-    from algos.pipeline import feasibility_weights_of
+    from algos.pipeline import demonstrator_weights, excursions_for
 
     setting = get_setting(cfg.setting)
     fraction = cfg.demo_percentage / 100.0
@@ -200,7 +200,8 @@ def trial_weights(
     method = METHODS[cfg.method]
     if method.uses_fmdp:
         distances, results = stage1(cfg.setting, full, fraction, cfg.seed, cfg.fmdp, score_all)
-        weights = feasibility_weights_of(setting, demos, distances, cfg.fmdp, cfg.weights)
+        excursions = excursions_for(setting, demos, cfg.fmdp, cfg.weights)
+        weights = demonstrator_weights(distances, cfg.weights, excursions)
         return TrialWeights(demos, weights, distances, results)
     assert method.baseline is not None, f"method {method.name} has neither an f-MDP nor a baseline"
     return TrialWeights(demos, method.baseline(setting, demos, cfg))

@@ -25,7 +25,7 @@ import torch
 from algos.demonstrations import episode_returns
 from algos.experts import ExpertPolicy
 from envs import MUJOCO_SETTINGS, get_setting
-from harness.experts import experts_dir
+from harness.expert_training import experts_dir
 
 SEED = 500_000
 """Reset seeds of the episodes (not those of the built demonstrations)."""

@@ -35,7 +35,7 @@ from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
 from harness.localray import init_local
-from harness.stages import score_all
+from harness.stage1 import score_all
 
 
 def _plain_training(job: tuple[str, str, dict, int]) -> float:

@@ -33,12 +33,12 @@ import yaml
 
 from algos.config import WeightConfig
 from algos.fmdp import excursions
-from algos.pipeline import load_demonstrations, relative_distances, weights_from_scores
+from algos.pipeline import demonstrator_weights, load_demonstrations, relative_distances
 from envs import MUJOCO_SETTINGS, get_setting
 from harness import paths
 from harness.cache import FmdpCache
 from harness.config import make_trial_config
-from harness.stages import score_all
+from harness.stage1 import score_all
 from harness.sweep import init_ray
 
 VARIATIONS: dict[str, list[dict[str, Any]]] = {
@@ -67,10 +67,10 @@ def run_one(
     distances = {n: r.scores.distances for n, r in results.items()}
     # the paper's sigma 5 whatever the setting's default (positions-only settings default to the
     # adaptive sigma), so the recorded tables stay comparable across settings and commits
-    weights = weights_from_scores(distances, WeightConfig())
-    adaptive = weights_from_scores(distances, WeightConfig(sigma="adaptive"))
+    weights = demonstrator_weights(distances, WeightConfig())
+    adaptive = demonstrator_weights(distances, WeightConfig(sigma="adaptive"))
     exc = {n: excursions(setting.imitator.make, demos[n], cfg.fmdp) for n in demos}
-    relative = weights_from_scores(distances, WeightConfig(sigma="adaptive", distance="relative"), exc)
+    relative = demonstrator_weights(distances, WeightConfig(sigma="adaptive", distance="relative"), exc)
     rel_d = relative_distances(distances, exc)
     feasible = {n for n in demos if setting.demonstrator(n).feasible}
     rows = {

@@ -32,13 +32,13 @@ import numpy as np
 import torch
 
 from algos.feasibility import choose_by_control, control_position
-from algos.pipeline import CONTROL, imitator_demonstrations, load_demonstrations, weights_from_scores
+from algos.pipeline import CONTROL, demonstrator_weights, excursions_for, imitator_demonstrations, load_demonstrations
 from envs import get_setting
 from harness import paths
 from harness.cache import FmdpCache
 from harness.config import make_trial_config
-from harness.experts import experts_dir
-from harness.stages import score_all
+from harness.expert_training import experts_dir
+from harness.stage1 import score_all
 from harness.sweep import init_ray
 
 
@@ -50,12 +50,7 @@ def run(setting_name: str, label: str, options: dict[str, Any], seed: int, contr
     t0 = time.perf_counter()
     results = score_all(setting_name, demos, cfg.fmdp, seed, cache=FmdpCache(paths.fmdp_cache_dir()))
     distances = {n: r.scores.distances for n, r in results.items()}
-    excursions = None
-    if cfg.weights.distance == "relative":
-        from algos.fmdp import excursions as excursion_of
-
-        excursions = {n: excursion_of(setting.imitator.make, demos[n], cfg.fmdp) for n in demos}
-    weights = weights_from_scores(distances, cfg.weights, excursions)
+    weights = demonstrator_weights(distances, cfg.weights, excursions_for(setting, demos, cfg.fmdp, cfg.weights))
     rank, share = control_position(weights, CONTROL)
     return {
         "setting": setting_name,

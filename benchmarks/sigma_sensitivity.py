@@ -22,7 +22,7 @@ import numpy as np
 from algos.config import WeightConfig
 from algos.demonstrations import DemonstrationError
 from algos.fmdp import excursions
-from algos.pipeline import load_demonstrations, weights_from_scores
+from algos.pipeline import demonstrator_weights, load_demonstrations
 from algos.seeds import fmdp_seed
 from envs import SETTINGS, get_setting
 from harness import paths
@@ -52,7 +52,7 @@ def shares(setting_name: str, method: str, seed: int, sigmas: list[Any], cache: 
     feasible = {d.name for d in setting.demonstrators if d.feasible}
     out = {}
     for sigma in sigmas:
-        w = weights_from_scores(distances, WeightConfig(sigma=sigma, distance=cfg.weights.distance), exc)
+        w = demonstrator_weights(distances, WeightConfig(sigma=sigma, distance=cfg.weights.distance), exc)
         out[str(sigma)] = feasible_share(w, demos, feasible)
     return {"setting": setting_name, "method": method, "seed": seed, "distance": cfg.weights.distance, "share": out}
 

@@ -63,18 +63,6 @@ class Setting:
     imitator_expert: Mapping[str, Any] = field(default_factory=dict)
     """How the imitator's own expert behaves (scripted: the planner's route); its return is the
     ceiling of every stage-2 result (``algos.experts.imitator_ceiling``)."""
-    defaults: Mapping[str, Any] = field(default_factory=dict)
-    """Trial options that suit this setting's scale (budgets; the point mass's stage 2), over the
-    paper's defaults: every method gets them."""
-    label_free: Mapping[str, Any] = field(default_factory=dict)
-    """Stage-1 options of the method ``ours`` over the paper's, chosen on seeds 0-4 by a rule that
-    reads no feasibility label (the positive control: benchmarks/positive_control.py), for
-    evaluation on seeds 100 and up and on other demonstration draws. Empty: the rule kept the
-    paper's options, or has not been run on this setting; ``ours`` is then ``ours-paper``."""
-    tuned: Mapping[str, Any] = field(default_factory=dict)
-    """Stage-1 options chosen by looking at whether the demonstrators labelled feasible came out on
-    top (the ranking benchmark, on the seeds and demonstrations that then report): only the method
-    ``ours-tuned`` gets them, over ``defaults``. An upper bound that used the labels, never ours."""
     paper_demo_return: float | None = None
     """Expected return of the demonstrations in the paper (appendix Table 4), for comparison."""
 
@@ -90,8 +78,6 @@ class Setting:
             "name": self.name,
             "env": self.env,
             "horizon": self.horizon,
-            "label_free": {k: dict(v) for k, v in self.label_free.items()},
-            "tuned": {k: dict(v) for k, v in self.tuned.items()},
             "imitator": {"gym_id": self.imitator.gym_id, **dict(self.imitator.params)},
             "demonstrators": [
                 {
@@ -137,29 +123,6 @@ POINTMASS = Setting(
     ),
     horizon=50,
     imitator_expert={"route": best_route(+1.0)},
-    # Budgets fit the 2-core demo. Stage 2 is the paper's backbone with running observation
-    # normalisation, which kept the oracle's final return stable over seeds 0-4 (BENCHMARKS.md,
-    # "The point mass"). ours: gamma_f 0.99, which the positive-control rule chose over the paper's
-    # 0.9 on seeds 0-4 without reading a label (benchmarks/positive_control.py; BENCHMARKS.md, "Stage 1
-    # without labels"). ours-tuned: the same gamma_f 0.99, first chosen because with 0.9 the
-    # first ten steps, where the ghost (infeasible) and the imitator still move alike, dominate D.
-    label_free=MappingProxyType({"fmdp": {"gamma_f": 0.99}}),
-    tuned=MappingProxyType({"fmdp": {"gamma_f": 0.99}}),
-    defaults=MappingProxyType(
-        {
-            "fmdp": {"steps": 30_000, "batch_steps": 1_000, "n_envs": 4},
-            "gaifo": {
-                "steps": 150_000,
-                "batch_steps": 2_000,
-                "n_envs": 4,
-                "disc_updates": 10,
-                "log_std_init": -1.0,
-                "normalize": True,
-                "eval_every": 5,
-                "eval_episodes": 10,
-            },
-        }
-    ),
 )
 
 _MJ = "envs.mujoco:make_variant"
@@ -204,12 +167,8 @@ def _mujoco_setting(
     imitator: Variant,
     rows: list[tuple[str, Variant, int]],
     paper_return: float,
-    tuned: dict[str, dict[str, object]] | None = None,
-    label_free: dict[str, dict[str, object]] | None = None,
 ) -> Setting:
-    """Demonstrators i..iv in the order of appendix Table 1: i and ii nearest the imitator.
-    ``tuned``: this setting's label-chosen stage-1 options per section (``fmdp``, ``weights``),
-    for ``ours-tuned``; ``label_free``: those the positive-control rule chose, for ``ours``."""
+    """Demonstrators i..iv in the order of appendix Table 1: i and ii nearest the imitator."""
     demonstrators = tuple(
         Demonstrator(label, variant, count, feasible=k < 2) for k, (label, variant, count) in enumerate(rows)
     )
@@ -220,63 +179,8 @@ def _mujoco_setting(
         demonstrators=demonstrators,
         horizon=1000,
         paper_demo_return=paper_return,
-        defaults=MUJOCO_DEFAULTS,
-        tuned=MappingProxyType(dict(tuned or {})),
-        label_free=MappingProxyType(dict(label_free or {})),
     )
 
-
-MUJOCO_DEFAULTS = MappingProxyType(
-    {
-        # A fifth of the paper's 5e5 f-MDP steps (what fits 2 cores), so 2000 steps per TRPO
-        # update instead of 15000: 50 updates; 15000 would leave 6 and the ranking fails
-        # (BENCHMARKS.md). Everything else is the paper's (gamma_f 0.9, initial-state conditioning);
-        # each setting's label-chosen stage-1 options are its ``tuned`` ones (ours-tuned only).
-        "fmdp": {"steps": 100_000, "batch_steps": 2_000, "n_envs": 4},
-        "gaifo": {"steps": 1_000_000, "n_envs": 4},
-    }
-)
-"""Trial options of the MuJoCo settings over the paper's defaults: local-scale budgets."""
-
-
-_POSITIONS_ONLY: dict[str, dict[str, object]] = {"fmdp": {"velocities": "ignore"}, "weights": {"sigma": "adaptive"}}
-"""f_dis over qpos alone where the changed parameter limits positions (joint range, a motor's
-gear): with the velocities counted, D on Swimmer and HalfCheetah follows how fast a demonstration
-moves, and the ranking fails in every seed; without them it held in every seed (BENCHMARKS.md;
-Swimmer, after its feasible demonstrations were rebuilt from faster experts, 1 of 3 from s^d_0
-alone and 3 of 3 with _ALONG_THE_GAIT's windows).
-Friction (Walker2d) shows in velocities (slip), so there the full state stays. Hopper (gravity)
-compares positions only since its gravity15 demonstrator was rebuilt from an expert that hops: over
-the full state that fast hop was the hardest of the four to track (D 6.6-7.5 against 4.0-5.0 for
-gravity 2 and 1, 0 of 3 seeds); over positions, where a gravity shows in how high and how long the
-body flies, 3 of 3 (D 0.13-0.14 against 0.25-0.36). Chosen on the ranking benchmark itself.
-Without the velocities D is ~10x smaller, and the paper's sigma 5 (set for full-state D) leaves
-82-88% of p_w on the infeasible demonstrators, which have 10-20x the trajectories; the adaptive
-sigma (the robot code's rule) puts 98-99% on the feasible ones (BENCHMARKS.md, p_w table)."""
-
-_ALONG_THE_GAIT: dict[str, dict[str, object]] = {"fmdp": {"windows": 8}}
-"""Walker2d second (imitator friction 0.9) and Swimmer score 8 windows along each demonstration
-instead of its first 66 steps only, its start from rest. Walker2d second: from s^d_0 alone the
-ranking failed in 3 of 3 seeds, the slow high-friction gaits being the easiest to track; with 8
-windows it held in 3 of 3, those gaits' mid-stride states out of the imitator's reach (D 168-182
-against 62-94). Swimmer (with positions only): 1 of 3 -> 3 of 3, the default demonstrator's wide
-mid-stroke back-joint swings out of the imitator's +-10 deg (D 12-13 against 1-4.5). Walker2d first
-keeps s^d_0: windows made it worse (0 of 3, the smooth friction0.7 gait the easiest to track on a
-grippy floor). Chosen on the ranking benchmark itself (BENCHMARKS.md, "Windows")."""
-
-_TIME_RELATIVE: dict[str, dict[str, object]] = {
-    "fmdp": {"conditioning": "time"},
-    "weights": {"distance": "relative", "sigma": "adaptive"},
-}
-"""Walker2d first (imitator friction 24.9) conditions the f-MDP policy on t/T and weighs D / E (E how
-far a demonstration moves over D's horizon) with the adaptive sigma. No option measured ranks both
-high-friction demonstrators above both low-friction ones in every seed here: the paper's options
-2 of 5 seeds, s^d_{t+1} 1 of 3, positions only and windows 0 of 3, this one 3 of 5 (the misses
-narrow). What it does is put what Stage 2 imitates on the feasible pair: 88-100% of p_w on
-friction 19.9 and 9.9 in each of seeds 0-4, where the paper's options, under which the smooth and
-slow friction0.7 gait is often the easiest to track, give 49% (sigma 5) on seeds 0-2 and 0% on
-seeds 3 and 4. Stage 2 with it: BENCHMARKS.md, "Stage 2 on Walker2d first again". Chosen on the
-ranking benchmark itself (BENCHMARKS.md, "Walker2d first: t/T conditioning and D / E")."""
 
 # PAPER.md's settings table (the paper's code); counts are the full sets, the sweep picks percentages.
 MUJOCO_SETTINGS = (
@@ -291,10 +195,6 @@ MUJOCO_SETTINGS = (
             ("rot2_10", _swimmer(100, front=10), 500),
         ],
         106.0,
-        tuned={
-            "fmdp": {**_POSITIONS_ONLY["fmdp"], **_ALONG_THE_GAIT["fmdp"]},
-            "weights": _POSITIONS_ONLY["weights"],
-        },
     ),
     _mujoco_setting(
         "walker2d-first",
@@ -307,10 +207,6 @@ MUJOCO_SETTINGS = (
             ("friction0.7", _walker(0.7), 500),
         ],
         3098.0,
-        tuned=_TIME_RELATIVE,
-        # the positive-control rule's choice between the paper's options and these, seeds 0-4
-        # (benchmarks/positive_control.py; BENCHMARKS.md, "Stage 1 without labels")
-        label_free=_TIME_RELATIVE,
     ),
     _mujoco_setting(
         "walker2d-second",
@@ -323,7 +219,6 @@ MUJOCO_SETTINGS = (
             ("friction29.9", _walker(29.9), 500),
         ],
         3720.0,
-        tuned=_ALONG_THE_GAIT,
     ),
     _mujoco_setting(
         "halfcheetah-first",
@@ -336,7 +231,6 @@ MUJOCO_SETTINGS = (
             ("back0.05", _cheetah("back", 0.05), 500),
         ],
         3229.0,
-        tuned=_POSITIONS_ONLY,
     ),
     _mujoco_setting(
         "halfcheetah-second",
@@ -349,7 +243,6 @@ MUJOCO_SETTINGS = (
             ("back0.01", _cheetah("back", 0.01), 500),
         ],
         3337.0,
-        tuned=_POSITIONS_ONLY,
     ),
     _mujoco_setting(
         "hopper",
@@ -362,10 +255,6 @@ MUJOCO_SETTINGS = (
             ("gravity1", _hopper(1.0), 500),
         ],
         3460.0,
-        tuned=_POSITIONS_ONLY,
-        # the positive-control rule's choice between the paper's options and these, seeds 0-4
-        # (benchmarks/positive_control.py; BENCHMARKS.md, "Stage 1 without labels")
-        label_free=_POSITIONS_ONLY,
     ),
 )
 

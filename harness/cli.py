@@ -177,9 +177,25 @@ def _drop_none(d: dict[str, Any]) -> dict[str, Any]:
 
 
 def cmd_settings(args: argparse.Namespace) -> int:
+    from algos.presets import options_of
     from envs import SETTINGS
 
-    described = [s.describe() for s in SETTINGS.values()]
+    described = []
+    for setting in SETTINGS.values():
+        presets = options_of(setting.name)
+        described.append(
+            {
+                **setting.describe(),
+                **{
+                    kind: {"options": fragment.options(), "reason": fragment.reason, "evidence": fragment.evidence}
+                    for kind, fragment in (
+                        ("budget", presets.budget),
+                        ("label_free", presets.label_free),
+                        ("tuned", presets.tuned),
+                    )
+                },
+            }
+        )
     if args.json:
         print(json.dumps(described, indent=2))
         return 0
@@ -228,7 +244,7 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
     from envs import SETTINGS
     from harness import paths
     from harness.demos import build_many, return_table
-    from harness.experts import experts_dir
+    from harness.expert_training import experts_dir
     from harness.sweep import init_ray
 
     names = list(SETTINGS) if args.settings == ["all"] else args.settings
@@ -259,7 +275,7 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
 
 
 def cmd_experts(args: argparse.Namespace) -> int:
-    from harness.experts import table, train_all, variants_of
+    from harness.expert_training import table, train_all, variants_of
     from harness.sweep import init_ray
 
     for name in args.settings:
@@ -309,7 +325,7 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
     from harness import paths
     from harness.cache import FmdpCache
     from harness.config import make_trial_config
-    from harness.stages import ray_scorer
+    from harness.stage1 import ray_scorer
     from harness.sweep import init_ray
 
     raw = {
@@ -383,9 +399,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     from envs import get_setting
     from harness import paths
     from harness.config import Resources, make_trial_config
-    from harness.experts import experts_dir
+    from harness.expert_training import experts_dir
     from harness.results import ENV_STEPS, EVAL_RETURN, TrialResult
-    from harness.stages import actors_for
+    from harness.stage1 import actors_for
     from harness.sweep import init_ray
     from harness.trial import run_trial
 

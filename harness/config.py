@@ -2,8 +2,7 @@
 
 A trial (algos.trial.TrialConfig) is a setting, a method, a seed, a demonstration percentage and
 the options of each stage (algos.config). Its defaults are the paper's, overlaid by the setting's
-own ``defaults`` (budgets that fit its scale) and its method's stage-1 options, overlaid by what
-the user gives.
+budget and its method's stage-1 options (algos.presets), overlaid by what the user gives.
 """
 
 from __future__ import annotations
@@ -17,6 +16,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from algos.config import deep_merge
+from algos.presets import options_of
 from algos.trial import METHODS, TrialConfig
 from envs import get_setting
 from harness.errors import UsageError, describe_validation_error
@@ -38,14 +38,14 @@ def make_trial_config(raw: dict[str, Any], prefix: str = "") -> TrialConfig:
     if not isinstance(setting_name, str):
         raise UsageError(f"config field {prefix}setting: missing")
     try:
-        setting = get_setting(setting_name)
+        get_setting(setting_name)
     except KeyError as exc:
         raise UsageError(str(exc.args[0])) from None
-    base = dict(setting.defaults)
+    presets = options_of(setting_name)
+    base = presets.budget.options()
     method = METHODS.get(str(raw.get("method", "ours")))
-    extra = method.stage1_options if method is not None else None
-    if extra is not None:
-        base = deep_merge(base, {k: dict(v) for k, v in getattr(setting, extra).items()})
+    if method is not None and method.stage1_options is not None:
+        base = deep_merge(base, getattr(presets, method.stage1_options).options())
     merged = deep_merge(base, raw)
     try:
         return TrialConfig.model_validate(merged)

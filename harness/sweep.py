@@ -74,7 +74,7 @@ def make_scheduler(spec: SweepSpec, trials: list[Any]) -> Any:
 def imitator_expert_returns(settings: list[str]) -> dict[str, float]:
     """Each setting's ceiling (``algos.experts.imitator_ceiling``), where it has one."""
     from algos.experts import imitator_ceiling
-    from harness.experts import experts_dir
+    from harness.expert_training import experts_dir
 
     ceilings = {name: imitator_ceiling(get_setting(name), experts_dir()) for name in settings}
     return {name: c for name, c in ceilings.items() if c is not None}

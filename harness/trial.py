@@ -34,7 +34,7 @@ from harness.results import (
     acquired_key,
     mean_weight_key,
 )
-from harness.stages import ray_scorer
+from harness.stage1 import ray_scorer
 
 EXAMPLE_STEPS = 200
 """Steps of the example f-MDP rollout a trial reports per demonstrator (for its plot)."""

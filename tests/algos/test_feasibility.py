@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from algos.distances import cosine, get_metric, l1, l2
-from algos.feasibility import adaptive_sigma, discounted_distance, feasibility_weights, pair_probabilities
+from algos.feasibility import adaptive_sigma, discounted_distance, distance_weights, pair_probabilities
 
 
 def test_distances_known_values():
@@ -33,7 +33,7 @@ def test_discounted_distance_weights_step_t_by_gamma_to_the_t_and_respects_mask(
 
 def test_c_makes_the_most_feasible_trajectory_weigh_one():
     d = np.array([3.0, 0.7, 9.0, 1.2])
-    w = feasibility_weights(d, sigma=2.0)
+    w = distance_weights(d, sigma=2.0)
     assert w[1] == pytest.approx(1.0)
     assert np.all(w <= 1.0)
     assert list(np.argsort(-w)) == list(np.argsort(d))  # lower distance, higher weight
@@ -42,16 +42,16 @@ def test_c_makes_the_most_feasible_trajectory_weigh_one():
 
 def test_larger_sigma_flattens_the_weights():
     d = np.array([0.0, 1.0, 4.0, 10.0])
-    spreads = [np.std(feasibility_weights(d, s)) for s in (0.5, 2.0, 8.0, 64.0)]
+    spreads = [np.std(distance_weights(d, s)) for s in (0.5, 2.0, 8.0, 64.0)]
     assert all(a > b for a, b in zip(spreads, spreads[1:]))
-    assert np.allclose(feasibility_weights(d, 1e6), 1.0, atol=1e-4)
+    assert np.allclose(distance_weights(d, 1e6), 1.0, atol=1e-4)
     for bad in (0.0, -1.0):
         with pytest.raises(ValueError, match="sigma"):
-            feasibility_weights(d, bad)
+            distance_weights(d, bad)
 
 
 def test_exponent_is_clipped_when_c_is_given():
-    assert np.isfinite(feasibility_weights(np.array([0.0]), sigma=1e-3, c=-1e6)).all()
+    assert np.isfinite(distance_weights(np.array([0.0]), sigma=1e-3, c=-1e6)).all()
 
 
 def test_adaptive_sigma_trims_by_value_and_the_index_rule_by_position():
@@ -73,13 +73,13 @@ def test_adaptive_sigma_trims_by_value_and_the_index_rule_by_position():
 
 def test_weights_use_the_sigma_rule_named_in_the_config():
     from algos.config import WeightConfig
-    from algos.pipeline import weights_from_scores
+    from algos.pipeline import demonstrator_weights
 
     scores = {"a": np.array([3.0, 4.0, 0.0, 9.0, 1.0]), "b": np.array([2.0, 5.0, 6.0, 7.0, 8.0])}
     all_d = np.concatenate([scores["a"], scores["b"]])
     for rule, order in (("adaptive", "sorted"), ("adaptive-index", "index")):
-        w = weights_from_scores(scores, WeightConfig(sigma=rule))
-        expected = feasibility_weights(all_d, adaptive_sigma(all_d, order=order))
+        w = demonstrator_weights(scores, WeightConfig(sigma=rule))
+        expected = distance_weights(all_d, adaptive_sigma(all_d, order=order))
         np.testing.assert_allclose(np.concatenate([w["a"], w["b"]]), expected)
 
 
@@ -95,17 +95,17 @@ def test_relative_distance_divides_out_how_far_a_demonstration_moves():
     """Two demonstrations tracked equally well for their length (D half of E) weigh the same with
     weights.distance 'relative', where raw D favours the one that moves less."""
     from algos.config import WeightConfig
-    from algos.pipeline import weights_from_scores
+    from algos.pipeline import demonstrator_weights
 
     scores = {"slow": np.array([1.0, 3.0]), "fast": np.array([2.0])}
     exc = {"slow": np.array([2.0, 3.0]), "fast": np.array([4.0])}
-    raw = weights_from_scores(scores, WeightConfig(sigma=1.0))
-    rel = weights_from_scores(scores, WeightConfig(sigma=1.0, distance="relative"), exc)
+    raw = demonstrator_weights(scores, WeightConfig(sigma=1.0))
+    rel = demonstrator_weights(scores, WeightConfig(sigma=1.0, distance="relative"), exc)
     assert raw["slow"][0] == 1.0 and raw["fast"][0] == pytest.approx(np.exp(-1.0))
     assert rel["slow"][0] == rel["fast"][0] == 1.0
     assert rel["slow"][1] == pytest.approx(np.exp(-0.5))  # D / E = 1 against the best 0.5
     with pytest.raises(ValueError, match="excursion"):
-        weights_from_scores(scores, WeightConfig(distance="relative"))
+        demonstrator_weights(scores, WeightConfig(distance="relative"))
 
 
 @pytest.mark.parametrize("rule", ["mass", "last"])

@@ -9,7 +9,7 @@ import pytest
 
 from algos.experts import ExpertPolicy
 from envs.settings import variants
-from harness.experts import keep_best, train_all
+from harness.expert_training import keep_best, train_all
 
 
 def _expert(folder, seed, ret, tag):

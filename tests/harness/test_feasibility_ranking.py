@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from algos.config import WeightConfig
-from algos.pipeline import feasibility_weights_of, load_demonstrations, weights_from_scores
+from algos.pipeline import demonstrator_weights, excursions_for, load_demonstrations
 from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
-from harness.stages import actors_for, score_all
+from harness.stage1 import actors_for, score_all
 from tests.conftest import run_cli
 
 
@@ -25,19 +25,18 @@ def test_feasible_demonstrators_outweigh_infeasible_ones(ray_local, harness_home
     setting = get_setting("pointmass")
     demos = load_demonstrations(setting, paths.data_dir(), seed=seed)
     results = score_all("pointmass", demos, cfg.fmdp, seed, actor_cpus=0.5)
-    weights = weights_from_scores({n: r.scores.distances for n, r in results.items()}, cfg.weights)
+    weights = demonstrator_weights({n: r.scores.distances for n, r in results.items()}, cfg.weights)
     mean = {n: float(np.mean(w)) for n, w in weights.items()}
     feasible = [d.name for d in setting.demonstrators if d.feasible]
     infeasible = [d.name for d in setting.demonstrators if not d.feasible]
     assert min(mean[n] for n in feasible) > max(mean[n] for n in infeasible), mean
     # D / E (weights.distance relative) must rank them the same way: the fast demonstrator moves
     # furthest, so dividing by how far each moves must not lift it above the feasible ones
-    relative = feasibility_weights_of(
-        setting,
-        demos,
+    relative_cfg = WeightConfig(sigma="adaptive", distance="relative")
+    relative = demonstrator_weights(
         {n: r.scores.distances for n, r in results.items()},
-        cfg.fmdp,
-        WeightConfig(sigma="adaptive", distance="relative"),
+        relative_cfg,
+        excursions_for(setting, demos, cfg.fmdp, relative_cfg),
     )
     mean = {n: float(np.mean(w)) for n, w in relative.items()}
     assert min(mean[n] for n in feasible) > max(mean[n] for n in infeasible), mean
@@ -54,8 +53,8 @@ def test_same_seed_same_weights(ray_local, harness_home):
         assert a[n].trained and b[n].trained and c[n].trained  # no cache: all trained from scratch
         assert np.array_equal(a[n].scores.distances, b[n].scores.distances)
         assert np.array_equal(a[n].scores.distances, c[n].scores.distances)
-    wa = weights_from_scores({n: r.scores.distances for n, r in a.items()}, cfg.weights)
-    wb = weights_from_scores({n: r.scores.distances for n, r in b.items()}, cfg.weights)
+    wa = demonstrator_weights({n: r.scores.distances for n, r in a.items()}, cfg.weights)
+    wb = demonstrator_weights({n: r.scores.distances for n, r in b.items()}, cfg.weights)
     assert all(np.array_equal(wa[n], wb[n]) for n in wa)
 
 

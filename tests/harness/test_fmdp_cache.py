@@ -15,7 +15,7 @@ from envs import get_setting
 from harness import paths
 from harness.cache import FmdpCache, fmdp_key, key_inputs
 from harness.config import make_trial_config, sweep_spec_from_dict
-from harness.stages import FmdpActor, ray_scorer, score_all
+from harness.stage1 import FmdpActor, ray_scorer, score_all
 from harness.sweep import run_sweep
 
 SETTING = get_setting("pointmass")
