@@ -239,8 +239,8 @@ class GaifoConfig(RLConfig):
     """Stage 2: weighted state-only GAIL (GAIfO). Its ``backbone`` preset (BACKBONES) fills the
     fields it names unless they are given."""
 
-    backbone: Literal["paper", "ppo", "sac"] = "paper"
-    """The preset this config starts from (BACKBONES)."""
+    backbone: str = "paper"
+    """The preset this config starts from: a name in BACKBONES."""
     generator: Literal["trpo", "ppo", "sac"] = "trpo"
     """RL algorithm of the generator (paper's code: TRPO); SAC is off-policy."""
     steps: int = Field(1_000_000, ge=1)
@@ -297,6 +297,13 @@ class GaifoConfig(RLConfig):
             if name in BACKBONES:
                 return deep_merge(BACKBONES[name], data)
         return data
+
+    @field_validator("backbone")
+    @classmethod
+    def _known_backbone(cls, v: str) -> str:
+        if v not in BACKBONES:
+            raise ValueError(f"unknown backbone {v!r} (known: {', '.join(BACKBONES)})")
+        return v
 
 
 class IdFeasConfig(_Strict):

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from algos.config import BACKBONES
 from algos.demonstrations import DemonstrationError
 from algos.trial import METHODS
 from harness.errors import UsageError
@@ -125,7 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="ours",
         help="; ".join(f"{m.name} ({m.summary})" for m in METHODS.values()),
     )
-    t.add_argument("--backbone", help="stage 2's preset: paper (TRPO, the paper's code), ppo or sac")
+    t.add_argument("--backbone", help="stage 2's preset: " + ", ".join(BACKBONES) + " (paper: TRPO, the paper's code)")
     t.add_argument("--steps", type=int, help="GAIfO environment steps")
     t.add_argument("--fmdp-steps", type=int, help="f-MDP training steps per demonstrator")
     t.add_argument("--draw", type=int, default=0, help="which draw of demonstrations (harness demos build --draw K)")
