@@ -9,7 +9,7 @@ control's median weight. No demonstrator's feasibility label is read. The rule: 
 the lowest mean rank over the seeds, then the lowest mean share; a tie keeps the first candidate
 listed (the paper's options). Run it on seeds that no result reports (the default, 0-4: the
 choosing seeds; stage-2 results report 100 and up), then freeze the winner as the setting's
-``label_free`` options (``envs/settings.py``) before evaluating it.
+``label_free`` options (``algos/presets.py``) before evaluating it.
 
     .venv/bin/python benchmarks/positive_control.py --setting pointmass \\
         [--candidates paper='{}' gamma0.99='{"fmdp": {"gamma_f": 0.99}}'] [--seeds 0 1 2 3 4]

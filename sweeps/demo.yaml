@@ -1,5 +1,5 @@
 # The sweep `harness demo` runs (embedded there as DEMO_SPEC; a test keeps the two equal).
-# Budgets come from the pointmass setting's defaults (envs/settings.py): 30k f-MDP steps per
+# Budgets come from the pointmass setting's budget (algos/presets.py): 30k f-MDP steps per
 # demonstrator, 150k GAIfO steps per trial. Seeds 100-102 are held out: no choice of the world's
 # design, its budgets or its backbone saw them (sweeps/pointmass-power.yaml).
 experiment: demo
