@@ -7,10 +7,11 @@ from __future__ import annotations
 
 import copy
 import math
-from typing import Any, Literal
+from collections.abc import Mapping
+from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator, model_validator
 
 AUTO_HORIZON_TAIL = 1e-3
 """horizon 'auto' stops where gamma_f^t falls to this (the share of the discount mass left out)."""
@@ -18,6 +19,18 @@ AUTO_HORIZON_TAIL = 1e-3
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def name_in(kind: str, table: Mapping[str, Any], sort: bool = False) -> AfterValidator:
+    """A field validator: the value must be a key of ``table`` (the error lists the known ones)."""
+
+    def check(v: str) -> str:
+        if v not in table:
+            known = sorted(table) if sort else list(table)
+            raise ValueError(f"unknown {kind} {v!r} (known: {', '.join(known)})")
+        return v
+
+    return AfterValidator(check)
 
 
 def deep_merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -239,7 +252,7 @@ class GaifoConfig(RLConfig):
     """Stage 2: weighted state-only GAIL (GAIfO). Its ``backbone`` preset (BACKBONES) fills the
     fields it names unless they are given."""
 
-    backbone: str = "paper"
+    backbone: Annotated[str, name_in("backbone", BACKBONES)] = "paper"
     """The preset this config starts from: a name in BACKBONES."""
     generator: Literal["trpo", "ppo", "sac"] = "trpo"
     """RL algorithm of the generator (paper's code: TRPO); SAC is off-policy."""
@@ -297,13 +310,6 @@ class GaifoConfig(RLConfig):
             if name in BACKBONES:
                 return deep_merge(BACKBONES[name], data)
         return data
-
-    @field_validator("backbone")
-    @classmethod
-    def _known_backbone(cls, v: str) -> str:
-        if v not in BACKBONES:
-            raise ValueError(f"unknown backbone {v!r} (known: {', '.join(BACKBONES)})")
-        return v
 
 
 class IdFeasConfig(_Strict):

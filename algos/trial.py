@@ -15,12 +15,12 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from algos.config import AcquisitionConfig, FmdpConfig, GaifoConfig, IdFeasConfig, WeightConfig
+from algos.config import AcquisitionConfig, FmdpConfig, GaifoConfig, IdFeasConfig, WeightConfig, name_in
 from algos.demonstrations import DemonstrationSet
 from algos.seeds import fmdp_seed
 from envs import SETTINGS, Setting, get_setting
@@ -82,8 +82,8 @@ class TrialConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    setting: str
-    method: str = "ours"
+    setting: Annotated[str, name_in("setting", SETTINGS, sort=True)]
+    method: Annotated[str, name_in("method", METHODS)] = "ours"
     """A name in METHODS."""
     seed: int = Field(0, ge=0)
     demo_percentage: float = Field(100.0, gt=0, le=100)
@@ -105,20 +105,6 @@ class TrialConfig(BaseModel):
         if self.acquisition is not None and self.demo_percentage != 100:
             raise ValueError("acquisition chooses its own demonstrations: leave demo_percentage at 100")
         return self
-
-    @field_validator("setting")
-    @classmethod
-    def _known_setting(cls, v: str) -> str:
-        if v not in SETTINGS:
-            raise ValueError(f"unknown setting {v!r} (known: {', '.join(sorted(SETTINGS))})")
-        return v
-
-    @field_validator("method")
-    @classmethod
-    def _known_method(cls, v: str) -> str:
-        if v not in METHODS:
-            raise ValueError(f"unknown method {v!r} (known: {', '.join(METHODS)})")
-        return v
 
 
 @dataclass(frozen=True)
