@@ -22,6 +22,7 @@ from torch import nn
 
 from algos.config import IdFeasConfig
 from algos.demonstrations import DemonstrationSet, Trajectory
+from algos.feasibility import split_pooled
 from algos.nets import EnvFactory, Residual, mlp
 from algos.seeds import REFERENCE_SEED_OFFSET
 from envs.physics import get_state, set_state
@@ -216,14 +217,7 @@ def optimality(
         best = np.where(compared, returns[None, :], -np.inf).max(axis=1)
     gap = np.maximum(0.0, np.where(np.isfinite(best), best - returns, 0.0))
     out = np.ones(len(returns)) if sigma <= 0 else np.exp(-(gap**2) / (2 * sigma**2))
-    res, i = {}, 0
-    for n in names:
-        res[n] = out[i : i + len(demos[n])]
-        i += len(demos[n])
-    return res
-
-
-"""The reference trajectories' exploration seed is the fit's plus this, so they are held out."""
+    return split_pooled(out, {n: len(demos[n]) for n in names})
 
 
 def id_feas_weights(

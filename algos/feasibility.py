@@ -142,3 +142,12 @@ def choose_by_control(rows: Sequence[Mapping[str, Any]], candidates: Sequence[st
         )
 
     return min(candidates, key=key)
+
+
+def split_pooled(pooled: np.ndarray, lengths: Mapping[str, int]) -> dict[str, np.ndarray]:
+    """A value per demonstration pooled over the demonstrators (concatenated in ``lengths``'
+    order) split back into one array per demonstrator."""
+    if len(pooled) != sum(lengths.values()):
+        raise ValueError(f"{len(pooled)} pooled values for {sum(lengths.values())} demonstrations")
+    bounds = np.cumsum([0, *lengths.values()])
+    return {n: pooled[bounds[k] : bounds[k + 1]] for k, n in enumerate(lengths)}

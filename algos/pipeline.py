@@ -16,7 +16,7 @@ from algos.baselines import id_feas_weights
 from algos.config import FmdpConfig, GaifoConfig, IdFeasConfig, WeightConfig
 from algos.demonstrations import DemonstrationError, DemonstrationSet
 from algos.experts import ExpertPolicy, expert_demonstrations, scripted_demonstrations
-from algos.feasibility import adaptive_sigma, distance_weights
+from algos.feasibility import adaptive_sigma, distance_weights, split_pooled
 from algos.fmdp import Scores, excursions, score_demonstrations, train_fmdp
 from algos.gaifo import ExpertPairs, ImitationResult, WeightedGaifo
 from algos.seeds import demonstration_seed
@@ -182,12 +182,7 @@ def demonstrator_weights(
         sigma = adaptive_sigma(all_d, order="index")
     else:
         sigma = float(config.sigma)
-    w = distance_weights(all_d, sigma)
-    out, i = {}, 0
-    for n in names:
-        out[n] = w[i : i + len(scores[n])]
-        i += len(scores[n])
-    return out
+    return split_pooled(distance_weights(all_d, sigma), {n: len(scores[n]) for n in names})
 
 
 def excursions_for(

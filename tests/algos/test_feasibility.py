@@ -169,3 +169,12 @@ def test_the_rule_prefers_the_control_on_top_and_ties_keep_the_first_candidate()
     assert choose_by_control(tie, ["paper", "other"]) == "paper"
     closer = rows("paper", [0, 0], [0.3, 0.3]) + rows("other", [0, 0], [0.1, 0.1])
     assert choose_by_control(closer, ["paper", "other"]) == "other"  # the share breaks a tied rank
+
+
+def test_split_pooled_gives_each_demonstrator_its_own_values_back():
+    from algos.feasibility import split_pooled
+
+    out = split_pooled(np.arange(6.0), {"a": 2, "b": 0, "c": 4})
+    assert [out["a"].tolist(), out["b"].tolist(), out["c"].tolist()] == [[0, 1], [], [2, 3, 4, 5]]
+    with pytest.raises(ValueError, match="5 pooled values for 6"):
+        split_pooled(np.arange(5.0), {"a": 2, "c": 4})
