@@ -197,4 +197,4 @@ class PandaEnv(gym.Env):
     def close(self) -> None:
         if getattr(self, "_p", None) is not None:
             self._p.disconnect()
-            self._p = None  # type: ignore[assignment]
+            self._p = None
