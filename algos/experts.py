@@ -21,37 +21,37 @@ import numpy as np
 from algos.demonstrations import DemonstrationSet, Trajectory, episode_returns, rollout
 from algos.seeds import EVAL_SEED_OFFSET, EXPERT_EVAL_SEED
 from envs.physics import get_state
-from envs.pointmass import STEP_LENGTH
-
-SWITCH_RADIUS = 0.05
-"""Distance at which the expert turns to its next waypoint (small, so no corner is cut)."""
 
 
 class WaypointExpert:
-    """Heads to each waypoint in turn at full speed; adds Gaussian action noise for diversity."""
+    """Heads to each waypoint in turn at full speed; adds Gaussian action noise for diversity.
+
+    The environment gives the handles: ``waypoint_position(obs)`` (where its controlled point is),
+    ``waypoint_step`` (how far one step moves it at most), ``waypoint_action(delta)`` (the action
+    for a displacement) and ``waypoint_radius`` (when a waypoint counts as reached)."""
 
     def __init__(self, env: Any, route: Sequence[Sequence[float]], noise: float, seed: int) -> None:
-        base = env.unwrapped
+        self.base = env.unwrapped
         self.route = [np.asarray(p, dtype=np.float64) for p in route]
         self.noise = noise
         self.rng = np.random.default_rng(seed)
-        self.step_length = STEP_LENGTH * base.action_gain
-        c, s = np.cos(base.action_rotation), np.sin(base.action_rotation)
-        self.inverse = np.array([[c, s], [-s, c]]) / (STEP_LENGTH * base.action_gain)
+        self.step_length = self.base.waypoint_step
+        self.action_dim = int(self.base.action_space.shape[0])
         self.target = 0
 
     def reset(self) -> None:
         self.target = 0
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        pos = obs[:2]
-        while self.target < len(self.route) - 1 and np.linalg.norm(self.route[self.target] - pos) < SWITCH_RADIUS:
+        pos = self.base.waypoint_position(obs)
+        radius = self.base.waypoint_radius
+        while self.target < len(self.route) - 1 and np.linalg.norm(self.route[self.target] - pos) < radius:
             self.target += 1
         delta = self.route[self.target] - pos
         dist = float(np.linalg.norm(delta))
         if dist > self.step_length:
             delta *= self.step_length / dist
-        action = self.inverse @ delta + self.noise * self.rng.standard_normal(2)
+        action = self.base.waypoint_action(delta) + self.noise * self.rng.standard_normal(self.action_dim)
         return np.clip(action, -1.0, 1.0)
 
 

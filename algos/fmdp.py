@@ -41,11 +41,14 @@ def _conditioning(kind: str, demo_obs: np.ndarray, start: int, t: int) -> np.nda
 
 
 def distance_dims(env: gym.Env, obs_dim: int, config: FmdpConfig) -> np.ndarray:
-    """Indices of the observation that f_dis compares (all, or without the horizontal root
-    position and / or the velocities)."""
+    """Indices of the observation that f_dis compares: those the environment names
+    (``distance_dims``: the robot arm's end-effector position), or all; without the horizontal root
+    position and / or the velocities where the options say so."""
     drop = set(horizontal_root_dims(env) if config.root_position == "ignore" else ())
     drop |= set(velocity_dims(env) if config.velocities == "ignore" else ())
-    return np.array([i for i in range(obs_dim) if i not in drop], dtype=np.int64)
+    named = getattr(env.unwrapped, "distance_dims", None)
+    dims = range(obs_dim) if named is None else named
+    return np.array([i for i in dims if i not in drop], dtype=np.int64)
 
 
 def excursions(make_imitator: EnvFactory, demos: DemonstrationSet, config: FmdpConfig) -> np.ndarray:

@@ -152,6 +152,15 @@ OPTIONS: dict[str, SettingOptions] = {
         label_free=_POSITIONS_ONLY.model_copy(update={"evidence": f"{_RULE}; results/positive-control/hopper.json"}),
         tuned=_POSITIONS_ONLY,
     ),
+    "panda": SettingOptions(
+        budget=Fragment(
+            reason="the paper's f-MDP budget on the arm (about 5e3 steps); stage 2 at a 2-core scale, with "
+            "running observation normalisation as on the point mass",
+            evidence="BENCHMARKS.md, The robot arm",
+            fmdp={"steps": 5_000, "batch_steps": 500, "n_envs": 4},
+            gaifo={"steps": 200_000, "batch_steps": 2_000, "n_envs": 4, "normalize": True, "eval_episodes": 5},
+        ),
+    ),
 }
 """Every setting's fragments, by setting name (a test checks that each setting has its entry)."""
 

@@ -45,6 +45,12 @@ DT = 1.0 / 240.0
 """Seconds per step (PyBullet's default), for the joint velocities."""
 R_STEP, R_HIT, R_GOAL = -1.0, -10_000.0, 5_000.0
 
+OVER = ((0.56, 0.0, 0.4), (0.75, 0.0, 0.35), (0.81, 0.0, 0.2), tuple(GOAL))
+"""The 3-DoF demonstrator's route: up over the obstacle and down onto the goal, in the plane."""
+BESIDE = ((0.45, 0.3, 0.2), (0.67, 0.3, 0.15), tuple(GOAL))
+"""The 7-DoF demonstrator's route: low, beside the obstacle, out of the plane (the 3-DoF arm
+cannot follow it)."""
+
 EE_LINK = 11
 """panda_grasptarget: the point between the fingertips."""
 ARM_JOINTS = 7
@@ -148,6 +154,22 @@ class PandaEnv(gym.Env):
             if pt[2] == self._obstacle or (pt[2] == self._table and pt[3] not in (-1, 0)):
                 return True
         return False
+
+    distance_dims = (0, 1, 2)
+    """What f_dis compares (algos.fmdp.distance_dims): the end effector's position, as the paper's
+    code does."""
+
+    # a scripted expert's handles (algos.experts.WaypointExpert) --------------------------------
+    waypoint_radius = 0.02
+    waypoint_step = STEP_LENGTH
+
+    def waypoint_position(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(obs[:3])
+
+    def waypoint_action(self, delta: np.ndarray) -> np.ndarray:
+        """The action that moves the end effector by ``delta`` (the 3-DoF arm: its x and z)."""
+        a = np.asarray(delta, dtype=np.float64) / STEP_LENGTH
+        return a[[0, 2]] if self.dof == 3 else a
 
     # gymnasium ----------------------------------------------------------------------------------
     def _obs(self) -> np.ndarray:

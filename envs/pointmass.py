@@ -100,6 +100,23 @@ class PointMassEnv(gym.Env):
         self._pos = START.copy()
         self._t = 0
 
+    # a scripted expert's handles (algos.experts.WaypointExpert) ------------------------------
+    waypoint_radius = 0.05
+    """Distance at which a waypoint counts as reached (small, so no corner is cut)."""
+
+    @property
+    def waypoint_step(self) -> float:
+        """The largest displacement of one step."""
+        return STEP_LENGTH * self.action_gain
+
+    def waypoint_position(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(obs[:2])
+
+    def waypoint_action(self, delta: np.ndarray) -> np.ndarray:
+        """The action that moves the point by ``delta`` (at most ``waypoint_step``) in free space."""
+        c, s = np.cos(self.action_rotation), np.sin(self.action_rotation)
+        return (np.array([[c, s], [-s, c]]) / (STEP_LENGTH * self.action_gain)) @ delta
+
     # physics -------------------------------------------------------------------------------
     def motion(self, action: np.ndarray) -> np.ndarray:
         """Displacement the unobstructed point makes for ``action``: (2,)."""

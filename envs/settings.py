@@ -16,6 +16,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from envs.panda import BESIDE, MAX_STEPS, OVER
 from envs.pointmass import GOAL, best_route
 
 NAMESPACE = "feas"
@@ -258,7 +259,34 @@ MUJOCO_SETTINGS = (
     ),
 )
 
-SETTINGS: dict[str, Setting] = {s.name: s for s in (POINTMASS, *MUJOCO_SETTINGS)}
+
+def _panda(dof: int) -> Variant:
+    return Variant(
+        f"Panda-{dof}dof",
+        "envs.panda:PandaEnv",
+        MappingProxyType({"dof": dof}),
+        MappingProxyType({"dof": dof}),
+        MAX_STEPS,
+    )
+
+
+# The paper's robot experiment (appendix C.2): the imitator is the Panda with joints 1, 3, 5 and 7
+# locked, moving in the vertical x-z plane; the 3-DoF demonstrator is that arm, going over the
+# obstacle (feasible), the 7-DoF one the whole arm, going beside it out of the plane (infeasible).
+PANDA = Setting(
+    name="panda",
+    env="Panda",
+    imitator=_panda(3),
+    demonstrators=(
+        Demonstrator("3dof", _panda(3), 5, True, {"route": OVER}),
+        Demonstrator("7dof", _panda(7), 43, False, {"route": BESIDE}),
+    ),
+    horizon=MAX_STEPS,
+    imitator_expert={"route": OVER},
+    paper_demo_return=1823.0,
+)
+
+SETTINGS: dict[str, Setting] = {s.name: s for s in (POINTMASS, *MUJOCO_SETTINGS, PANDA)}
 
 
 def variants() -> dict[str, Variant]:

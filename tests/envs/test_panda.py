@@ -91,3 +91,42 @@ def test_bad_actions_are_refused(arms, action, message):
         three.step(action)
     with pytest.raises(ValueError, match="dof must be 3 or 7"):
         PandaEnv(5)
+
+
+@pytest.fixture(scope="module")
+def demonstrations(tmp_path_factory):
+    from algos.pipeline import load_demonstrations
+    from envs import get_setting
+
+    return load_demonstrations(get_setting("panda"), tmp_path_factory.mktemp("data"))
+
+
+def test_the_demonstrators_reach_the_goal_and_only_the_seven_dof_arm_leaves_the_plane(demonstrations):
+    from envs import get_setting
+
+    setting = get_setting("panda")
+    assert {n: len(ds) for n, ds in demonstrations.items()} == {"3dof": 5, "7dof": 43}
+    assert [d.feasible for d in setting.demonstrators] == [True, False]
+    for name, ds in demonstrations.items():
+        for tr in ds.trajectories:
+            assert np.linalg.norm(tr.observations[-1][:3] - GOAL) < GOAL_RADIUS, name  # the goal ended it
+            assert tr.ret > R_GOAL - len(tr) - 1, name  # no collision on the way
+    assert all(np.abs(tr.observations[:, 1]).max() < 1e-9 for tr in demonstrations["3dof"].trajectories)
+    assert all(np.abs(tr.observations[:, 1]).max() > 0.2 for tr in demonstrations["7dof"].trajectories)
+
+
+def test_the_imitator_follows_a_three_dof_demonstration_and_not_a_seven_dof_one(arms, demonstrations):
+    """Reset onto the demonstration's first state, then driven by its end-effector velocities."""
+    three, _ = arms
+
+    def gap(tr) -> float:
+        obs = three.set_state(tr.states[0])
+        worst = 0.0
+        for t in range(len(tr) - 1):
+            delta = tr.observations[t + 1][:3] - obs[:3]  # closed loop on the demonstration's path
+            obs, *_ = three.step(np.clip(delta[[0, 2]] / STEP_LENGTH, -1, 1))
+            worst = max(worst, float(np.linalg.norm(obs[:3] - tr.observations[t + 1][:3])))
+        return worst
+
+    assert max(gap(tr) for tr in demonstrations["3dof"].trajectories[:3]) < 0.01
+    assert min(gap(tr) for tr in demonstrations["7dof"].trajectories[:3]) > 0.1
