@@ -24,6 +24,10 @@ its seed, and a state (joint positions and velocities) can be read and set exact
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+from collections.abc import Iterator
 from typing import Any
 
 import gymnasium as gym
@@ -66,6 +70,21 @@ START_NOISE = 0.01
 _HOME_GUESS = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785])
 
 
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """File descriptor 1 sent to /dev/null for the duration (C code's prints included)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(devnull)
+        os.close(saved)
+
+
 class PandaEnv(gym.Env):
     """The Panda carrying its book to the shelf (the module's docstring has the scene)."""
 
@@ -74,16 +93,18 @@ class PandaEnv(gym.Env):
     def __init__(self, dof: int = 7, max_steps: int = MAX_STEPS) -> None:
         if dof not in (3, 7):
             raise ValueError(f"dof must be 3 or 7, got {dof!r}")
-        import pybullet
-        import pybullet_data
-        from pybullet_utils import bullet_client
+        with _quiet_stdout():  # PyBullet prints its build time and argv on stdout (a --json output)
+            import pybullet
+            import pybullet_data
+            from pybullet_utils import bullet_client
 
+            client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
         self.dof = dof
         self.max_steps = max_steps
         self.free = np.array(PLANAR_JOINTS if dof == 3 else range(ARM_JOINTS))
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2 if dof == 3 else 3,), dtype=np.float64)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(3 + 2 * ARM_JOINTS,), dtype=np.float64)
-        self._p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        self._p = client
         self._p.setAdditionalSearchPath(pybullet_data.getDataPath())
         self._table = self._p.loadURDF("plane.urdf")
         self._arm = self._p.loadURDF("franka_panda/panda.urdf", list(BASE), useFixedBase=True)
