@@ -3,7 +3,8 @@
 # checkout, their outputs compared byte for byte. Small budgets on the point mass, a few minutes on
 # 2 cores. Covers the trial configs of every setting and method, stage 1's weights (ours, and
 # ours-paper on a 50% subset), `harness train` (ours, gail, ral: returns, curves, weights), the
-# sweep analysis's metrics and tables and `harness report` on every committed results file.
+# sweep analysis's metrics and tables and `harness report` on every committed results file. Settings
+# added since REV are left out.
 #
 #   benchmarks/behaviour_check.sh REV        # e.g. HEAD~3; prints SAME or DIFF per output
 set -uo pipefail
@@ -23,10 +24,10 @@ outputs() {  # outputs TREE OUT: every compared output of the checkout TREE, int
     unset MLFLOW_TRACKING_URI
     H=(-m harness.cli)
     $PY - > "$out/configs.txt" <<'PY'
-import json
+import json, os
 from harness.config import make_trial_config
 from envs import SETTINGS
-for s in SETTINGS:
+for s in os.environ.get("CHECK_SETTINGS", "").split() or SETTINGS:  # the other revision's settings
     for m in ["ours", "ours-paper", "ours-tuned", "gail", "oracle", "id_feas", "ral"]:
         print(s, m, json.dumps(make_trial_config({"setting": s, "method": m}).model_dump(mode="json"), sort_keys=True))
 PY
@@ -63,6 +64,8 @@ PY
 }
 
 outputs "$WORK/base" "$WORK/before"
+CHECK_SETTINGS=$(cut -d' ' -f1 "$WORK/before/configs.txt" | sort -u | tr '\n' ' ')
+export CHECK_SETTINGS  # settings added since REV are not compared
 outputs "$HERE" "$WORK/after"
 status=0
 for f in "$WORK"/after/*; do

@@ -270,7 +270,10 @@ def log_analysis(parent_run_id: str, summary: dict[str, float], table_md: str, f
             c.log_metric(parent_run_id, k, v)
     c.log_text(parent_run_id, table_md, "summary.md")
     if figure is not None:
+        from harness.plots import close
+
         c.log_figure(parent_run_id, figure, "summary.png")
+        close(figure)
     c.set_terminated(parent_run_id, "FINISHED")
 
 
