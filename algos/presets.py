@@ -145,7 +145,13 @@ OPTIONS: dict[str, SettingOptions] = {
         tuned=_TIME_RELATIVE,
     ),
     "walker2d-second": SettingOptions(_MUJOCO_BUDGET, tuned=_ALONG_THE_GAIT),
-    "halfcheetah-first": SettingOptions(_MUJOCO_BUDGET, tuned=_POSITIONS_ONLY),
+    "halfcheetah-first": SettingOptions(
+        _MUJOCO_BUDGET,
+        label_free=_POSITIONS_ONLY.model_copy(
+            update={"evidence": f"{_RULE}; results/positive-control/halfcheetah-first.json"}
+        ),
+        tuned=_POSITIONS_ONLY,
+    ),
     "halfcheetah-second": SettingOptions(_MUJOCO_BUDGET, tuned=_POSITIONS_ONLY),
     "hopper": SettingOptions(
         _MUJOCO_BUDGET,

@@ -32,13 +32,12 @@ def experts_dir() -> Path:
 
 
 def variants_of(setting_names: list[str] | None) -> list[Variant]:
-    """The distinct MuJoCo variants of these settings (all settings when None)."""
-    if setting_names is None:
-        return [v for v in variants().values() if not v.name.startswith("PointMass")]
+    """The distinct variants of these settings (all settings when None) that need trained
+    experts: not those of the scripted settings (the point mass, the robot arm)."""
     out: dict[str, Variant] = {}
-    for name in setting_names:
+    for name in SETTINGS if setting_names is None else setting_names:
         s = get_setting(name)
-        if s.env == "PointMass":
+        if "route" in s.imitator_expert:
             continue
         for v in (s.imitator, *(d.variant for d in s.demonstrators)):
             out.setdefault(v.name, v)

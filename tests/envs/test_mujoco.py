@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from algos.demonstrations import DemonstrationSet, rollout
-from envs import SETTINGS, get_setting
+from envs import MUJOCO_SETTINGS, get_setting
 from envs.physics import get_state, set_state
 
-MUJOCO = [s for s in SETTINGS.values() if s.env != "PointMass"]
+MUJOCO = list(MUJOCO_SETTINGS)
 DEFAULT_GEAR = {"bthigh": 120, "bshin": 90, "bfoot": 60, "fthigh": 120, "fshin": 60, "ffoot": 30}
 
 
@@ -123,6 +123,7 @@ def test_ours_keeps_the_papers_stage1_options_and_only_ours_tuned_gets_the_label
         # first: t/T conditioning, D / E, adaptive sigma), no more
         rule_chose = {
             "hopper": ({"velocities": "ignore"}, WeightConfig(sigma="adaptive")),
+            "halfcheetah-first": ({"velocities": "ignore"}, WeightConfig(sigma="adaptive")),
             "walker2d-first": ({"conditioning": "time"}, WeightConfig(sigma="adaptive", distance="relative")),
         }.get(setting.name, ({}, WeightConfig()))
         for method in ("ours", "ours-paper", "gail", "oracle", "id_feas", "ral"):
