@@ -64,7 +64,7 @@ PY
 }
 
 outputs "$WORK/base" "$WORK/before"
-CHECK_SETTINGS=$(cut -d' ' -f1 "$WORK/before/configs.txt" | sort -u | tr '\n' ' ')
+CHECK_SETTINGS=$(cut -d' ' -f1 "$WORK/before/configs.txt" | awk '!seen[$0]++' | tr '\n' ' ')
 export CHECK_SETTINGS  # settings added since REV are not compared
 outputs "$HERE" "$WORK/after"
 status=0
