@@ -41,6 +41,9 @@ def test_settings_json(tmp_path):
     assert pm["imitator"]["gym_id"] == "feas/PointMass-imitator-v0"
     labels = {d["name"]: (d["count"], d["feasible"]) for d in pm["demonstrators"]}
     assert labels == {"rotated": (10, True), "weak": (10, True), "fast": (100, False), "ghost": (100, False)}
+    # each setting's option fragments with their reasons (algos.presets)
+    assert pm["label_free"]["options"] == {"fmdp": {"gamma_f": 0.99}} and pm["label_free"]["reason"]
+    assert pm["budget"]["options"]["gaifo"]["steps"] == 150_000 and pm["budget"]["evidence"]
     import gymnasium as gym
 
     for d in pm["demonstrators"]:
