@@ -33,6 +33,13 @@ def name_in(kind: str, table: Mapping[str, Any], sort: bool = False) -> AfterVal
     return AfterValidator(check)
 
 
+def _steps_or_named(v: int | str, named: str) -> int | str:
+    """A horizon: a positive number of steps, or one of the named ones (the Literal checks which)."""
+    if isinstance(v, int) and v < 1:
+        raise ValueError(f"must be >= 1 or {named}")
+    return v
+
+
 def deep_merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     """``over`` merged into a copy of ``base``, section by section (nested dicts merge, the rest
     replaces)."""
@@ -121,12 +128,7 @@ class FmdpConfig(RLConfig):
     batch_steps: int = Field(15_000, ge=8)
     """Environment steps per policy update, over all parallel envs (paper's code: 15000)."""
 
-    @field_validator("horizon")
-    @classmethod
-    def _horizon_positive(cls, v: int | str) -> int | str:
-        if isinstance(v, int) and v < 1:
-            raise ValueError("must be >= 1, 'auto' or 'full'")
-        return v
+    _horizon_positive = field_validator("horizon")(lambda cls, v: _steps_or_named(v, "'auto' or 'full'"))
 
     def window_starts(self, length: int) -> np.ndarray:
         """The ``windows`` start indices of a demonstration of ``length`` transitions: (W,)."""
@@ -377,12 +379,7 @@ class IdFeasConfig(_Strict):
             raise ValueError("must be > 0 or 'std'")
         return v
 
-    @field_validator("horizon")
-    @classmethod
-    def _horizon_positive(cls, v: int | str) -> int | str:
-        if isinstance(v, int) and v < 1:
-            raise ValueError("must be >= 1 or 'full'")
-        return v
+    _horizon_positive = field_validator("horizon")(lambda cls, v: _steps_or_named(v, "'full'"))
 
 
 class AcquisitionConfig(_Strict):

@@ -73,7 +73,13 @@ _MUJOCO_BUDGET = Fragment(
     gaifo={"steps": 1_000_000, "n_envs": 4},
 )
 
-_RULE = "BENCHMARKS.md, Stage 1 without labels: the positive control"
+
+def _rule_chose(fragment: Fragment, setting: str) -> Fragment:
+    """``fragment`` as what the positive-control rule chose on ``setting`` (its evidence: the rule's
+    results file)."""
+    evidence = f"BENCHMARKS.md, Stage 1 without labels: the positive control; results/positive-control/{setting}.json"
+    return fragment.model_copy(update={"evidence": evidence})
+
 
 _POSITIONS_ONLY = Fragment(
     reason="f_dis over the joint positions where the changed parameter limits positions (a joint range, "
@@ -117,7 +123,8 @@ OPTIONS: dict[str, SettingOptions] = {
         ),
         label_free=Fragment(
             reason="gamma_f 0.99: the positive-control rule's choice over the paper's 0.9",
-            evidence=f"{_RULE}; results/positive-control/pointmass.json",
+            evidence="BENCHMARKS.md, Stage 1 without labels: the positive control; "
+            "results/positive-control/pointmass.json",
             fmdp={"gamma_f": 0.99},
         ),
         tuned=Fragment(
@@ -139,23 +146,19 @@ OPTIONS: dict[str, SettingOptions] = {
     ),
     "walker2d-first": SettingOptions(
         _MUJOCO_BUDGET,
-        label_free=_TIME_RELATIVE.model_copy(
-            update={"evidence": f"{_RULE}; results/positive-control/walker2d-first.json"}
-        ),
+        label_free=_rule_chose(_TIME_RELATIVE, "walker2d-first"),
         tuned=_TIME_RELATIVE,
     ),
     "walker2d-second": SettingOptions(_MUJOCO_BUDGET, tuned=_ALONG_THE_GAIT),
     "halfcheetah-first": SettingOptions(
         _MUJOCO_BUDGET,
-        label_free=_POSITIONS_ONLY.model_copy(
-            update={"evidence": f"{_RULE}; results/positive-control/halfcheetah-first.json"}
-        ),
+        label_free=_rule_chose(_POSITIONS_ONLY, "halfcheetah-first"),
         tuned=_POSITIONS_ONLY,
     ),
     "halfcheetah-second": SettingOptions(_MUJOCO_BUDGET, tuned=_POSITIONS_ONLY),
     "hopper": SettingOptions(
         _MUJOCO_BUDGET,
-        label_free=_POSITIONS_ONLY.model_copy(update={"evidence": f"{_RULE}; results/positive-control/hopper.json"}),
+        label_free=_rule_chose(_POSITIONS_ONLY, "hopper"),
         tuned=_POSITIONS_ONLY,
     ),
     "panda": SettingOptions(
