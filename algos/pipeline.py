@@ -1,7 +1,8 @@
-"""One trial of the method without Ray or MLflow: demonstrations -> feasibility -> weights -> GAIfO.
+"""The steps of a trial, each a function: demonstrations (build, load), one demonstrator's f-MDP
+(``score_demonstrator``), D -> w per demonstrator, the baselines' weights, weighted GAIfO.
 
-The harness distributes ``score_demonstrator`` over Ray actors; everything else runs here as is,
-so ``algos`` alone reproduces a trial.
+algos.trial composes them into a trial; the harness distributes ``score_demonstrator`` over Ray
+actors.
 """
 
 from __future__ import annotations
