@@ -163,9 +163,9 @@ OPTIONS: dict[str, SettingOptions] = {
     ),
     "panda": SettingOptions(
         budget=Fragment(
-            reason="the paper's f-MDP budget on the arm (about 5e3 steps); stage 2 at a 2-core scale, with "
-            "running observation normalisation as on the point mass",
-            evidence="BENCHMARKS.md, The robot arm",
+            reason="the paper's f-MDP budget on the arm (about 5e3 steps); stage 2 at a 2-core scale with "
+            "running observation normalisation as on the point mass (not yet measured on the arm)",
+            evidence="BENCHMARKS.md, The robot arm: stage 1 (the f-MDP budget)",
             fmdp={"steps": 5_000, "batch_steps": 500, "n_envs": 4},
             gaifo={"steps": 200_000, "batch_steps": 2_000, "n_envs": 4, "normalize": True, "eval_episodes": 5},
         ),
