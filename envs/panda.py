@@ -129,14 +129,17 @@ class PandaEnv(gym.Env):
         """The grasp point's position (3,)."""
         return np.array(self._p.getLinkState(self._arm, EE_LINK, computeForwardKinematics=True)[0])
 
-    def _increment(self, q: np.ndarray, velocity: np.ndarray) -> np.ndarray:
-        """Joint increments of the moving joints that move the end effector by ``velocity`` (3,)
-        and hold the hand's orientation (damped least squares)."""
+    def _increment(self, q: np.ndarray, velocity: np.ndarray, planar: bool | None = None) -> np.ndarray:
+        """Increments of the moving joints (``planar``: the 3-DoF arm's, default this arm's) that
+        move the end effector by ``velocity`` (3,) and hold the hand's orientation (damped least
+        squares)."""
+        planar = self.dof == 3 if planar is None else planar
+        free = np.array(PLANAR_JOINTS) if planar else self.free
         pos = [*map(float, q), FINGER_OPENING, FINGER_OPENING]
         zero = [0.0] * len(pos)
         linear, angular = self._p.calculateJacobian(self._arm, EE_LINK, [0.0, 0.0, 0.0], pos, zero, zero)
-        jl, ja = np.array(linear)[:, self.free], np.array(angular)[:, self.free]
-        if self.dof == 3:  # in the plane: x and z, and the hand's pitch (about y)
+        jl, ja = np.array(linear)[:, free], np.array(angular)[:, free]
+        if planar:  # in the plane: x and z, and the hand's pitch (about y)
             a = np.vstack([jl[[0, 2]], ORIENTATION_WEIGHT * ja[[1]]])
             b = np.array([velocity[0], velocity[2], 0.0])
         else:
@@ -155,17 +158,14 @@ class PandaEnv(gym.Env):
     def _find_home(self) -> np.ndarray:
         """The joint positions that put the end effector on START, in the plane (both arms start there)."""
         q = _HOME_GUESS.copy()
-        free, self.free = self.free, np.array(PLANAR_JOINTS)
-        dof, self.dof = self.dof, 3
         self._write(q)
         for _ in range(2000):
             delta = START - self.end_effector()
             if np.linalg.norm(delta) < 1e-6:
                 break
-            q[self.free] += self._increment(q, np.clip(delta, -0.01, 0.01))
+            q[list(PLANAR_JOINTS)] += self._increment(q, np.clip(delta, -0.01, 0.01), planar=True)
             q = np.clip(q, self._low, self._high)
             self._write(q)
-        self.free, self.dof = free, dof
         return q
 
     def hit(self) -> bool:

@@ -122,10 +122,16 @@ class ReturnSummary:
     """The IQM's 95% stratified bootstrap CI; None with one seed."""
 
 
+def mean_std(returns: Sequence[float]) -> tuple[float, float]:
+    """Mean and sample std (ddof 1; 0 with one value)."""
+    x = [float(v) for v in returns]
+    return float(np.mean(x)), float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
+
+
 def describe(returns: Sequence[float]) -> ReturnSummary:
     x = [float(v) for v in returns]
-    std = float(np.std(x, ddof=1)) if len(x) > 1 else 0.0
-    return ReturnSummary(len(x), float(np.mean(x)), std, iqm(x), stratified_bootstrap_ci([x]) if len(x) > 1 else None)
+    mean, std = mean_std(x)
+    return ReturnSummary(len(x), mean, std, iqm(x), stratified_bootstrap_ci([x]) if len(x) > 1 else None)
 
 
 @dataclass(frozen=True)

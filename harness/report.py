@@ -38,6 +38,7 @@ from harness.analysis import (
     demonstrators_of,
     describe,
     groups,
+    mean_std,
     mean_weight,
 )
 from harness.errors import UsageError
@@ -279,7 +280,8 @@ def pivot_table(runs: list[TrialRecord]) -> str | None:
             for v in values:
                 x = [r.final_return for r in runs if (r.setting, r.method, r.params[key]) == (setting, method, v)]
                 if len(x) > 1:
-                    cells.append(f"{_fmt(float(np.mean(x)))} +- {_fmt(float(np.std(x, ddof=1)))}")
+                    mean, std = mean_std(x)
+                    cells.append(f"{_fmt(mean)} +- {_fmt(std)}")
                 else:
                     cells.append(_fmt(x[0]) if x else "-")
             lines.append(f"| {method} | " + " | ".join(cells) + " |")

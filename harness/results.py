@@ -129,19 +129,32 @@ class TrialRecord:
 
 def record_from_result(trial: Mapping[str, Any], m: Mapping[str, Any], config: str = "default") -> TrialRecord:
     """The record of a trial (its config dict) from its final result."""
+    r = TrialResult.from_metrics(m)
+    return _record(trial, r.final_return, r.best_return, r.mean_weights, r.curve, config)
+
+
+def _record(
+    trial: Mapping[str, Any],
+    final_return: float,
+    best_return: float,
+    mean_weights: Mapping[str, float],
+    curve: Sequence[Sequence[float]],
+    config: str = "default",
+    run_id: str = "",
+) -> TrialRecord:
     from harness.config import flatten
 
-    r = TrialResult.from_metrics(m)
     return TrialRecord(
         str(trial["setting"]),
         str(trial["method"]),
         int(trial["seed"]),
-        r.final_return,
-        r.mean_weights,
+        float(final_return),
+        {k: float(v) for k, v in mean_weights.items()},
         config,
-        r.best_return,
-        sorted((int(s), float(x)) for s, x in r.curve),
+        float(best_return),
+        sorted((int(s), float(x)) for s, x in curve),
         {k: str(v) for k, v in flatten(dict(trial)).items()},
+        run_id,
     )
 
 
@@ -205,15 +218,12 @@ def load_results(path: str | Path) -> tuple[dict[str, Any], list[TrialRecord]]:
         records = []
         for t in body["trials"]:
             cfg = t["trial"]
-            metrics = {
-                FINAL_RETURN: t["final_return"],
-                BEST_RETURN: t["best_return"],
-                DETAIL: json.dumps({"curve": t.get("curve")}),
-                **{mean_weight_key(k): v for k, v in t["mean_weights"].items()},
-            }
-            rec = record_from_result(cfg, metrics)
-            rec.run_id = f"{body['experiment']}/{cfg['method']}-seed{cfg['seed']}"
-            records.append(rec)
+            run_id = f"{body['experiment']}/{cfg['method']}-seed{cfg['seed']}"
+            records.append(
+                _record(
+                    cfg, t["final_return"], t["best_return"], t["mean_weights"], t.get("curve") or [], run_id=run_id
+                )
+            )
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
         raise UsageError(f"{file} is not a results file of harness sweep --results ({exc})") from None
     if not records:
