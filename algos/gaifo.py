@@ -47,6 +47,7 @@ from algos.imitation import (
     OnEval,
     evaluate_into,
     has_checkpoint,
+    read_state,
     recover_checkpoint,
     save_checkpoint,
 )
@@ -427,7 +428,7 @@ class WeightedGaifo:
         state is read with torch's weights_only, and the generator's parameters go into this
         trainer's own freshly built model (SB3's set_parameters reads only its tensors)."""
         path = Path(path)
-        state = torch.load(path / CHECKPOINT_STATE, weights_only=True)
+        state = read_state(path)
         self.model.set_parameters(str(path / CHECKPOINT_GENERATOR), exact_match=True, device="cpu")
         _, _, variables = load_from_zip_file(str(path / CHECKPOINT_GENERATOR), device="cpu", load_data=False)
         for name, value in (variables or {}).items():  # SAC's log_ent_coef: not part of set_parameters

@@ -32,6 +32,7 @@ from algos.imitation import (
     OnEval,
     evaluate_into,
     has_checkpoint,
+    read_state,
     recover_checkpoint,
     save_checkpoint,
 )
@@ -235,7 +236,7 @@ class WeightedGoalVae:
 
     def restore(self, path: Path) -> None:
         """Continue from a checkpoint folder (tensors and plain values: loaded with weights_only)."""
-        state: Mapping[str, Any] = torch.load(Path(path) / CHECKPOINT_STATE, weights_only=True)
+        state: Mapping[str, Any] = read_state(Path(path))
         self.net.load_state_dict(state["net"])
         self.opt.load_state_dict(state["opt"])
         self.shuffle.set_state(state["shuffle"])

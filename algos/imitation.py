@@ -7,10 +7,12 @@ The learners: weighted GAIfO (algos.gaifo) and the goal VAE (algos.goal_vae).
 
 from __future__ import annotations
 
+import pickle
 import shutil
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -123,10 +125,47 @@ def recover_checkpoint(path: Path) -> None:
         _previous(Path(path)).rename(path)
 
 
+class UnreadableCheckpoint(Exception):
+    """A checkpoint's state file that torch's weights_only loader refuses: damaged, or written by
+    an older version of the harness (whose files held numpy objects), or crafted."""
+
+
+def read_state(folder: Path) -> dict[str, Any]:
+    """A checkpoint folder's state (tensors and plain values only: read with weights_only, so a
+    crafted file runs no code); ``UnreadableCheckpoint`` names the file where that fails."""
+    path = Path(folder) / CHECKPOINT_STATE
+    try:
+        state = torch.load(path, weights_only=True)
+    except (pickle.UnpicklingError, RuntimeError, EOFError, ValueError, KeyError) as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise UnreadableCheckpoint(f"{path}: {first}") from None
+    if not isinstance(state, dict) or "curve" not in state:
+        raise UnreadableCheckpoint(f"{path}: not a harness checkpoint (no curve)")
+    return state
+
+
+def set_aside_unreadable(path: Path) -> str | None:
+    """Move a checkpoint folder that ``read_state`` refuses to ``<path>.unreadable`` (replacing an
+    older one there), so that the learner starts afresh; returns why, or None where ``path``
+    holds a readable checkpoint or none."""
+    path = Path(path)
+    if not has_checkpoint(path):
+        return None
+    recover_checkpoint(path)
+    try:
+        read_state(path)
+    except UnreadableCheckpoint as e:
+        aside = path.with_name(path.name + ".unreadable")
+        shutil.rmtree(aside, ignore_errors=True)
+        path.rename(aside)
+        return str(e)
+    return None
+
+
 def checkpoint_curve(path: Path) -> list[tuple[int, float]]:
     """The evaluations (steps, return) a checkpoint holds; [] where ``path`` has none."""
     path = Path(path)
     if not has_checkpoint(path):
         return []
-    state = torch.load((path if path.exists() else _previous(path)) / CHECKPOINT_STATE, weights_only=True)
+    state = read_state(path if path.exists() else _previous(path))
     return [(int(t), float(r)) for t, r in state["curve"]]

@@ -46,6 +46,7 @@ from algos.imitation import (
     OnEval,
     evaluate_into,
     has_checkpoint,
+    read_state,
     recover_checkpoint,
     save_checkpoint,
 )
@@ -402,7 +403,7 @@ class Sail:
 
     def restore(self, path: Path) -> None:
         """Continue from a checkpoint folder (tensors and plain values: loaded with weights_only)."""
-        state = torch.load(Path(path) / CHECKPOINT_STATE, weights_only=True)
+        state = read_state(Path(path))
         for k in self._NETS:
             getattr(self, k).load_state_dict(state[k])
         self.gen.set_state(state["gen"])

@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+import sys
 import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -13,7 +14,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from algos.imitation import checkpoint_curve, has_checkpoint
+from algos.imitation import checkpoint_curve, has_checkpoint, set_aside_unreadable
 from algos.pipeline import load_demonstrations
 from algos.trial import METHODS, Stage1Result, Stage1Scorer, TrialConfig, TrialWeights, trial_weights
 from algos.trial import run_trial as run_algos_trial
@@ -183,6 +184,9 @@ def tune_trainable(config: dict[str, Any]) -> None:
         with restored.as_directory() as d:
             shutil.rmtree(checkpoint_dir, ignore_errors=True)
             shutil.copytree(d, checkpoint_dir)
+    unreadable = set_aside_unreadable(checkpoint_dir)
+    if unreadable is not None:  # an older version's file, or a damaged one: this trial starts over
+        print(f"harness: trial {key} starts afresh; its checkpoint is unreadable ({unreadable})", file=sys.stderr)
 
     def report(metrics: dict[str, Any]) -> None:
         if metrics.get(DONE) and done_dir is not None:

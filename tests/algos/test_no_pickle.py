@@ -16,7 +16,7 @@ from algos.config import GaifoConfig, GoalVaeConfig
 from algos.experts import POLICY_FILE, ExpertPolicy, scripted_demonstrations
 from algos.gaifo import CHECKPOINT_GENERATOR, ExpertPairs, WeightedGaifo
 from algos.goal_vae import WeightedGoalVae
-from algos.imitation import CHECKPOINT_STATE, checkpoint_curve
+from algos.imitation import CHECKPOINT_STATE, UnreadableCheckpoint, checkpoint_curve, set_aside_unreadable
 from envs import get_setting
 
 SETTING = get_setting("pointmass")
@@ -52,9 +52,9 @@ def test_a_crafted_gaifo_checkpoint_is_refused_and_runs_nothing(tmp_path, pairs)
     marker = tmp_path / "ran"
     good_state = (ck / CHECKPOINT_STATE).read_bytes()
     _crafted(ck / CHECKPOINT_STATE, marker)
-    with pytest.raises(pickle.UnpicklingError):
+    with pytest.raises(UnreadableCheckpoint, match=CHECKPOINT_STATE):
         WeightedGaifo(SETTING.imitator.make, expert, cfg, seed=0, checkpoint_dir=ck)
-    with pytest.raises(pickle.UnpicklingError):
+    with pytest.raises(UnreadableCheckpoint):
         checkpoint_curve(ck)  # what a resumed trial reads first
     # the generator's archive: a crafted parameter file inside it
     (ck / CHECKPOINT_STATE).write_bytes(good_state)
@@ -77,8 +77,33 @@ def test_a_crafted_goal_vae_checkpoint_is_refused(tmp_path, pairs):
     WeightedGoalVae(SETTING.imitator.make, [ds], [np.ones(2)], cfg, seed=0, checkpoint_dir=ck).learn()
     marker = tmp_path / "ran"
     _crafted(ck / CHECKPOINT_STATE, marker)
-    with pytest.raises(pickle.UnpicklingError):
+    with pytest.raises(UnreadableCheckpoint):
         WeightedGoalVae(SETTING.imitator.make, [ds], [np.ones(2)], cfg, seed=0, checkpoint_dir=ck)
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize("content", ["crafted", "numpy", "truncated"])
+def test_an_unreadable_checkpoint_is_set_aside_and_the_learner_starts_afresh(tmp_path, pairs, content):
+    """What a resumed trial does with a checkpoint it cannot read (crafted; an older version's,
+    whose curve held numpy objects; cut short by a full disk): set it aside, start over."""
+    ds, _ = pairs
+    cfg = GoalVaeConfig(horizon=3, pairs_per_demonstration=20, iterations=1, eval_every=1, eval_episodes=1, latent=4)
+    ck = tmp_path / "ck"
+    first = WeightedGoalVae(SETTING.imitator.make, [ds], [np.ones(2)], cfg, seed=0, checkpoint_dir=ck).learn()
+    assert set_aside_unreadable(ck) is None and checkpoint_curve(ck)  # a readable one stays
+    marker = tmp_path / "ran"
+    state = ck / CHECKPOINT_STATE
+    if content == "crafted":
+        _crafted(state, marker)
+    elif content == "numpy":
+        state.write_bytes(pickle.dumps({"curve": [(np.int64(1), np.float64(2.0))]}))
+    else:
+        state.write_bytes(state.read_bytes()[:100])
+    reason = set_aside_unreadable(ck)
+    assert reason is not None and CHECKPOINT_STATE in reason and "\n" not in reason
+    assert not ck.exists() and (ck.with_name("ck.unreadable") / CHECKPOINT_STATE).exists()
+    again = WeightedGoalVae(SETTING.imitator.make, [ds], [np.ones(2)], cfg, seed=0, checkpoint_dir=ck).learn()
+    assert again.curve == first.curve  # started over from nothing, as the first run did
     assert not marker.exists()
 
 
