@@ -13,6 +13,7 @@ from typing import Any, NoReturn, get_args
 from algos.config import BACKBONES, FmdpConfig, WeightConfig
 from algos.demonstrations import DemonstrationError
 from algos.trial import METHODS, TrialConfig
+from harness import console
 from harness.errors import UsageError
 
 DEMO_SPEC: dict[str, Any] = {
@@ -96,6 +97,23 @@ def _run_id(text: str) -> str:
     if not text.isalnum():  # MLflow run ids are hex; anything else would be pasted into a search filter
         raise argparse.ArgumentTypeError(f"an MLflow run id is letters and digits, got {text!r}")
     return text
+
+
+def _add_verbosity(parser: argparse.ArgumentParser) -> None:
+    """-q / -v on every command (each leaf of the subcommand tree)."""
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if subs:
+        for child in subs[0].choices.values():
+            _add_verbosity(child)
+        return
+    g = parser.add_mutually_exclusive_group()
+    g.add_argument("-q", "--quiet", action="store_true", help="print results only: no progress lines or bars")
+    g.add_argument(
+        "-v",
+        "--verbose",
+        action="store_true",
+        help="also show Ray's, Tune's and MLflow's own output and warnings here (otherwise in a log file under logs/)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -225,6 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     u = sub.add_parser("ui", help="open the MLflow UI on 127.0.0.1")
     u.add_argument("--port", type=_port, default=5000, help="port on 127.0.0.1")
+    _add_verbosity(p)
     return p
 
 
@@ -329,14 +348,14 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
     init_ray(None)
     started = time.perf_counter()
     total = sum(len(s.demonstrators) for s in settings)
-    with tqdm(total=total, desc="demonstrators", unit="file", disable=None) as bar:
+    with tqdm(total=total, desc="demonstrators", unit="file", disable=console.bar_disabled()) as bar:
 
         def done(setting: str, demonstrator: str, path: Path) -> None:
             bar.update(1)
-            print(f"{setting}/{demonstrator}: {path}", flush=True)
+            console.info(f"{setting}/{demonstrator}: {path}")
 
         build_many(settings, paths.data_dir(), experts_dir(), args.count, on_done=done, draw=args.draw)
-    print(f"\nbuilt {total} demonstrators in {time.perf_counter() - started:.0f} s\n")
+    console.info(f"\nbuilt {total} demonstrators in {time.perf_counter() - started:.0f} s\n")
     print(return_table(settings, paths.data_dir(), args.draw))
     return 0
 
@@ -363,14 +382,13 @@ def cmd_experts(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     seeds = args.seeds or [args.seed]
-    with tqdm(total=len(vs) * len(seeds), desc="experts", unit="expert", disable=None) as bar:
+    with tqdm(total=len(vs) * len(seeds), desc="experts", unit="expert", disable=console.bar_disabled()) as bar:
 
         def done(meta: dict[str, Any]) -> None:
             bar.update(1)
-            print(
+            console.info(
                 f"{meta['variant']} (seed {meta['seed']}): {meta['steps']:,} steps, "
-                f"return {meta['return_mean']:.1f} +- {meta['return_std']:.1f}",
-                flush=True,
+                f"return {meta['return_mean']:.1f} +- {meta['return_std']:.1f}"
             )
 
         compare = args.seeds is not None  # --seeds: candidates, kept only if better, even for one seed
@@ -422,7 +440,10 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
     full = load_demonstrations(setting, paths.data_dir(), draw=cfg.demo_draw)
     init_ray(None)
     bar = tqdm(
-        total=len(full), desc=f"f-MDPs of {cfg.setting}", unit="demonstrator", disable=True if args.json else None
+        total=len(full),
+        desc=f"f-MDPs of {cfg.setting}",
+        unit="demonstrator",
+        disable=True if args.json else console.bar_disabled(),
     )
     cache = None if args.no_cache else FmdpCache(paths.fmdp_cache_dir())
     tw = trial_weights(cfg, full, ray_scorer(cache, progress=lambda n: bar.update(1)))
@@ -490,7 +511,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         init_ray(None)
         n = actors_for(len(get_setting(cfg.setting).demonstrators), 1.0, None)
         resources = Resources(actor_cpus=1.0, max_actors=n)
-    bar = tqdm(total=cfg.stage2_steps, desc=f"{cfg.method} on {cfg.setting}", unit="step", disable=None)
+    bar = tqdm(
+        total=cfg.stage2_steps, desc=f"{cfg.method} on {cfg.setting}", unit="step", disable=console.bar_disabled()
+    )
 
     def report(r: dict[str, Any]) -> None:
         bar.update(r[ENV_STEPS] - bar.n)
@@ -609,13 +632,28 @@ COMMANDS = {
 }
 
 
+OWN_OUTPUT = {"sweep", "demo", "ui"}
+"""Commands that route the libraries' output themselves (a sweep's log file; the UI's server)."""
+
+
+def _run(args: argparse.Namespace) -> int:
+    if args.command in OWN_OUTPUT:
+        return COMMANDS[args.command](args)
+    with console.library_output(args.command, capture_stdout=False) as (log, _):
+        code = COMMANDS[args.command](args)
+    if log is not None and log.exists() and console.verbosity() >= console.NORMAL:
+        print(f"harness: Ray's and MLflow's output of this command: {log}", file=sys.stderr)
+    return code
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         from harness import paths
 
+        console.set_verbosity(console.QUIET if args.quiet else console.VERBOSE if args.verbose else console.NORMAL)
         paths.check_home()
-        return COMMANDS[args.command](args)
+        return _run(args)
     except (UsageError, DemonstrationError) as exc:
         print(f"harness: error: {exc}", file=sys.stderr)
         return 2

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -14,8 +13,9 @@ from filelock import FileLock, Timeout
 from ray import tune
 
 from algos.pipeline import load_demonstrations
+from algos.trial import TrialConfig
 from envs import get_setting
-from harness import paths
+from harness import console, paths
 from harness.analysis import config_labels, summarise
 from harness.config import Resources, SweepSpec, flatten, resolve_trial
 from harness.errors import UsageError
@@ -26,6 +26,7 @@ from harness.results import (
     DETAIL,
     ENV_STEPS,
     EVAL_RETURN,
+    FINAL_RETURN,
     TrialRecord,
     is_final,
     record_from_result,
@@ -41,6 +42,8 @@ from harness.tracking import (
 from harness.trial import trial_key, tune_trainable
 
 LOCAL_CPUS = 2
+PROGRESS_EVERY = 10.0
+"""Seconds between the sweep's progress lines (harness.console.SweepProgress)."""
 
 
 def init_ray(address: str | None) -> None:
@@ -68,6 +71,70 @@ def placement(resources: Resources) -> tune.PlacementGroupFactory:
 def _trial_name(trial: Any) -> str:
     t = resolve_trial(trial.config)
     return f"{trial.trial_id}-{t['method']}-seed{t['seed']}"
+
+
+class ProgressCallback(tune.Callback):
+    """The sweep's progress lines (harness.console.SweepProgress), fed by Tune's events. Tune
+    pickles its run config (callbacks too) for ``--resume``: the terminal stream is therefore
+    looked up when the first event comes, never stored."""
+
+    def __init__(self, labels: dict[str, str], every: float, level: int) -> None:
+        self.labels, self.every, self.level = labels, every, level
+        self._progress: console.SweepProgress | None = None
+        self._budgets: dict[str, int] = {}
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "_progress": None}
+
+    def _budget(self, config: dict[str, Any]) -> int:
+        t = resolve_trial(config)
+        key = trial_key(t)
+        if key not in self._budgets:
+            self._budgets[key] = TrialConfig.model_validate(t).stage2_steps
+        return self._budgets[key]
+
+    def _label(self, config: dict[str, Any]) -> str:
+        t = resolve_trial(config)
+        extra = self.labels.get(trial_key(t), "default")
+        return f"{t['method']} seed {t['seed']}" + ("" if extra == "default" else f" ({extra})")
+
+    @property
+    def progress(self) -> console.SweepProgress:
+        if self._progress is None:
+            out, log = console.terminal()
+            self._progress = console.SweepProgress(self._budget, self._label, out, self.every, log)
+        return self._progress
+
+    def _table(self, trials: list[Any]) -> list[tuple[str, str, dict[str, Any]]]:
+        return [(t.trial_id, t.status, t.config) for t in trials]
+
+    def on_step_end(self, iteration: int, trials: list[Any], **info: Any) -> None:
+        if self.level >= console.NORMAL:
+            self.progress.status(self._table(trials))
+
+    def on_trial_result(
+        self, iteration: int, trials: list[Any], trial: Any, result: dict[str, Any], **info: Any
+    ) -> None:
+        self.progress.result(trial.trial_id, result.get(ENV_STEPS), result.get(EVAL_RETURN))
+
+    def on_trial_complete(self, iteration: int, trials: list[Any], trial: Any, **info: Any) -> None:
+        if self.level >= console.NORMAL:
+            done = sum(t.status == "TERMINATED" for t in trials) + (trial.status != "TERMINATED")
+            ret = (trial.last_result or {}).get(FINAL_RETURN)
+            self.progress.ended(trial.trial_id, trial.config, ret, done, len(trials))
+
+    def on_trial_error(self, iteration: int, trials: list[Any], trial: Any, **info: Any) -> None:
+        if self.level >= console.NORMAL:
+            self.progress.failed(trial.config, _last_error_line(trial))
+
+
+def _last_error_line(trial: Any) -> str:
+    """The last line of a failed trial's error file (the exception), or a placeholder."""
+    try:
+        lines = [ln.strip() for ln in Path(trial.error_file).read_text().splitlines() if ln.strip()]
+    except (OSError, TypeError):
+        return "error (no error file)"
+    return lines[-1][:300] if lines else "error"
 
 
 def make_scheduler(spec: SweepSpec, trials: list[Any]) -> Any:
@@ -131,7 +198,7 @@ def _start_or_resume(spec: SweepSpec, n_trials: int, resume: bool, provenance: d
 def run_sweep(
     spec: SweepSpec,
     address: str | None = None,
-    verbose: int = 1,
+    verbose: int | None = None,
     use_cache: bool = True,
     resume: bool = False,
     write_results: bool = False,
@@ -144,6 +211,8 @@ def run_sweep(
     are not run again, unfinished and errored ones continue from their last GAIfO checkpoint,
     and every trial keeps its one MLflow run under the same parent run.
     ``write_results``: also write ``results/<experiment>/trials.json`` (harness.results).
+    ``verbose``: harness.console's levels (0 results only, 1 progress lines, 2 Tune's own
+    output and every library's log on the terminal); None takes the command line's.
 
     One sweep of an experiment at a time: the sweep holds ``<tune storage>/.<experiment>.lock``
     throughout, and a second one is refused (UsageError) before it writes anything else.
@@ -162,7 +231,11 @@ def run_sweep(
             "wait for it to end, or give this spec another experiment name"
         ) from None
     try:
-        return _run_sweep(spec, trials, address, verbose, use_cache, resume, write_results)
+        level = console.verbosity() if verbose is None else verbose
+        with console.library_output(f"sweep-{spec.experiment}", level) as (log, out):
+            if log is not None and level >= console.NORMAL:
+                print(f"Ray's, Tune's and MLflow's output: {log}", file=out, flush=True)
+            return _run_sweep(spec, trials, address, level, use_cache, resume, write_results)
     finally:
         lock.release()
 
@@ -241,10 +314,13 @@ def _run_sweep(
             run_config=tune.RunConfig(
                 name=spec.experiment,
                 storage_path=str(paths.tune_storage()),
-                callbacks=[MlflowTrialLogger(experiment_id, parent, labels, provenance)],
+                callbacks=[
+                    MlflowTrialLogger(experiment_id, parent, labels, provenance),
+                    ProgressCallback(labels, PROGRESS_EVERY, verbose),
+                ],
                 failure_config=tune.FailureConfig(max_failures=spec.resources.max_failures),
                 checkpoint_config=tune.CheckpointConfig(num_to_keep=2),
-                verbose=verbose if sys.stdout.isatty() else 0,
+                verbose=1 if verbose >= console.VERBOSE else 0,  # below that, the progress lines
             ),
         )
     grid = tuner.fit()

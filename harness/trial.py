@@ -8,6 +8,7 @@ import json
 import shutil
 import sys
 import tempfile
+import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, cast
@@ -42,6 +43,9 @@ from harness.stage1 import ray_scorer
 
 EXAMPLE_STEPS = 200
 """Steps of the example f-MDP rollout a trial reports per demonstrator (for its plot)."""
+TUNE_CHECKPOINT_EVERY = 60.0
+"""Seconds between the copies of a sweep trial's checkpoint that it hands to Tune (its own
+progress folder is written at every evaluation)."""
 
 
 def stage1_record(results: Mapping[str, Stage1Result]) -> dict[str, Any]:
@@ -188,10 +192,18 @@ def tune_trainable(config: dict[str, Any]) -> None:
     if unreadable is not None:  # an older version's file, or a damaged one: this trial starts over
         print(f"harness: trial {key} starts afresh; its checkpoint is unreadable ({unreadable})", file=sys.stderr)
 
+    last_tune_checkpoint = [float("-inf")]
+
     def report(metrics: dict[str, Any]) -> None:
         if metrics.get(DONE) and done_dir is not None:
             write_done_marker(done_dir, key, metrics)
-        if checkpoint_dir.exists() and not metrics.get(DONE):
+        # Tune's copy of the checkpoint (for a trial restarted where the progress folder is not
+        # shared) at most every TUNE_CHECKPOINT_EVERY s: each one Tune keeps past num_to_keep
+        # forces an experiment snapshot
+        now = time.monotonic()
+        due = progress is None or now - last_tune_checkpoint[0] >= TUNE_CHECKPOINT_EVERY
+        if checkpoint_dir.exists() and not metrics.get(DONE) and due:
+            last_tune_checkpoint[0] = now
             tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(str(checkpoint_dir)))
         else:
             tune.report(metrics)

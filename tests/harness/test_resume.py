@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import re
 import signal
 import subprocess
 import sys
@@ -31,6 +32,9 @@ SPEC = {
 }
 
 
+WARNING_LINE = re.compile(r"^.*\b(?:warn(?:ing)?s?|traceback)\b.*$", re.I | re.M)
+
+
 def _trial_runs(client: MlflowClient) -> list:
     exp = client.get_experiment_by_name("resume")
     if exp is None:
@@ -53,11 +57,12 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     nothing = run_cli(["sweep", str(spec_file), "--resume"], tmp_path)
     assert nothing.returncode == 2 and "no interrupted sweep 'resume'" in nothing.stderr
 
+    driver_out = tmp_path / "driver.out"
     driver = subprocess.Popen(
         [sys.executable, "-m", "harness.cli", "sweep", str(spec_file)],
         env=cli_env(tmp_path),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        stdout=driver_out.open("w"),
+        stderr=subprocess.STDOUT,
         start_new_session=True,
     )
     # Kill the driver (and its local Ray) once one trial has finished and another is midway.
@@ -86,6 +91,14 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
 
     resumed = run_cli(["sweep", str(spec_file), "--resume"], tmp_path)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
+    # Piped output: progress lines and the table, no warning from Ray, Tune or MLflow (those go
+    # to the log files, which hold them: Ray's own notices, Tune's banner)
+    for out in (driver_out.read_text(), resumed.stdout + resumed.stderr):
+        assert not WARNING_LINE.findall(out), WARNING_LINE.findall(out)
+        assert re.search(r"^\[\d+:\d\d\] \d/3 done, \d running, \d pending", out, re.M), out[-2000:]
+    assert "| gail | 3 |" in resumed.stdout
+    logs = sorted((tmp_path / "logs").glob("sweep-resume-*.log"))
+    assert len(logs) >= 1 and any("Configuration for experiment" in f.read_text() for f in logs)
 
     runs = _trial_runs(client)
     assert len(runs) == 3  # exactly one MLflow run per trial
