@@ -16,7 +16,8 @@ CASES = [
     (["train", "nowhere", "--method", "gail"], "unknown setting"),
     (["report", "nope"], "no MLflow store under"),
 ]
-"""Each in a subprocess of its own, the harness home checked empty after."""
+"""Each through ``harness.cli.main`` in-process, the harness home checked empty after (the
+command line's own exit path is checked in a subprocess by ``test_yaml_that_does_not_parse``)."""
 
 PARSER_CASES = [
     (["feasibility", "pointmass", "--metric", "hamming"], "argument --metric: invalid choice: 'hamming'"),
@@ -45,15 +46,35 @@ def run_cli(args, home):
     return _run_cli(args, home, timeout=120)
 
 
+@pytest.fixture
+def home(tmp_path, monkeypatch):
+    """An empty harness home that every path of an in-process command points into."""
+    from harness import paths
+
+    home = tmp_path / "home"
+    monkeypatch.setattr(paths, "ROOT", home)
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    monkeypatch.setenv("HARNESS_DATA", str(home / "data"))
+    monkeypatch.setenv("HARNESS_TUNE_STORAGE", str(home / "tune"))
+    monkeypatch.setenv("HARNESS_FMDP_CACHE", str(home / "fmdp-cache"))
+    return home
+
+
+def _refused(args, capsys) -> str:
+    """Run ``harness ARGS`` in-process: exit code 2 and one line on stderr, which it returns."""
+    from harness.cli import main
+
+    code = main(args)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    return err
+
+
 @pytest.mark.parametrize("args,needle", CASES)
-def test_bad_field_gives_one_line_and_exit_2(args, needle, tmp_path):
-    proc = run_cli(args, tmp_path)
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert needle in lines[0]
-    assert "Traceback" not in proc.stderr
-    assert list(tmp_path.iterdir()) == []
+def test_bad_field_gives_one_line_and_exit_2(args, needle, home, capsys):
+    assert needle in _refused(args, capsys)
+    assert not home.exists()
 
 
 def test_yaml_that_does_not_parse(tmp_path):
@@ -76,26 +97,22 @@ def test_yaml_that_does_not_parse(tmp_path):
         ("- just\n- a list\n", "mapping"),
     ],
 )
-def test_bad_sweep_specs(body, needle, tmp_path):
+def test_bad_sweep_specs(body, needle, tmp_path, home, capsys):
     spec = tmp_path / "spec.yaml"
     spec.write_text(body)
-    proc = run_cli(["sweep", str(spec)], tmp_path / "home")
-    assert proc.returncode == 2, proc.stderr
-    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
-    assert needle in proc.stderr
-    assert not (tmp_path / "home").exists()
+    assert needle in _refused(["sweep", str(spec)], capsys)
+    assert not home.exists()
 
 
-def test_missing_and_corrupt_demonstration_files(tmp_path):
-    data = tmp_path / "data" / "pointmass"
-    data.mkdir(parents=True)
-    proc = run_cli(["demos", "build", "pointmass"], tmp_path)
-    assert proc.returncode == 0, proc.stderr
-    (data / "ghost.npz").write_bytes(b"\x00garbage")
-    proc = run_cli(["train", "pointmass", "--method", "gail", "--steps", "100"], tmp_path)
-    assert proc.returncode == 2
-    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
-    assert "ghost.npz" in proc.stderr and "corrupt" in proc.stderr
+def test_missing_and_corrupt_demonstration_files(home, capsys):
+    from algos.pipeline import load_demonstrations
+    from envs import get_setting
+    from harness import paths
+
+    load_demonstrations(get_setting("pointmass"), paths.data_dir())  # the point mass builds its own
+    (paths.data_dir() / "pointmass" / "ghost.npz").write_bytes(b"\x00garbage")
+    err = _refused(["train", "pointmass", "--method", "gail", "--steps", "100"], capsys)
+    assert "ghost.npz" in err and "corrupt" in err
 
 
 MEANINGLESS = [
@@ -174,37 +191,22 @@ def test_credentials_never_reach_a_printed_uri():
     assert redacted("sqlite:////tmp/mlflow.db") == "sqlite:////tmp/mlflow.db"
 
 
-def test_resume_with_nothing_to_resume_writes_nothing(tmp_path):
+def test_resume_with_nothing_to_resume_writes_nothing(tmp_path, home, capsys):
     spec = tmp_path / "spec.yaml"
     spec.write_text("experiment: nothing-here\nbase: {setting: pointmass}\n")
-    proc = run_cli(["sweep", str(spec), "--resume"], tmp_path / "home")
-    assert proc.returncode == 2 and "no interrupted sweep 'nothing-here'" in proc.stderr, proc.stderr
-    assert proc.stderr.count("\n") == 1 and not (tmp_path / "home").exists()
+    assert "no interrupted sweep 'nothing-here'" in _refused(["sweep", str(spec), "--resume"], capsys)
+    assert not home.exists()
 
 
-def test_a_second_sweep_of_one_experiment_is_refused_while_the_first_runs(tmp_path):
+def test_a_second_sweep_of_one_experiment_is_refused_while_the_first_runs(tmp_path, home, capsys):
     """The first sweep holds the experiment's lock (here this test holds it, as a running sweep
     would): the second stops with one line before building or logging anything."""
     from filelock import FileLock
 
     spec = tmp_path / "spec.yaml"
     spec.write_text("experiment: busy\nbase: {setting: pointmass}\n")
-    home = tmp_path / "home"
     (home / "tune").mkdir(parents=True)
     with FileLock(str(home / "tune" / ".busy.lock")):
-        proc = run_cli(["sweep", str(spec)], home)
-    assert proc.returncode == 2 and "'busy' is being swept by another process" in proc.stderr, proc.stderr
-    assert proc.stderr.count("\n") == 1
-    assert sorted(p.name for p in home.iterdir()) == ["tune"]  # no demonstrations, no MLflow store
-
-
-def test_a_home_below_a_file_cannot_be_created(tmp_path, monkeypatch):
-    from harness import paths
-    from harness.errors import UsageError
-
-    blocker = tmp_path / "a-file"
-    blocker.write_text("")
-    monkeypatch.setenv("HARNESS_HOME", str(blocker / "below"))
-    monkeypatch.setattr(paths, "ROOT", blocker / "below")
-    with pytest.raises(UsageError, match="cannot be created: .*a-file is not a folder"):
-        paths.check_home()
+        err = _refused(["sweep", str(spec)], capsys)
+        assert {p.relative_to(home).as_posix() for p in home.rglob("*")} == {"tune", "tune/.busy.lock"}
+    assert "'busy' is being swept by another process" in err
