@@ -318,7 +318,9 @@ class GaifoConfig(RLConfig):
     eval_episodes: int = Field(10, ge=1)
     """Deterministic episodes per evaluation on the imitator, true reward (paper's code: 10)."""
     ppo: PpoOptions = PpoOptions()
+    """Options of the PPO generator (``generator: ppo``)."""
     sac: SacOptions = SacOptions()
+    """Options of the SAC generator (``generator: sac``)."""
 
     @model_validator(mode="before")
     @classmethod
@@ -362,9 +364,11 @@ class IdFeasConfig(_Strict):
     loss: Literal["smooth_l1", "mse"] = "smooth_l1"
     """Regression loss of g on the exploration's actions."""
     epochs: int = Field(30, ge=1)
+    """Epochs of the inverse model g on the exploration data."""
     learning_rate: float = Field(0.01, gt=0)
     """Adam learning rate of g (the original: 0.01)."""
     batch_size: int = Field(256, ge=1)
+    """Minibatch of g's training."""
     horizon: int | Literal["full"] = "full"
     """Steps of each demonstration replayed through the inverse model ('full': all)."""
     normalise: Literal["exploration", "max"] = "exploration"
@@ -381,6 +385,7 @@ class IdFeasConfig(_Strict):
     (the original; none: gap 0); 'nearest' with the ``neighbours`` nearest by initial state,
     feasible or not."""
     feasible_threshold: float = Field(0.1, ge=0, le=1)
+    """ral: a neighbour counts as feasible where its id_feas feasibility exceeds this (the original: 0.1)."""
     radius: float = Field(0.5, gt=0)
     """Distance between initial observations within which a demonstration is a neighbour."""
     optimality_sigma: float | Literal["std"] = 50.0
@@ -413,10 +418,13 @@ class GoalVaeConfig(_Strict):
     beta: float = Field(0.005, ge=0, allow_inf_nan=False)
     """Weight of the KL term against the L1 reconstruction."""
     latent: int = Field(128, ge=1)
+    """Latent size of the VAE."""
     hidden: int = Field(128, ge=1)
     """Width of the encoder's three and the decoder's two hidden ReLU layers."""
     learning_rate: float = Field(3e-4, gt=0, allow_inf_nan=False)
+    """Adam learning rate, halved every ``lr_halving_every`` iterations."""
     batch_size: int = Field(128, ge=1)
+    """Minibatch of the VAE's training."""
     pairs_per_demonstration: int = Field(4000, ge=1)
     """Pairs drawn per demonstration of the trial (the authors' size_per_traj)."""
     iterations: int = Field(200, ge=1)
@@ -447,10 +455,13 @@ class SailConfig(_Strict):
     vae_beta: float = Field(0.005, ge=0, allow_inf_nan=False)
     """beta of the beta-VAE that predicts s_{t+1} from s_t (MSE reconstruction)."""
     vae_latent: int = Field(128, ge=1)
+    """Latent size of the state-predicting beta-VAE."""
     vae_hidden: int = Field(128, ge=1)
+    """Hidden width of the beta-VAE."""
     inverse_width: int = Field(128, ge=1)
     """Width of the inverse dynamics model g(s, s') -> a (6 residual blocks)."""
     inverse_blocks: int = Field(6, ge=1)
+    """Residual blocks of the inverse dynamics model."""
     model_lr: float = Field(3e-4, gt=0, allow_inf_nan=False)
     """Adam learning rate of the VAE and the inverse model, halved every ``lr_halving_every``
     pretraining iterations."""
@@ -459,6 +470,7 @@ class SailConfig(_Strict):
     lr_halving_every: int = Field(100, ge=1)
     """Pretraining epochs between two halvings of ``model_lr`` (the code: every 50 iterations of 2)."""
     model_batch: int = Field(128, ge=1)
+    """Minibatch of the VAE's and the inverse model's training."""
     bc_warmup_epochs: int = Field(50, ge=0)
     """Epochs of plain behaviour cloning on the demonstrations' actions before the warm-up rollouts."""
     warmup_steps: int = Field(50_000, ge=0)
@@ -466,17 +478,27 @@ class SailConfig(_Strict):
     prior_epochs: int = Field(150, ge=0)
     """Epochs of behaviour cloning onto the prior's actions g(s, f(s)) before the RL."""
     policy_hidden: tuple[int, ...] = (256, 256, 256)
+    """Hidden layer sizes of the policy (ReLU)."""
     value_hidden: tuple[int, ...] = (256, 256)
+    """Hidden layer sizes of the value function."""
     log_std_init: float = Field(-5.0, allow_inf_nan=False)
+    """Initial log standard deviation of the Gaussian policy."""
     policy_lr: float = Field(3e-4, gt=0, allow_inf_nan=False)
+    """Adam learning rate of the policy."""
     value_lr: float = Field(3e-4, gt=0, allow_inf_nan=False)
+    """Adam learning rate of the value function."""
     value_l2: float = Field(1e-3, ge=0, allow_inf_nan=False)
+    """L2 weight decay of the value function."""
     gamma: float = Field(0.99, gt=0, le=1)
+    """Discount of the RL."""
     gae_lambda: float = Field(0.95, ge=0, le=1)
+    """GAE lambda."""
     clip: float = Field(0.2, gt=0, allow_inf_nan=False)
+    """PPO's clipping range."""
     epochs: int = Field(10, ge=1)
     """PPO epochs over each iteration's batch."""
     minibatch: int = Field(128, ge=1)
+    """PPO minibatch."""
     value_steps: int = Field(2, ge=1)
     """Adam steps of the value function per minibatch."""
     freeze_policy_iterations: int = Field(20, ge=0)
@@ -487,16 +509,21 @@ class SailConfig(_Strict):
     """lambda_2: the weight of -sum log sigma (with sum sigma^2 and the squared gap to the prior's
     action, the KL to the prior up to scale: local alignment)."""
     grad_clip: float = Field(5.0, gt=0, allow_inf_nan=False)
+    """Gradient norm clip of the policy and the value function."""
     rollout_action: Literal["mean", "sample"] = "mean"
     """Act with the policy's mean while collecting (the code) or sample from it."""
     reward_scale: float = Field(0.1, gt=0, allow_inf_nan=False)
     """r = scale (phi(s') - E_demonstrations phi(s)): global alignment by the Wasserstein critic."""
     critic_hidden: tuple[int, ...] = (256, 256, 256)
+    """Hidden layer sizes of the Wasserstein critic."""
     critic_lr: float = Field(3e-4, gt=0, allow_inf_nan=False)
+    """Adam learning rate of the critic."""
     critic_betas: tuple[float, float] = (0.5, 0.99)
+    """Adam betas of the critic."""
     critic_steps: int = Field(30, ge=1)
     """Critic steps per RL iteration."""
     critic_gradient_penalty: float = Field(1.0, ge=0, allow_inf_nan=False)
+    """Weight of the critic's gradient penalty (WGAN-GP)."""
     critic_batch: int | None = Field(None, ge=1)
     """Demonstration states per critic step (drawn from p_w); None: all of them, the code's full batch."""
     inverse_epochs: int = Field(30, ge=0)
@@ -504,6 +531,7 @@ class SailConfig(_Strict):
     eval_every: int = Field(5, ge=1)
     """Evaluate (and checkpoint) every this many RL iterations."""
     eval_episodes: int = Field(10, ge=1)
+    """Deterministic episodes per evaluation on the imitator, true reward."""
 
     @field_validator("policy_hidden", "value_hidden", "critic_hidden")
     @classmethod

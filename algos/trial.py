@@ -101,8 +101,10 @@ class TrialConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     setting: Annotated[str, name_in("setting", SETTINGS, sort=True)]
+    """A setting name (``harness settings`` lists them): the imitator and its demonstrators."""
     method: Annotated[str, name_in("method", METHODS)] = "ours"
-    """A name in METHODS."""
+    """The method that weighs the demonstrations (a name in algos.trial.METHODS; ``harness train
+    --help`` lists each with what it does)."""
     seed: int = Field(0, ge=0, le=2**32 - 1, strict=True)
     """The trial's one seed (algos.seeds derives every other from it): an integer in 0..2^32 - 1."""
     demo_percentage: float = Field(100.0, gt=0, le=100)
@@ -112,13 +114,16 @@ class TrialConfig(BaseModel):
     episodes (``harness demos build SETTING --draw K``; the point mass builds them itself), held
     out from anything chosen on draw 0."""
     fmdp: FmdpConfig = FmdpConfig()
+    """Stage 1: the f-MDP of each demonstrator and the RL that solves it."""
     weights: WeightConfig = WeightConfig()
+    """How stage 1's distances become the demonstrations' weights."""
     imitation: Literal["gaifo", "goal_vae", "sail"] = "gaifo"
     """Stage 2: weighted GAIfO (``gaifo``, every setting); the goal VAE of the paper's robot
     experiment (``goal_vae``: the settings whose imitator has a controlled point, the point mass
     and the robot arm); SAIL's state alignment (``sail``: the ``sail`` method, or any method's
     weights in SAIL). A method with its own stage 2 (``sail``) sets it."""
     gaifo: GaifoConfig = GaifoConfig()
+    """Stage 2's weighted GAIfO (used with ``imitation: gaifo``)."""
     goal_vae: GoalVaeConfig = GoalVaeConfig()
     """Options of the goal VAE (used with ``imitation: goal_vae``)."""
     sail: SailConfig = SailConfig()

@@ -76,7 +76,9 @@ class Resources(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     trial_cpus: float = Field(0.5, gt=0)
+    """CPUs Ray reserves for the trial's own process (stage 2 runs there)."""
     actor_cpus: float = Field(0.125, gt=0)
+    """CPUs Ray reserves for each f-MDP actor of the trial."""
     max_actors: int = Field(4, ge=1)
     """Actors per trial; demonstrators beyond this wait for a free actor."""
     max_failures: int = Field(0, ge=0)
@@ -89,9 +91,13 @@ class Distribution(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     type: Literal["uniform", "loguniform", "randint", "choice"]
+    """How the knob is sampled: uniform or log-uniform between low and high, an integer in [low, high), or one of values."""
     low: float | None = None
+    """Lower bound (uniform, loguniform, randint)."""
     high: float | None = None
+    """Upper bound (uniform, loguniform, randint)."""
     values: list[Any] | None = None
+    """The candidates of a choice."""
 
     @model_validator(mode="after")
     def _bounds(self) -> Distribution:
@@ -136,9 +142,13 @@ class Search(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     algorithm: Literal["optuna"] = "optuna"
+    """The search algorithm: Optuna's TPE (the only one)."""
     space: dict[str, Distribution] = Field(min_length=1)
+    """Dotted field to the distribution it is sampled from."""
     num_samples: int = Field(8, ge=1)
+    """Trials the search runs in all."""
     max_concurrent: int = Field(2, ge=1)
+    """Trials sampled and run at the same time."""
     seed: int = Field(0, ge=0)
     """Seed of Optuna's sampler (the trials' own seed is the base's ``seed`` field)."""
 
@@ -154,8 +164,11 @@ class Scheduler(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     type: Literal["asha"] = "asha"
+    """The scheduler: ASHA (the only one)."""
     grace_steps: int = Field(gt=0)
+    """GAIfO environment steps before a trial can first be stopped (the first rung)."""
     reduction_factor: float = Field(3.0, gt=1)
+    """Rungs lie this factor apart; at each, the top 1/reduction_factor go on."""
 
 
 class Profile(BaseModel):
@@ -165,11 +178,17 @@ class Profile(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     description: str = ""
+    """One line on what the profile changes."""
     base: dict[str, Any] = {}
+    """Merged over the spec's base, section by section."""
     grid: dict[str, list[Any]] | None = None
+    """Replaces the spec's grid, where given."""
     search: Search | None = None
+    """Replaces the spec's search, where given."""
     scheduler: Scheduler | None = None
+    """Replaces the spec's scheduler, where given."""
     resources: Resources | None = None
+    """Replaces the spec's resources, where given."""
 
 
 class SweepSpec(BaseModel):
@@ -182,12 +201,19 @@ class SweepSpec(BaseModel):
     """A plain name (letters, digits, '.', '_', '-'; not starting with '.'): it names folders
     under the harness home and the MLflow experiment."""
     description: str = ""
+    """One line on what the sweep asks; shown in the MLflow parent run and the results file."""
     base: dict[str, Any]
+    """The trial every grid point starts from (a TrialConfig as a mapping; dotted grid keys override its fields)."""
     grid: dict[str, list[Any]] = {}
+    """Field (dotted, e.g. ``weights.sigma``) to the values it takes; the trials are the product of all lists."""
     search: Search | None = None
+    """An Optuna search over continuous knobs instead of a grid."""
     scheduler: Scheduler | None = None
+    """Early stopping of the imitation trials (ASHA); none: every trial runs its whole budget."""
     resources: Resources = Resources()
+    """CPU shares of each trial and of its f-MDP actors."""
     profiles: dict[str, Profile] = {}
+    """Named variants of the spec (``harness sweep SPEC --profile NAME``)."""
 
     @model_validator(mode="after")
     def _grid_or_search(self) -> SweepSpec:
