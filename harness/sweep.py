@@ -220,6 +220,10 @@ def run_sweep(
     trials = spec.trials()
     if resume:
         _check_resumable(spec)
+    demonstrations: dict[str, dict[str, Any]] = {}
+    for name, draw in sorted({(t.setting, t.demo_draw) for t in trials}):  # built or refused before anything is written
+        demos = load_demonstrations(get_setting(name), paths.data_dir(), draw=draw)
+        demonstrations[demonstrations_key(name, draw)] = {d: dataset_summary(ds) for d, ds in demos.items()}
     storage = paths.tune_storage()
     storage.mkdir(mode=0o700, parents=True, exist_ok=True)  # Tune restores from it: trusted storage only
     lock = FileLock(str(storage / f".{spec.experiment}.lock"))
@@ -235,7 +239,7 @@ def run_sweep(
         with console.library_output(f"sweep-{spec.experiment}", level) as (log, out):
             if log is not None and level >= console.NORMAL:
                 print(f"Ray's, Tune's and MLflow's output: {log}", file=out, flush=True)
-            return _run_sweep(spec, trials, address, level, use_cache, resume, write_results)
+            return _run_sweep(spec, trials, demonstrations, address, level, use_cache, resume, write_results)
     finally:
         lock.release()
 
@@ -258,16 +262,13 @@ def _check_resumable(spec: SweepSpec) -> None:
 def _run_sweep(
     spec: SweepSpec,
     trials: list[Any],
+    demonstrations: dict[str, dict[str, Any]],
     address: str | None,
     verbose: int,
     use_cache: bool,
     resume: bool,
     write_results: bool,
 ) -> tuple[list[TrialRecord], dict[str, float], str]:
-    demonstrations: dict[str, dict[str, Any]] = {}
-    for name, draw in sorted({(t.setting, t.demo_draw) for t in trials}):  # build or validate once, before any trial
-        demos = load_demonstrations(get_setting(name), paths.data_dir(), draw=draw)
-        demonstrations[demonstrations_key(name, draw)] = {d: dataset_summary(ds) for d, ds in demos.items()}
     provenance = {"git_commit": git_commit(), "description": spec.description, "demonstrations": demonstrations}
     experiment_id, parent = _start_or_resume(spec, spec.n_trials(), resume, provenance)
     init_ray(address)

@@ -48,6 +48,11 @@ def client() -> MlflowClient:
     return MlflowClient(tracking_uri=paths.tracking_uri())
 
 
+EXPERIMENT_KIND, MODEL_TRAINING = "mlflow.experimentKind", "custom_model_development"
+"""The experiment tag by which MLflow 3's UI opens an experiment on its runs (a model-training
+experiment), not on its GenAI trace overview."""
+
+
 def ensure_experiment(name: str) -> str:
     """The experiment's id, created once (before any worker starts). On the embedded sqlite store
     its artifacts go under mlruns/artifacts; a tracking server (MLFLOW_TRACKING_URI http://...)
@@ -56,9 +61,10 @@ def ensure_experiment(name: str) -> str:
     exp = c.get_experiment_by_name(name)
     if exp is not None:
         return exp.experiment_id
+    tags = {EXPERIMENT_KIND: MODEL_TRAINING}
     if paths.tracking_uri().startswith(("http://", "https://")):
-        return c.create_experiment(name)
-    return c.create_experiment(name, artifact_location=f"{paths.artifact_root()}/{name}")
+        return c.create_experiment(name, tags=tags)
+    return c.create_experiment(name, artifact_location=f"{paths.artifact_root()}/{name}", tags=tags)
 
 
 def trial_run_name(cfg: TrialConfig, label: str = "default") -> str:

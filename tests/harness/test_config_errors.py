@@ -113,6 +113,11 @@ def test_missing_and_corrupt_demonstration_files(home, capsys):
     (paths.data_dir() / "pointmass" / "ghost.npz").write_bytes(b"\x00garbage")
     err = _refused(["train", "pointmass", "--method", "gail", "--steps", "100"], capsys)
     assert "ghost.npz" in err and "corrupt" in err
+    spec = home.parent / "spec.yaml"
+    spec.write_text("experiment: corrupt\nbase: {setting: pointmass}\n")
+    err = _refused(["sweep", str(spec)], capsys)
+    assert "ghost.npz" in err and "corrupt" in err
+    assert sorted(p.name for p in home.iterdir()) == ["data"]  # no Tune storage, lock, MLflow store or log
 
 
 MEANINGLESS = [

@@ -9,6 +9,7 @@ from mlflow.tracking import MlflowClient
 from harness import paths
 from harness.config import sweep_spec_from_dict
 from harness.sweep import run_sweep
+from harness.tracking import EXPERIMENT_KIND, MODEL_TRAINING
 
 TINY = {
     "fmdp": {"steps": 400, "batch_steps": 200, "n_envs": 2},
@@ -31,6 +32,7 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
     client = MlflowClient(paths.tracking_uri())
     assert paths.tracking_uri().startswith(f"sqlite:///{harness_home}")
     exp = client.get_experiment_by_name("tiny")
+    assert exp.tags[EXPERIMENT_KIND] == MODEL_TRAINING  # the UI opens it on its runs
     runs = client.search_runs([exp.experiment_id])
     parent = [r for r in runs if r.data.tags.get("role") == "analysis"]
     children = [r for r in runs if r.data.tags.get("role") != "analysis"]
