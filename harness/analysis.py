@@ -192,6 +192,28 @@ def summarise(records: Sequence[TrialRecord], reference: str = REFERENCE) -> tup
     return metrics, "\n\n".join(parts)
 
 
+def mean_curves(records: Sequence[TrialRecord]) -> dict[str, list[tuple[int, float]]]:
+    """Each group's mean learning curve over its seeds and its band (mean -+ one std), at the
+    steps every seed of the group evaluated: ``curve/<method>/mean``, ``.../lower`` and
+    ``.../upper`` (``curve/<setting>/<config>/<method>/...`` where there are several groups),
+    for the parent run, so that its row alone compares the methods in MLflow's chart view."""
+    by_group = groups(records)
+    several = len({(s, c) for s, c, _ in by_group}) > 1
+    out: dict[str, list[tuple[int, float]]] = {}
+    for (setting, config, method), rs in sorted(by_group.items()):
+        curves = [dict(r.curve) for r in rs if r.curve]
+        if not curves:
+            continue
+        steps = sorted(set.intersection(*(set(c) for c in curves)))
+        prefix = f"curve/{setting}/{metric_safe(config)}/{method}" if several else f"curve/{method}"
+        values = np.array([[c[t] for c in curves] for t in steps], dtype=float).reshape(len(steps), len(curves))
+        mean = values.mean(axis=1)
+        std = values.std(axis=1, ddof=1) if len(curves) > 1 else np.zeros(len(steps))
+        for name, ys in (("mean", mean), ("lower", mean - std), ("upper", mean + std)):
+            out[f"{prefix}/{name}"] = [(int(t), float(y)) for t, y in zip(steps, ys)]
+    return out
+
+
 def _summarise_group(records: Sequence[TrialRecord], group: str, reference: str) -> tuple[dict[str, float], str]:
     by_method: dict[str, list[TrialRecord]] = defaultdict(list)
     for o in records:

@@ -16,7 +16,7 @@ from algos.pipeline import load_demonstrations
 from algos.trial import TrialConfig
 from envs import get_setting
 from harness import console, paths
-from harness.analysis import config_labels, summarise
+from harness.analysis import config_labels, mean_curves, summarise
 from harness.config import Resources, SweepSpec, flatten, resolve_trial
 from harness.errors import UsageError
 from harness.localray import init_local
@@ -346,7 +346,7 @@ def _run_sweep(
         metrics[f"summary/{name}/imitator_expert_return"] = ret
         table += f"\n\nCeiling on {name}: the imitator's own expert (the point mass: its planner) returns {ret:.2f}."
     log_feasibility_figures(experiment_id, parent, figures)
-    log_analysis(parent, metrics, table, summary_figure(outcomes) if outcomes else None)
+    log_analysis(parent, metrics, table, summary_figure(outcomes) if outcomes else None, mean_curves(outcomes))
     if write_results:
         write_sweep_results(spec.experiment, spec.description, finished, table, provenance)
     return outcomes, metrics, table

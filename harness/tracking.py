@@ -282,12 +282,21 @@ def log_feasibility_figures(experiment_id: str, parent_run_id: str, finished: li
             plt.close(fig)
 
 
-def log_analysis(parent_run_id: str, summary: dict[str, float], table_md: str, figure: Any = None) -> None:
-    """Metrics (non-finite ones, e.g. a p-value from one seed, are left out), table, figure."""
+def log_analysis(
+    parent_run_id: str,
+    summary: dict[str, float],
+    table_md: str,
+    figure: Any = None,
+    curves: dict[str, list[tuple[int, float]]] | None = None,
+) -> None:
+    """Metrics (non-finite ones, e.g. a p-value from one seed, are left out), each method's mean
+    learning curve and band (harness.analysis.mean_curves) as metrics over steps, table, figure."""
     c = client()
-    for k, v in summary.items():
-        if math.isfinite(v):
-            c.log_metric(parent_run_id, k, v)
+    now = int(time.time() * 1000)
+    metrics = [Metric(k, v, now, 0) for k, v in summary.items() if math.isfinite(v)]
+    metrics += [Metric(k, y, now, t) for k, points in (curves or {}).items() for t, y in points if math.isfinite(y)]
+    for i in range(0, len(metrics), 1000):  # MLflow's limit per batch
+        c.log_batch(parent_run_id, metrics=metrics[i : i + 1000])
     c.log_text(parent_run_id, table_md, "summary.md")
     if figure is not None:
         from harness.plots import close

@@ -9,6 +9,7 @@ import pytest
 from scipy import stats
 
 from harness.analysis import (
+    mean_curves,
     config_labels,
     holm,
     iqm,
@@ -106,3 +107,18 @@ def test_options_a_method_brings_do_not_split_it_from_the_others():
     # what a grid varies within a method still labels the trials
     grid = configs + [{"method": "gail", "seed": 2, "fmdp.velocities": "ignore", "weights.sigma": 5.0}]
     assert config_labels(grid)[-1] == "fmdp.velocities=ignore"
+
+
+def test_mean_curves_average_the_seeds_at_the_steps_all_of_them_reached():
+    a = TrialRecord("pointmass", "ours", 0, 3.0, curve=[(0, 1.0), (100, 2.0), (200, 3.0)])
+    b = TrialRecord("pointmass", "ours", 1, 5.0, curve=[(0, 3.0), (100, 4.0)])  # stopped early
+    g = TrialRecord("pointmass", "gail", 0, 1.0, curve=[(0, 0.5), (100, 1.0)])
+    curves = mean_curves([a, b, g])
+    assert curves["curve/ours/mean"] == [(0, 2.0), (100, 3.0)]
+    sd = math.sqrt(2.0)  # the sample std of (1, 3) and of (2, 4)
+    for band, sign in (("lower", -1), ("upper", 1)):
+        steps, values = zip(*curves[f"curve/ours/{band}"])
+        assert steps == (0, 100) and values == pytest.approx([2.0 + sign * sd, 3.0 + sign * sd])
+    assert curves["curve/gail/mean"] == curves["curve/gail/lower"] == [(0, 0.5), (100, 1.0)]
+    other = TrialRecord("hopper", "gail", 0, 9.0, config="weights.sigma=5", curve=[(0, 9.0)])
+    assert "curve/hopper/weights.sigma:5/gail/mean" in mean_curves([a, other])

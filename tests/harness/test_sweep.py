@@ -69,6 +69,12 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
             assert len(ex["example_rollout"]) == len(ex["example_demo"]) >= 2
             assert run.data.metrics["feasibility/fmdp_trained"] == 4
     analysis = parent[0].data.metrics
+    for run in children:  # the parent row charts each method's mean curve (one seed: the curve itself)
+        method = run.data.params["method"]
+        own = [(m.step, m.value) for m in client.get_metric_history(run.info.run_id, "eval/return")]
+        for band in ("mean", "lower", "upper"):
+            logged = client.get_metric_history(parent[0].info.run_id, f"curve/{method}/{band}")
+            assert sorted((m.step, m.value) for m in logged) == sorted(own)
     assert analysis["summary/ours/return_mean"] == next(o.final_return for o in outcomes if o.method == "ours")
     # one seed per method: no Welch test is possible, so no p-value is logged (not a fake one)
     assert "stats/p_value/ours_vs_gail" not in analysis
