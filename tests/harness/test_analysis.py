@@ -9,10 +9,10 @@ import pytest
 from scipy import stats
 
 from harness.analysis import (
-    mean_curves,
     config_labels,
     holm,
     iqm,
+    mean_curves,
     probability_of_improvement,
     stratified_bootstrap_ci,
     summarise,
