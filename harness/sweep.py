@@ -46,6 +46,25 @@ PROGRESS_EVERY = 10.0
 """Seconds between the sweep's progress lines (harness.console.SweepProgress)."""
 
 
+def check_reachable(address: str, timeout: float = 5.0) -> None:
+    """A UsageError where ``address`` (``host:port`` or ``ray://host:port``) accepts no
+    connection: Ray itself would retry for minutes before failing."""
+    import socket
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address if "://" in address else f"ray://{address}")
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        raise UsageError(f"Ray address {address!r} is not host:port") from None
+    if host is None or port is None:  # "auto" and the like: Ray's own lookup
+        return
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except OSError as e:
+        raise UsageError(f"cannot reach the Ray cluster at {address}: {e.strerror or e}") from None
+
+
 def init_ray(address: str | None) -> None:
     """Join ``address`` (or the cluster of ``ray job submit``), else start a local 2-CPU Ray."""
     if ray.is_initialized():
@@ -56,7 +75,9 @@ def init_ray(address: str | None) -> None:
         job_env = (json.loads(job_config).get("runtime_env") or {}).get("env_vars") or {}
         env = {"env_vars": {k: v for k, v in env["env_vars"].items() if k not in job_env}}
     if address or os.environ.get("RAY_ADDRESS"):
-        ray.init(address=address or os.environ["RAY_ADDRESS"], runtime_env=env, log_to_driver=False)
+        target = address or os.environ["RAY_ADDRESS"]
+        check_reachable(target)
+        ray.init(address=target, runtime_env=env, log_to_driver=False)
     else:
         init_local(LOCAL_CPUS, runtime_env=env, log_to_driver=False)
 
@@ -220,6 +241,8 @@ def run_sweep(
     trials = spec.trials()
     if resume:
         _check_resumable(spec)
+    if not ray.is_initialized() and (address or os.environ.get("RAY_ADDRESS")):
+        check_reachable(address or os.environ["RAY_ADDRESS"])
     demonstrations: dict[str, dict[str, Any]] = {}
     for name, draw in sorted({(t.setting, t.demo_draw) for t in trials}):  # built or refused before anything is written
         demos = load_demonstrations(get_setting(name), paths.data_dir(), draw=draw)
@@ -270,8 +293,8 @@ def _run_sweep(
     write_results: bool,
 ) -> tuple[list[TrialRecord], dict[str, float], str]:
     provenance = {"git_commit": git_commit(), "description": spec.description, "demonstrations": demonstrations}
+    init_ray(address)  # an unreachable cluster stops the sweep before its MLflow runs exist
     experiment_id, parent = _start_or_resume(spec, spec.n_trials(), resume, provenance)
-    init_ray(address)
     param_space: dict[str, Any] = {
         "data_dir": str(paths.data_dir()),
         "cache_dir": str(paths.fmdp_cache_dir()) if use_cache else None,

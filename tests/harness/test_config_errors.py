@@ -215,3 +215,28 @@ def test_a_second_sweep_of_one_experiment_is_refused_while_the_first_runs(tmp_pa
         err = _refused(["sweep", str(spec)], capsys)
         assert {p.relative_to(home).as_posix() for p in home.rglob("*")} == {"tune", "tune/.busy.lock"}
     assert "'busy' is being swept by another process" in err
+
+
+def test_an_unreachable_cluster_is_refused_before_anything_is_written(tmp_path, home, capsys):
+    """Ray itself retries an unreachable address for minutes; the sweep refuses it at once."""
+    import socket
+
+    from harness.errors import UsageError
+    from harness.sweep import check_reachable
+
+    with socket.socket() as listening:
+        listening.bind(("127.0.0.1", 0))
+        listening.listen()
+        check_reachable(f"127.0.0.1:{listening.getsockname()[1]}")  # something answers: Ray's turn
+        check_reachable(f"ray://127.0.0.1:{listening.getsockname()[1]}")
+    with socket.socket() as s:  # a port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        closed = s.getsockname()[1]
+    check_reachable("auto")  # Ray's own lookup
+    with pytest.raises(UsageError, match="is not host:port"):
+        check_reachable("127.0.0.1:http")
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("experiment: far\nbase: {setting: pointmass}\n")
+    err = _refused(["sweep", str(spec), "--address", f"127.0.0.1:{closed}"], capsys)
+    assert f"cannot reach the Ray cluster at 127.0.0.1:{closed}" in err
+    assert not home.exists()
