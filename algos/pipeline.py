@@ -105,6 +105,12 @@ def build_demonstrations(
     }
 
 
+def builds_own_demonstrations(setting: Setting) -> bool:
+    """Whether every demonstrator of ``setting`` is scripted (the point mass), so that its
+    demonstrations are built on first use rather than by ``harness demos build``."""
+    return all("route" in d.expert for d in setting.demonstrators)
+
+
 def load_demonstrations(
     setting: Setting,
     root: Path,
@@ -120,7 +126,7 @@ def load_demonstrations(
     """
     paths = {d.name: demonstration_path(root, setting.name, d.name, draw) for d in setting.demonstrators}
     missing = [n for n, p in paths.items() if not p.exists()]
-    scripted = all("route" in d.expert for d in setting.demonstrators)
+    scripted = builds_own_demonstrations(setting)
     if missing and build_missing and scripted:
         build_demonstrations(setting, root, draw=draw)
     elif missing:

@@ -121,7 +121,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"harness {_version()}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    sub.add_parser("demo", help="small end-to-end sweep on the point-mass world (ours vs gail, 3 held-out seeds)")
+    dm = sub.add_parser("demo", help="small end-to-end sweep on the point-mass world (ours vs gail, 3 held-out seeds)")
+    dm.add_argument("--json", action="store_true", help="print one JSON object on stdout (progress lines go to stderr)")
 
     s = sub.add_parser("settings", help="list every setting with its imitator and demonstrators")
     s.add_argument("--json", action="store_true", help="print JSON")
@@ -164,6 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
     et.add_argument("--address", help="Ray cluster address (default: local 2-CPU Ray)")
     el = esub.add_parser("list", help="markdown table of every expert's budget and return")
     el.add_argument("settings", nargs="*")
+    el.add_argument("--json", action="store_true", help="print JSON (one object per expert)")
 
     f = sub.add_parser("feasibility", help="stage 1 alone: f-MDP per demonstrator, weights")
     f.add_argument("setting")
@@ -228,6 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also write results/EXPERIMENT/trials.json (per-trial returns, curves, weights; small, to commit)",
     )
+    w.add_argument("--json", action="store_true", help="print one JSON object on stdout (progress lines go to stderr)")
 
     r = sub.add_parser("report", help="markdown report with tables and plots of a sweep, from MLflow or a results file")
     r.add_argument(
@@ -240,6 +243,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", help="folder for report.md and the PNGs (default: reports/EXPERIMENT under the harness home)"
     )
     r.add_argument("--run-id", type=_run_id, help="the analysis run to report (default: the experiment's latest)")
+    r.add_argument(
+        "--json", action="store_true", help="print one JSON object (the trials, the summary, the files written)"
+    )
 
     u = sub.add_parser("ui", help="open the MLflow UI on 127.0.0.1")
     u.add_argument("--port", type=_port, default=5000, help="port on 127.0.0.1")
@@ -361,7 +367,7 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
 
 
 def cmd_experts(args: argparse.Namespace) -> int:
-    from harness.expert_training import table, train_all, variants_of
+    from harness.expert_training import expert_rows, table, train_all, variants_of
     from harness.sweep import init_ray
 
     for name in args.settings:
@@ -374,7 +380,7 @@ def cmd_experts(args: argparse.Namespace) -> int:
             raise UsageError(f"unknown variant {unknown[0]!r} (known: {', '.join(known)})")
         vs = [known[n] for n in args.variant]
     if args.experts_command == "list":
-        print(table(vs))
+        print(json.dumps(expert_rows(vs)) if args.json else table(vs))
         return 0
     if args.steps < 1:
         raise UsageError(f"--steps must be >= 1, got {args.steps}")
@@ -559,28 +565,44 @@ def _print_sweep(spec_name: str, table: str) -> None:
     )
 
 
-def cmd_sweep(args: argparse.Namespace) -> int:
-    from harness.config import load_sweep_spec
+def _sweep_and_print(spec: Any, args: argparse.Namespace, **kwargs: Any) -> int:
+    """Run a sweep, then print its table (or, with --json, one JSON object on stdout while the
+    progress lines go to stderr)."""
+    import contextlib
+
+    from harness.results import finite, record_summary
     from harness.sweep import run_sweep
 
-    spec = load_sweep_spec(args.spec)
-    if args.profile:
-        spec = spec.with_profile(args.profile)
-    _, _, table = run_sweep(spec, address=args.address, resume=args.resume, write_results=args.results)
+    with contextlib.redirect_stdout(sys.stderr) if args.json else contextlib.nullcontext():
+        outcomes, metrics, table = run_sweep(spec, **kwargs)
+    if args.json:
+        out = {
+            "experiment": spec.experiment,
+            "trials": [record_summary(o) for o in outcomes],
+            "summary": finite(metrics),
+            "table": table,
+        }
+        print(json.dumps(out))
+        return 0
     _print_sweep(spec.experiment, table)
-    if args.results:
+    if kwargs.get("write_results"):
         print(f"Per-trial results: results/{spec.experiment}/trials.json")
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from harness.config import load_sweep_spec
+
+    spec = load_sweep_spec(args.spec)
+    if args.profile:
+        spec = spec.with_profile(args.profile)
+    return _sweep_and_print(spec, args, address=args.address, resume=args.resume, write_results=args.results)
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from harness.config import sweep_spec_from_dict
-    from harness.sweep import run_sweep
 
-    spec = sweep_spec_from_dict(DEMO_SPEC, "embedded demo spec")
-    _, _, table = run_sweep(spec)
-    _print_sweep(spec.experiment, table)
-    return 0
+    return _sweep_and_print(sweep_spec_from_dict(DEMO_SPEC, "embedded demo spec"), args)
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -590,6 +612,25 @@ def cmd_report(args: argparse.Namespace) -> int:
     report = build_report(args.experiment, args.run_id)
     out = Path(args.out) if args.out else paths.ROOT / "reports" / report.experiment.replace(" + ", "+")
     written = write_report(report, out)
+    if args.json:
+        from harness.analysis import summarise
+        from harness.results import finite, record_summary
+
+        summary = finite(summarise(report.runs)[0]) if report.runs else {}
+        trials = [record_summary(r) for r in report.runs]
+        files = [str(p) for p in written]
+        print(
+            json.dumps(
+                {
+                    "experiment": report.experiment,
+                    "parent_run_id": report.parent_run_id,
+                    "trials": trials,
+                    "summary": summary,
+                    "written": files,
+                }
+            )
+        )
+        return 0
     print(report.markdown)
     logged = f"; also in MLflow run {report.parent_run_id} under report/" if report.parent_run_id else ""
     print(f"\nWrote {', '.join(str(p) for p in written)}{logged}")

@@ -131,14 +131,12 @@ def keep_best(folder: Path, candidates: list[Path]) -> dict[str, Any]:
     return {"variant": folder.name, **meta}
 
 
-def table(vs: list[Variant]) -> str:
-    """Markdown: each expert's role, budget and expected return beside the paper's Table 4."""
+def expert_rows(vs: list[Variant]) -> list[dict[str, Any]]:
+    """Each expert's roles in the settings, budget and expected return beside the paper's Table 4
+    (None where not trained)."""
     import json
 
-    rows = [
-        "| variant | role in settings | PPO steps | expected return (mean +- std, 10 episodes) | paper Table 4 |",
-        "|---|---|---|---|---|",
-    ]
+    rows = []
     for v in vs:
         meta_path = experts_dir() / v.name / "meta.json"
         roles, paper = [], []
@@ -149,11 +147,33 @@ def table(vs: list[Variant]) -> str:
                 if v == d.variant:
                     roles.append(f"{s.name} {d.name}")
                     if s.paper_demo_return:
-                        paper.append(f"{s.paper_demo_return:g}")
-        if meta_path.is_file():
-            m = json.loads(meta_path.read_text())
-            trained = f"{m['steps']:,} | {m['return_mean']:.1f} +- {m['return_std']:.1f}"
-        else:
-            trained = "not trained | "
-        rows.append(f"| {v.name} | {', '.join(roles)} | {trained} | {' / '.join(dict.fromkeys(paper))} |")
+                        paper.append(float(s.paper_demo_return))
+        m = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
+        rows.append(
+            {
+                "variant": v.name,
+                "roles": roles,
+                "steps": m.get("steps"),
+                "return_mean": m.get("return_mean"),
+                "return_std": m.get("return_std"),
+                "paper_table4": list(dict.fromkeys(paper)),
+            }
+        )
+    return rows
+
+
+def table(vs: list[Variant]) -> str:
+    """Markdown: each expert's role, budget and expected return beside the paper's Table 4."""
+    rows = [
+        "| variant | role in settings | PPO steps | expected return (mean +- std, 10 episodes) | paper Table 4 |",
+        "|---|---|---|---|---|",
+    ]
+    for r in expert_rows(vs):
+        trained = (
+            f"{r['steps']:,} | {r['return_mean']:.1f} +- {r['return_std']:.1f}"
+            if r["steps"] is not None
+            else "not trained | "
+        )
+        paper = " / ".join(f"{x:g}" for x in r["paper_table4"])
+        rows.append(f"| {r['variant']} | {', '.join(r['roles'])} | {trained} | {paper} |")
     return "\n".join(rows)

@@ -15,6 +15,7 @@ No policies and no demonstrations.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -137,6 +138,30 @@ class TrialRecord:
     run_id: str = ""
     final_success: float | None = None
     """The last evaluation's success rate, where the imitator defines success."""
+
+
+def record_summary(r: TrialRecord) -> dict[str, Any]:
+    """A record as plain JSON values (``--json`` of ``harness sweep`` and ``harness report``):
+    what the tables show of one trial, without its params and curve."""
+    out: dict[str, Any] = {
+        "setting": r.setting,
+        "method": r.method,
+        "seed": r.seed,
+        "config": r.config,
+        "final_return": r.final_return,
+        "best_return": r.best_return if math.isfinite(r.best_return) else None,
+        "mean_weights": r.mean_weights,
+    }
+    if r.final_success is not None:
+        out["final_success"] = r.final_success
+    if r.run_id:
+        out["run_id"] = r.run_id
+    return out
+
+
+def finite(metrics: Mapping[str, float]) -> dict[str, float]:
+    """The metrics with a finite value (a p-value of one seed is NaN: JSON has no NaN)."""
+    return {k: float(v) for k, v in metrics.items() if math.isfinite(v)}
 
 
 def record_from_result(trial: Mapping[str, Any], m: Mapping[str, Any], config: str = "default") -> TrialRecord:

@@ -12,7 +12,7 @@ import ray
 from filelock import FileLock, Timeout
 from ray import tune
 
-from algos.pipeline import load_demonstrations
+from algos.pipeline import builds_own_demonstrations, demonstration_path, load_demonstrations
 from algos.trial import TrialConfig
 from envs import get_setting
 from harness import console, paths
@@ -243,10 +243,17 @@ def run_sweep(
         _check_resumable(spec)
     if not ray.is_initialized() and (address or os.environ.get("RAY_ADDRESS")):
         check_reachable(address or os.environ["RAY_ADDRESS"])
+    # Demonstrations are read (and refused where missing or corrupt) before anything is written;
+    # only the point mass's, built on first use, wait until the lock is held
     demonstrations: dict[str, dict[str, Any]] = {}
-    for name, draw in sorted({(t.setting, t.demo_draw) for t in trials}):  # built or refused before anything is written
-        demos = load_demonstrations(get_setting(name), paths.data_dir(), draw=draw)
-        demonstrations[demonstrations_key(name, draw)] = {d: dataset_summary(ds) for d, ds in demos.items()}
+    deferred = []
+    for name, draw in sorted({(t.setting, t.demo_draw) for t in trials}):
+        setting = get_setting(name)
+        files = [demonstration_path(paths.data_dir(), name, d.name, draw) for d in setting.demonstrators]
+        if builds_own_demonstrations(setting) and not all(f.exists() for f in files):
+            deferred.append((name, draw))
+        else:
+            demonstrations[demonstrations_key(name, draw)] = _summaries(name, draw)
     storage = paths.tune_storage()
     storage.mkdir(mode=0o700, parents=True, exist_ok=True)  # Tune restores from it: trusted storage only
     lock = FileLock(str(storage / f".{spec.experiment}.lock"))
@@ -258,6 +265,8 @@ def run_sweep(
             "wait for it to end, or give this spec another experiment name"
         ) from None
     try:
+        for name, draw in deferred:
+            demonstrations[demonstrations_key(name, draw)] = _summaries(name, draw)
         level = console.verbosity() if verbose is None else verbose
         with console.library_output(f"sweep-{spec.experiment}", level) as (log, out):
             if log is not None and level >= console.NORMAL:
@@ -265,6 +274,13 @@ def run_sweep(
             return _run_sweep(spec, trials, demonstrations, address, level, use_cache, resume, write_results)
     finally:
         lock.release()
+
+
+def _summaries(setting: str, draw: int) -> dict[str, Any]:
+    """Each demonstrator's dataset summary (harness.provenance), its demonstrations loaded (the
+    point mass's built on first use) and validated."""
+    demos = load_demonstrations(get_setting(setting), paths.data_dir(), draw=draw)
+    return {d: dataset_summary(ds) for d, ds in demos.items()}
 
 
 def _check_resumable(spec: SweepSpec) -> None:

@@ -3,6 +3,8 @@ over the budget, on hand-made runs; pooling a sweep with its profile, on real ML
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from mlflow.tracking import MlflowClient
@@ -180,3 +182,33 @@ def test_the_success_table_compares_the_success_rates_where_the_imitator_defines
     assert f"| gail | 4 | 0.18 +- 0.17 | {p:.3g} ({p:.3g}) |" in table, table
     assert "| ours | 4 | 0.93 +- 0.10 | - |" in table
     assert success_table([run("ours", 0, 1.0)]) is None  # the point mass defines no success
+
+
+def test_report_json_gives_the_trials_the_summary_and_the_files(harness_home, capsys):
+    """``harness report RESULTS --json`` on a committed results file: the trials as the tables
+    count them, the analysis's metrics, the files written."""
+    import json
+
+    from harness.cli import main
+
+    committed = Path(__file__).resolve().parents[2] / "results" / "pointmass-power"
+    assert main(["report", str(committed), "--out", str(harness_home / "r"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert len(out["trials"]) == 30 and {t["method"] for t in out["trials"]} == {"ours", "gail", "oracle"}
+    ours = [t["final_return"] for t in out["trials"] if t["method"] == "ours"]
+    assert out["summary"]["summary/ours/return_mean"] == pytest.approx(np.mean(ours))
+    assert str(harness_home / "r" / "report.md") in out["written"]
+
+
+def test_experts_list_json_matches_the_committed_experts(capsys):
+    import json
+
+    from harness.cli import main
+
+    assert main(["experts", "list", "hopper", "--json"]) == 0
+    rows = {r["variant"]: r for r in json.loads(capsys.readouterr().out)}
+    experts = Path(__file__).resolve().parents[2] / "experts"
+    for name, row in rows.items():
+        meta = json.loads((experts / name / "meta.json").read_text())
+        assert (row["steps"], row["return_mean"]) == (meta["steps"], meta["return_mean"])
+    assert rows["Hopper-gravity12"]["roles"] == ["hopper imitator"]

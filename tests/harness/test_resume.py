@@ -89,14 +89,16 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     finished_before = {k: v for k, v in killed_at.items() if v[0] == "FINISHED"}
     end_times = {k: client.get_run(k).info.end_time for k in finished_before}
 
-    resumed = run_cli(["sweep", str(spec_file), "--resume"], tmp_path)
+    resumed = run_cli(["sweep", str(spec_file), "--resume", "--json"], tmp_path)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     # Piped output: progress lines and the table, no warning from Ray, Tune or MLflow (those go
     # to the log files, which hold them: Ray's own notices, Tune's banner)
     for out in (driver_out.read_text(), resumed.stdout + resumed.stderr):
         assert not WARNING_LINE.findall(out), WARNING_LINE.findall(out)
         assert re.search(r"^\[\d+:\d\d\] \d/3 done, \d running, \d pending", out, re.M), out[-2000:]
-    assert "| gail | 3 |" in resumed.stdout
+    out = json.loads(resumed.stdout)  # --json: one object on stdout, the progress lines on stderr
+    assert sorted((t["method"], t["seed"]) for t in out["trials"]) == [("gail", 0), ("gail", 1), ("gail", 2)]
+    assert "| gail | 3 |" in out["table"] and out["summary"]["summary/trials_failed"] == 0
     logs = sorted((tmp_path / "logs").glob("sweep-resume-*.log"))
     assert len(logs) >= 1 and any("Configuration for experiment" in f.read_text() for f in logs)
 
