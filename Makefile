@@ -19,10 +19,10 @@ demo: $(STAMP)
 	$(BIN)/harness demo
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not expensive"
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile -m "not expensive"
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/feasibility_parallelism.py

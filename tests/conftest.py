@@ -10,6 +10,22 @@ import pytest
 os.environ.setdefault("PYTHONWARNINGS", "ignore::DeprecationWarning")
 
 
+def _expected_minutes(item: pytest.Item) -> float:
+    marker = item.get_closest_marker("expensive")
+    return 0.0 if marker is None else float(marker.kwargs.get("minutes", 1.0))
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The files with the longest tests first, each file's tests together and in their order: with
+    ``make test``'s two workers (pytest-xdist, a file per worker at a time) the long ones then run
+    beside the many short ones instead of last, and module fixtures (a local Ray) start once."""
+    cost: dict[str, float] = {}
+    for item in items:
+        cost[item.module.__name__] = max(cost.get(item.module.__name__, 0.0), _expected_minutes(item))
+    order = {name: i for i, name in enumerate(dict.fromkeys(item.module.__name__ for item in items))}
+    items.sort(key=lambda it: (-cost[it.module.__name__], order[it.module.__name__]))
+
+
 @pytest.fixture(scope="module")
 def ray_local():
     import ray

@@ -16,7 +16,7 @@ from harness.config import sweep_spec_from_dict
 from harness.sweep import run_sweep
 
 
-@pytest.mark.expensive
+@pytest.mark.expensive(minutes=4)
 def test_demo_sweep_ours_beats_gail(ray_local, harness_home):
     outcomes, metrics, table = run_sweep(sweep_spec_from_dict(DEMO_SPEC), verbose=0)
     assert len(outcomes) == 6 and metrics["summary/trials_failed"] == 0
