@@ -37,17 +37,23 @@ def ray_local():
     ray.shutdown()
 
 
-@pytest.fixture
-def harness_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    """Point every harness path (demonstrations, MLflow sqlite, Tune storage) into tmp_path."""
+def point_home_at(home: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Point every harness path of this process (demonstrations, MLflow sqlite, Tune storage,
+    the f-MDP cache, logs) into ``home``, which need not exist."""
     from harness import paths
 
-    monkeypatch.setattr(paths, "ROOT", tmp_path)
+    monkeypatch.setattr(paths, "ROOT", home)
     monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
-    monkeypatch.setenv("HARNESS_DATA", str(tmp_path / "data"))
-    monkeypatch.setenv("HARNESS_TUNE_STORAGE", str(tmp_path / "tune"))
-    monkeypatch.setenv("HARNESS_FMDP_CACHE", str(tmp_path / "fmdp-cache"))
-    return tmp_path
+    monkeypatch.setenv("HARNESS_DATA", str(home / "data"))
+    monkeypatch.setenv("HARNESS_TUNE_STORAGE", str(home / "tune"))
+    monkeypatch.setenv("HARNESS_FMDP_CACHE", str(home / "fmdp-cache"))
+    return home
+
+
+@pytest.fixture
+def harness_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Every harness path in tmp_path."""
+    return point_home_at(tmp_path, monkeypatch)
 
 
 def cli_env(home: Path) -> dict[str, str]:

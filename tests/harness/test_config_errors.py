@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from tests.conftest import point_home_at
 from tests.conftest import run_cli as _run_cli
 
 CASES = [
@@ -48,16 +49,8 @@ def run_cli(args, home):
 
 @pytest.fixture
 def home(tmp_path, monkeypatch):
-    """An empty harness home that every path of an in-process command points into."""
-    from harness import paths
-
-    home = tmp_path / "home"
-    monkeypatch.setattr(paths, "ROOT", home)
-    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
-    monkeypatch.setenv("HARNESS_DATA", str(home / "data"))
-    monkeypatch.setenv("HARNESS_TUNE_STORAGE", str(home / "tune"))
-    monkeypatch.setenv("HARNESS_FMDP_CACHE", str(home / "fmdp-cache"))
-    return home
+    """An empty harness home (not yet created) that every path of an in-process command points into."""
+    return point_home_at(tmp_path / "home", monkeypatch)
 
 
 def _refused(args, capsys) -> str:
