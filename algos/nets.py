@@ -13,14 +13,17 @@ EnvFactory = Callable[[], gym.Env]
 """Makes a fresh environment (a setting's ``Variant.make``): each stage builds its own copies."""
 
 
-def mlp(sizes: list[int], dropout: float = 0.0, spectral_norm: bool = False) -> nn.Sequential:
-    """Linear layers of ``sizes`` with tanh between them (and dropout after each, if > 0)."""
+def mlp(
+    sizes: list[int], dropout: float = 0.0, spectral_norm: bool = False, activation: type[nn.Module] = nn.Tanh
+) -> nn.Sequential:
+    """Linear layers of ``sizes`` with ``activation`` (tanh) between them (and dropout after
+    each, if > 0)."""
     layers: list[nn.Module] = []
     for i in range(len(sizes) - 1):
         linear = nn.Linear(sizes[i], sizes[i + 1])
         layers.append(nn.utils.parametrizations.spectral_norm(linear) if spectral_norm else linear)
         if i < len(sizes) - 2:
-            layers.append(nn.Tanh())
+            layers.append(activation())
             if dropout > 0:
                 layers.append(nn.Dropout(dropout))
     return nn.Sequential(*layers)

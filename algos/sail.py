@@ -50,20 +50,11 @@ from algos.imitation import (
     recover_checkpoint,
     save_checkpoint,
 )
-from algos.nets import EnvFactory
+from algos.nets import EnvFactory, mlp
 from algos.seeds import EVAL_SEED_OFFSET
 
 SAIL_ROLLOUT_SEED_OFFSET = 20_000
 """The imitator's training episodes (warm-up and RL) reset with seeds from here plus the trial's."""
-
-
-def _stack(sizes: list[int], act: type[nn.Module]) -> nn.Sequential:
-    layers: list[nn.Module] = []
-    for i in range(len(sizes) - 1):
-        layers.append(nn.Linear(sizes[i], sizes[i + 1]))
-        if i < len(sizes) - 2:
-            layers.append(act())
-    return nn.Sequential(*layers)
 
 
 class InverseModel(nn.Module):
@@ -87,7 +78,7 @@ class GaussianPolicy(nn.Module):
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], log_std: float) -> None:
         super().__init__()
-        self.mean = _stack([obs_dim, *hidden, act_dim], nn.Tanh)
+        self.mean = mlp([obs_dim, *hidden, act_dim])
         last = cast(nn.Linear, self.mean[-1])
         with torch.no_grad():
             last.weight.mul_(0.1)
@@ -99,7 +90,7 @@ class GaussianPolicy(nn.Module):
 
 
 def _critic(obs_dim: int, hidden: tuple[int, ...]) -> nn.Sequential:
-    net = _stack([obs_dim, *hidden, 1], nn.ReLU)
+    net = mlp([obs_dim, *hidden, 1], activation=nn.ReLU)
     last = cast(nn.Linear, net[-1])
     with torch.no_grad():
         last.weight.mul_(0.1)
@@ -157,7 +148,7 @@ class Sail:
         self.vae = GoalVaeNet(obs_dim, c.vae_latent, c.vae_hidden)
         self.inverse = InverseModel(obs_dim, act_dim, c.inverse_width, c.inverse_blocks)
         self.policy = GaussianPolicy(obs_dim, act_dim, c.policy_hidden, c.log_std_init)
-        self.value = _stack([obs_dim, *c.value_hidden, 1], nn.Tanh)
+        self.value = mlp([obs_dim, *c.value_hidden, 1])
         self.critic = _critic(obs_dim, c.critic_hidden)
         self.model_opt = torch.optim.Adam([*self.vae.parameters(), *self.inverse.parameters()], lr=c.model_lr)
         self.policy_opt = torch.optim.Adam(self.policy.parameters(), lr=c.policy_lr)
