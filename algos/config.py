@@ -20,6 +20,9 @@ AUTO_HORIZON_TAIL = 1e-3
 MAX_COUNT = 10**10
 """The largest count any field takes (steps, sizes, episodes): more than any machine runs."""
 
+MAX_SEED = 2**32 - 1
+"""The largest seed (numpy's generators take 0..2**32 - 1)."""
+
 
 class _Strict(BaseModel):
     """Every section of a trial: no unknown field, immutable, finite numbers only, counts within

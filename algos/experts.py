@@ -130,6 +130,8 @@ class ExpertConfig:
     gamma: float = 0.99
     """Discount (0.9999 for Swimmer, whose reward is slow to come)."""
     gae_lambda: float = 0.95
+    norm_reward: bool = True
+    """Scale rewards by a running estimate of the discounted return's std (VecNormalize)."""
     hidden: tuple[int, ...] = (64, 64)
     eval_episodes: int = 10
 
@@ -219,7 +221,9 @@ def train_expert(
     from algos.rl import quiet
 
     folder = Path(folder)
-    venv = VecNormalize(DummyVecEnv([make_env for _ in range(config.n_envs)]), gamma=config.gamma)
+    venv = VecNormalize(
+        DummyVecEnv([make_env for _ in range(config.n_envs)]), gamma=config.gamma, norm_reward=config.norm_reward
+    )
     venv.seed(seed)
     model = quiet(
         PPO(

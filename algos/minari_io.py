@@ -22,6 +22,8 @@ def _data_path(path: Path) -> Path:
         return path / "data"
     if (path / "metadata.json").is_file():
         return path
+    if not path.exists():
+        raise DemonstrationError(f"{path} does not exist (a Minari dataset is a folder)")
     raise DemonstrationError(f"{path} is not a Minari dataset (no metadata.json in it or in its data/ folder)")
 
 

@@ -21,6 +21,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from algos.config import (
+    MAX_SEED,
     AcquisitionConfig,
     FmdpConfig,
     GaifoConfig,
@@ -105,7 +106,7 @@ class TrialConfig(BaseModel):
     method: Annotated[str, name_in("method", METHODS)] = "ours"
     """The method that weighs the demonstrations (a name in algos.trial.METHODS; ``harness train
     --help`` lists each with what it does)."""
-    seed: int = Field(0, ge=0, le=2**32 - 1, strict=True)
+    seed: int = Field(0, ge=0, le=MAX_SEED, strict=True)
     """The trial's one seed (algos.seeds derives every other from it): an integer in 0..2^32 - 1."""
     demo_percentage: float = Field(100.0, gt=0, le=100)
     """Percentage of each demonstrator's demonstrations used (subset deterministic by seed)."""

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn, get_args
 
-from algos.config import BACKBONES, FmdpConfig, WeightConfig
+from algos.config import BACKBONES, MAX_COUNT, MAX_SEED, FmdpConfig, WeightConfig
 from algos.demonstrations import DemonstrationError
 from algos.trial import METHODS, TrialConfig
 from harness import console
@@ -382,12 +382,17 @@ def cmd_experts(args: argparse.Namespace) -> int:
     if args.experts_command == "list":
         print(json.dumps(expert_rows(vs)) if args.json else table(vs))
         return 0
-    if args.steps < 1:
-        raise UsageError(f"--steps must be >= 1, got {args.steps}")
+    if not 1 <= args.steps <= MAX_COUNT:
+        raise UsageError(f"--steps must be in 1..{MAX_COUNT:.0e}, got {args.steps}")
+    seeds = args.seeds or [args.seed]
+    for seed in seeds:
+        if not 0 <= seed <= MAX_SEED:
+            raise UsageError(f"a seed must be in 0..{MAX_SEED}, got {seed}")
+    if len(set(seeds)) < len(seeds):
+        raise UsageError(f"--seeds repeats a seed ({' '.join(map(str, seeds))}): each candidate needs its own")
     init_ray(args.address)
     from tqdm import tqdm
 
-    seeds = args.seeds or [args.seed]
     with tqdm(total=len(vs) * len(seeds), desc="experts", unit="expert", disable=console.bar_disabled()) as bar:
 
         def done(meta: dict[str, Any]) -> None:

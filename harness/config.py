@@ -16,7 +16,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from algos.config import deep_merge
+from algos.config import MAX_SEED, deep_merge
 from algos.presets import options_of
 from algos.trial import METHODS, TrialConfig
 from envs import get_setting
@@ -149,7 +149,7 @@ class Search(BaseModel):
     """Trials the search runs in all."""
     max_concurrent: int = Field(2, ge=1)
     """Trials sampled and run at the same time."""
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, le=MAX_SEED)
     """Seed of Optuna's sampler (the trials' own seed is the base's ``seed`` field)."""
 
 

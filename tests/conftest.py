@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -48,6 +50,16 @@ def point_home_at(home: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     monkeypatch.setenv("HARNESS_TUNE_STORAGE", str(home / "tune"))
     monkeypatch.setenv("HARNESS_FMDP_CACHE", str(home / "fmdp-cache"))
     return home
+
+
+def leaf_parsers(parser: argparse.ArgumentParser) -> Iterator[argparse.ArgumentParser]:
+    """The parsers of every leaf command under ``parser`` (those without subcommands)."""
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        yield parser
+        return
+    for child in subs[0].choices.values():
+        yield from leaf_parsers(child)
 
 
 @pytest.fixture

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
-from tests.conftest import point_home_at
+from tests.conftest import leaf_parsers, point_home_at
 from tests.conftest import run_cli as _run_cli
 
 CASES = [
@@ -14,13 +16,30 @@ CASES = [
     (["feasibility", "pointmass", "--gamma-f", "0"], "fmdp.gamma_f"),
     (["feasibility", "pointmass", "--gamma-f", "1.01"], "fmdp.gamma_f"),
     (["feasibility", "pointmass", "--windows", "0"], "fmdp.windows"),
+    (["feasibility", "pointmass", "--rollouts", "0"], "fmdp.rollouts"),
     (["train", "nowhere", "--method", "gail"], "unknown setting"),
+    (["train", "pointmass", "--method", "gail", "--steps", "-5"], "gaifo.steps"),
     (["report", "nope"], "no MLflow store under"),
+    (["report", "results/nowhere"], "no results file results/nowhere"),
+    (["sweep", "nowhere.yaml"], "sweep spec nowhere.yaml does not exist"),
+    (["demos", "build", "nowhere"], "unknown setting 'nowhere'"),
+    (["demos", "build", "pointmass", "--count", "0"], "--count must be >= 1"),
+    (["demos", "build", "pointmass", "--draw", "-1"], "--draw must be >= 0"),
+    (["demos", "import", "hopper", "nobody", "."], "setting 'hopper' has no demonstrator 'nobody'"),
+    (["demos", "import", "hopper", "gravity9.8", "nowhere.hdf5"], "nowhere.hdf5 does not exist"),
+    (["experts", "train", "nowhere"], "unknown setting 'nowhere'"),
+    (["experts", "train", "hopper", "--steps", "0"], "--steps must be in 1..1e+10"),
+    (["experts", "train", "hopper", "--variant", "Nope"], "unknown variant 'Nope'"),
+    (["experts", "train", "hopper", "--seeds", "1", "1"], "--seeds repeats a seed"),
+    (["experts", "train", "hopper", "--seed", "-1"], "a seed must be in 0..4294967295"),
+    (["experts", "list", "nowhere"], "unknown setting 'nowhere'"),
 ]
-"""Each through ``harness.cli.main`` in-process, the harness home checked empty after (the
-command line's own exit path is checked in a subprocess by ``test_yaml_that_does_not_parse``)."""
+"""Refused by a command, each through ``harness.cli.main`` in-process (the command line's own
+exit path is checked in a subprocess by ``test_yaml_that_does_not_parse``)."""
 
 PARSER_CASES = [
+    (["demo", "--seeds", "3"], "unrecognized arguments: --seeds 3"),
+    (["settings", "--json", "x"], "unrecognized arguments: x"),
     (["feasibility", "pointmass", "--metric", "hamming"], "argument --metric: invalid choice: 'hamming'"),
     (["feasibility", "pointmass", "--distance", "scaled"], "argument --distance: invalid choice"),
     (["feasibility", "pointmass", "--rl", "dqn"], "argument --rl: invalid choice"),
@@ -30,17 +49,48 @@ PARSER_CASES = [
     (["ui", "--port", "-1"], "argument --port: a port is 1..65535"),
     (["report", "demo", "--run-id", "x' OR '1"], "argument --run-id: an MLflow run id is letters and digits"),
 ]
-"""Refused by the command line's parser, before any command runs (so nothing can be written)."""
+"""Refused by the command line's parser, before any command runs."""
+
+REPO = Path(__file__).resolve().parents[2]
+COMMITTED = [REPO / name for name in ("experts", "results", "sweeps", "docs")]
+"""The repository's committed folders: no bad input may touch them."""
 
 
-@pytest.mark.parametrize("args,needle", PARSER_CASES)
-def test_bad_options_are_refused_by_the_parser(args, needle, capsys):
+def _tree(root: Path) -> dict[str, tuple[int, int]]:
+    """Every file under ``root`` with its size and modification time."""
+    return {str(f.relative_to(root)): (f.stat().st_size, f.stat().st_mtime_ns) for f in root.rglob("*") if f.is_file()}
+
+
+@pytest.mark.parametrize("args,needle", CASES + PARSER_CASES, ids=lambda v: " ".join(v) if isinstance(v, list) else "")
+def test_every_command_refuses_bad_input_with_one_line_and_writes_nothing(
+    args, needle, home, tmp_path, monkeypatch, capsys
+):
+    """One line naming the problem on stderr, exit code 2, and no file written: not in the
+    harness home, not in the working folder, not in the repository's committed folders."""
     from harness.cli import main
 
-    with pytest.raises(SystemExit) as stop:
-        main(args)
+    cwd = tmp_path / "cwd"
+    cwd.mkdir()
+    monkeypatch.chdir(cwd)
+    before = [_tree(folder) for folder in COMMITTED]
+    try:
+        code = main(args)
+    except SystemExit as stop:
+        code = stop.code
     err = capsys.readouterr().err
-    assert stop.value.code == 2 and err.count("\n") == 1 and needle in err, err
+    assert code == 2, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err and needle in err, err
+    assert not home.exists() and not any(cwd.iterdir())
+    assert [_tree(folder) for folder in COMMITTED] == before
+
+
+def test_the_table_covers_every_command():
+    from harness.cli import build_parser
+
+    cases = [args for args, _ in CASES + PARSER_CASES]
+    covered = {" ".join(args[:2]) for args in cases} | {args[0] for args in cases}
+    missing = [leaf.prog for leaf in leaf_parsers(build_parser()) if leaf.prog.split(" ", 1)[1] not in covered]
+    assert not missing, f"no bad-input case for {missing}"
 
 
 def run_cli(args, home):
@@ -62,12 +112,6 @@ def _refused(args, capsys) -> str:
     assert code == 2, err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     return err
-
-
-@pytest.mark.parametrize("args,needle", CASES)
-def test_bad_field_gives_one_line_and_exit_2(args, needle, home, capsys):
-    assert needle in _refused(args, capsys)
-    assert not home.exists()
 
 
 def test_yaml_that_does_not_parse(tmp_path):

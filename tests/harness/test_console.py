@@ -13,6 +13,7 @@ import pytest
 
 from harness import console, paths
 from harness.cli import build_parser, main
+from tests.conftest import leaf_parsers
 
 
 class Clock:
@@ -103,19 +104,8 @@ def test_nothing_logged_no_log_file(harness_home):
     assert log is not None and not log.exists() and not (paths.ROOT / "logs").exists()
 
 
-def _leaves(parser):
-    import argparse
-
-    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
-    if not subs:
-        yield parser
-        return
-    for child in subs[0].choices.values():
-        yield from _leaves(child)
-
-
 def test_every_command_takes_quiet_and_verbose():
-    leaves = list(_leaves(build_parser()))
+    leaves = list(leaf_parsers(build_parser()))
     assert len(leaves) >= 10
     for leaf in leaves:
         text = leaf.format_help()
