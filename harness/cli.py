@@ -647,6 +647,7 @@ def cmd_ui(args: argparse.Namespace) -> int:
 
     from harness import paths
 
+    paths.check_tracking_store(reading=True)
     cmd = [
         sys.executable,
         "-m",

@@ -117,6 +117,7 @@ def _labelled(runs: list[TrialRecord]) -> list[TrialRecord]:
 
 
 def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, list[TrialRecord]]:
+    paths.check_tracking_store(reading=True)
     if "MLFLOW_TRACKING_URI" not in os.environ and not (paths.mlruns_dir() / "mlflow.db").exists():
         raise UsageError(f"no MLflow store under {paths.mlruns_dir()} (no sweep has run here): nothing to report")
     c = client()

@@ -49,7 +49,6 @@ PROGRESS_EVERY = 10.0
 def check_reachable(address: str, timeout: float = 5.0) -> None:
     """A UsageError where ``address`` (``host:port`` or ``ray://host:port``) accepts no
     connection: Ray itself would retry for minutes before failing."""
-    import socket
     from urllib.parse import urlsplit
 
     parts = urlsplit(address if "://" in address else f"ray://{address}")
@@ -59,10 +58,9 @@ def check_reachable(address: str, timeout: float = 5.0) -> None:
         raise UsageError(f"Ray address {address!r} is not host:port") from None
     if host is None or port is None:  # "auto" and the like: Ray's own lookup
         return
-    try:
-        socket.create_connection((host, port), timeout=timeout).close()
-    except OSError as e:
-        raise UsageError(f"cannot reach the Ray cluster at {address}: {e.strerror or e}") from None
+    why = paths.connect_error(host, port, timeout)
+    if why is not None:
+        raise UsageError(f"cannot reach the Ray cluster at {address}: {why}")
 
 
 def init_ray(address: str | None) -> None:
@@ -243,6 +241,7 @@ def run_sweep(
         _check_resumable(spec)
     if not ray.is_initialized() and (address or os.environ.get("RAY_ADDRESS")):
         check_reachable(address or os.environ["RAY_ADDRESS"])
+    paths.check_tracking_store()
     # Demonstrations are read (and refused where missing or corrupt) before anything is written;
     # only the point mass's, built on first use, wait until the lock is held
     demonstrations: dict[str, dict[str, Any]] = {}

@@ -61,14 +61,48 @@ def _tree(root: Path) -> dict[str, tuple[int, int]]:
     return {str(f.relative_to(root)): (f.stat().st_size, f.stat().st_mtime_ns) for f in root.rglob("*") if f.is_file()}
 
 
-@pytest.mark.parametrize("args,needle", CASES + PARSER_CASES, ids=lambda v: " ".join(v) if isinstance(v, list) else "")
+ENVIRONMENT_CASES = [
+    ({"MLFLOW_TRACKING_URI": "bogus://x"}, ["report", "demo"], "has the scheme 'bogus', which is no MLflow store"),
+    (
+        {"MLFLOW_TRACKING_URI": "sqlite:///nowhere/mlflow.db"},
+        ["report", "demo"],
+        "no MLflow store at nowhere/mlflow.db",
+    ),
+    ({"MLFLOW_TRACKING_URI": "sqlite:///nowhere/mlflow.db"}, ["ui"], "no MLflow store at nowhere/mlflow.db"),
+    ({"MLFLOW_TRACKING_URI": "file:///nowhere"}, ["ui"], "is a file store, which MLflow 3 no longer opens"),
+    ({"MLFLOW_TRACKING_URI": "mysql+pymysql://u:pw@127.0.0.1:9/x"}, ["report", "demo"], "driver 'pymysql'"),
+    (
+        {"MLFLOW_TRACKING_URI": "http://127.0.0.1:9"},
+        ["sweep", str(REPO / "sweeps" / "demo.yaml")],
+        "cannot reach the MLflow",
+    ),
+    ({"RAY_ADDRESS": "127.0.0.1:9"}, ["sweep", str(REPO / "sweeps" / "demo.yaml")], "cannot reach the Ray cluster"),
+    ({"RAY_ADDRESS": "127.0.0.1:9"}, ["experts", "train", "hopper"], "cannot reach the Ray cluster"),
+]
+"""Refused for what the environment names: a tracking store this MLflow cannot use or read, a
+cluster that accepts no connection (port 9 is closed here)."""
+
+
+@pytest.mark.parametrize(
+    "env,args,needle",
+    [({}, args, needle) for args, needle in CASES + PARSER_CASES] + ENVIRONMENT_CASES,
+    ids=lambda v: (
+        " ".join(v)
+        if isinstance(v, list)
+        else " ".join(f"{k}={x}" for k, x in v.items())
+        if isinstance(v, dict)
+        else ""
+    ),
+)
 def test_every_command_refuses_bad_input_with_one_line_and_writes_nothing(
-    args, needle, home, tmp_path, monkeypatch, capsys
+    env, args, needle, home, tmp_path, monkeypatch, capsys
 ):
     """One line naming the problem on stderr, exit code 2, and no file written: not in the
     harness home, not in the working folder, not in the repository's committed folders."""
     from harness.cli import main
 
+    for key, value in env.items():
+        monkeypatch.setenv(key, value)
     cwd = tmp_path / "cwd"
     cwd.mkdir()
     monkeypatch.chdir(cwd)
