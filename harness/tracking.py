@@ -91,7 +91,8 @@ class MlflowTrialLogger(Callback):
     closed as FINISHED).
     A resumed run gets no evaluation it has already, and those it lacks (its trial checkpoints
     before the driver logs) from the curve the trial's first result after the resume carries;
-    and a ``resumed_at_step`` tag.
+    and a ``resumed_at_step`` tag. A trial that Tune retries within the sweep (its worker died;
+    ``resources.max_failures``) is resumed the same way into the same run.
     """
 
     def __init__(
@@ -178,6 +179,15 @@ class MlflowTrialLogger(Callback):
         demos = self.provenance.get("demonstrations", {}).get(demo_key)
         if demos:
             self.client.log_inputs(run.info.run_id, datasets=demonstration_inputs(cfg.setting, demos, cfg.demo_draw))
+
+    def on_trial_recover(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
+        """A failed trial that Tune retries: from its checkpoint, like a resumed one."""
+        run_id = self.run_ids.get(trial.trial_id)
+        if run_id is None or trial.trial_id in self.finished:
+            return
+        history = self.client.get_metric_history(run_id, EVAL_RETURN)
+        self.logged_until[trial.trial_id] = max((m.step for m in history), default=-1)
+        self.resumed_at.pop(trial.trial_id, None)
 
     def on_trial_result(self, iteration: int, trials: list, trial: Any, result: dict, **info: Any) -> None:
         run_id = self.run_ids.get(trial.trial_id)

@@ -195,3 +195,71 @@ def test_a_run_holding_its_final_evaluation_but_never_closed_is_closed_on_resume
     history = resumed.client.get_metric_history(run_id, "eval/return")
     assert [(m.step, m.value) for m in history] == [(0, 1.0), (200, 2.0)]
     assert len(resumed.client.get_metric_history(run_id, "eval/final_return")) == 1
+
+
+def _trial_processes(session: int) -> list[int]:
+    """The Ray worker processes of ``session`` (the driver's) that run a trial: Ray titles each
+    worker ``ray::<what it runs>``; a Tune function trainable's is ``ray::ImplicitFunc...``."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            title = (entry / "cmdline").read_bytes().split(b"\0")[0].decode(errors="replace")
+            if title.startswith("ray::ImplicitFunc") and os.getsid(int(entry.name)) == session:
+                pids.append(int(entry.name))
+        except (OSError, ProcessLookupError):
+            continue
+    return pids
+
+
+@pytest.mark.expensive(minutes=1.5)
+def test_a_killed_trial_worker_is_retried_from_its_checkpoint_into_the_same_run(tmp_path: Path):
+    """SIGKILL the trial's worker process (not the driver) midway through GAIfO: Tune retries
+    the trial (``resources.max_failures``), it continues from its last progress checkpoint, and
+    the sweep ends with one FINISHED run holding each evaluation once."""
+    spec = {
+        **SPEC,
+        "experiment": "resume",
+        "base": {**SPEC["base"], "gaifo": {**SPEC["base"]["gaifo"], "steps": 3000}},
+        "grid": {"seed": [0]},
+        "resources": {"max_failures": 1},
+    }
+    spec_file = tmp_path / "kill.yaml"
+    spec_file.write_text(yaml.safe_dump(spec))
+    client = MlflowClient(f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}")
+    out = tmp_path / "driver.out"
+    driver = subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", "sweep", str(spec_file), "--json"],
+        env=cli_env(tmp_path),
+        stdout=out.open("w"),
+        stderr=(tmp_path / "driver.err").open("w"),
+        start_new_session=True,
+    )
+    try:
+        killed: list[int] = []
+        deadline = time.monotonic() + 300
+        while not killed and time.monotonic() < deadline and driver.poll() is None:
+            time.sleep(0.5)
+            try:
+                runs = _trial_runs(client)
+            except Exception:  # the database is being created
+                continue
+            if runs and len(_steps(client, runs[0].info.run_id, "eval/return")) >= 3:
+                for pid in _trial_processes(driver.pid):
+                    os.kill(pid, signal.SIGKILL)
+                    killed.append(pid)
+        assert killed, "no trial worker found to kill before the sweep ended"
+        logged_before = _steps(client, runs[0].info.run_id, "eval/return")
+        assert driver.wait(timeout=300) == 0, (tmp_path / "driver.err").read_text()[-3000:]
+    finally:
+        if driver.poll() is None:
+            os.killpg(driver.pid, signal.SIGKILL)
+    result = json.loads(out.read_text())
+    assert result["summary"]["summary/trials_failed"] == 0
+    runs = _trial_runs(client)
+    assert len(runs) == 1 and runs[0].info.status == "FINISHED"
+    steps = _steps(client, runs[0].info.run_id, "eval/return")
+    assert steps == list(range(0, 3001, 200))  # each evaluation once, none missing
+    # continued from a checkpoint at or after the evaluations the driver had logged, not from 0
+    assert int(runs[0].data.tags["resumed_at_step"]) > 0 and logged_before == steps[: len(logged_before)]
