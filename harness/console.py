@@ -57,6 +57,7 @@ def log_path(command: str) -> Path:
 
 
 _terminal: tuple[IO[str], Path | None] | None = None
+_library_handler: logging.Handler | None = None
 
 
 def terminal() -> tuple[IO[str], Path | None]:
@@ -81,7 +82,7 @@ def library_output(
     ``VERBOSE``; ``level`` defaults to the command line's). Yields the file's path (None at
     ``VERBOSE``; the file exists only once something was written to it) and the terminal's
     stdout, where progress lines go (``terminal()`` gives both to code that Tune calls)."""
-    global _terminal
+    global _terminal, _library_handler
     out = sys.stdout
     if (verbosity() if level is None else level) >= VERBOSE:
         _terminal = (out, None)
@@ -100,7 +101,7 @@ def library_output(
         lg.handlers = [handler]
         lg.propagate = False
     logging.captureWarnings(True)
-    _terminal = (out, path)
+    _terminal, _library_handler = (out, path), handler
     with contextlib.ExitStack() as stack:
         try:
             stack.enter_context(warnings.catch_warnings())
@@ -110,11 +111,22 @@ def library_output(
                 stack.enter_context(contextlib.redirect_stdout(stream))
             yield path, out
         finally:
-            _terminal = None
+            _terminal, _library_handler = None, None
             logging.captureWarnings(False)
             for lg, handlers, propagate in saved:
                 lg.handlers, lg.propagate = handlers, propagate
             handler.close()
+
+
+def reclaim_library_loggers() -> None:
+    """Inside ``library_output``: send the libraries' loggers to its log file again. Importing
+    Ray adds its own terminal handler to the ``ray`` logger; a command that imports Ray after
+    ``library_output`` began calls this before it starts Ray."""
+    if _library_handler is None:
+        return
+    for name in LIBRARY_LOGGERS:
+        lg = logging.getLogger(name)
+        lg.handlers, lg.propagate = [_library_handler], False
 
 
 def _clock(seconds: float) -> str:

@@ -67,6 +67,7 @@ def init_ray(address: str | None) -> None:
     """Join ``address`` (or the cluster of ``ray job submit``), else start a local 2-CPU Ray."""
     if ray.is_initialized():
         return
+    console.reclaim_library_loggers()  # Ray's import added its terminal handler
     env = {"env_vars": {"HARNESS_DATA": str(paths.data_dir()), "OMP_NUM_THREADS": "1"}}
     job_config = os.environ.get("RAY_JOB_CONFIG_JSON_ENV_VAR")  # set in a `ray job submit` driver
     if job_config:  # Ray refuses a key the job's runtime env sets already: the job's value stands

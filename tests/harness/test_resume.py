@@ -50,7 +50,10 @@ def _steps(client: MlflowClient, run_id: str, key: str) -> list[int]:
 def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     spec_file = tmp_path / "resume.yaml"
     spec_file.write_text(yaml.safe_dump(SPEC))
-    assert run_cli(["demos", "build", "pointmass"], tmp_path).returncode == 0
+    built = run_cli(["demos", "build", "pointmass"], tmp_path)
+    assert built.returncode == 0, built.stderr
+    # it starts Ray in a fresh process: Ray's notices go to the log file, not the terminal
+    assert not WARNING_LINE.findall(built.stdout + built.stderr), built.stderr
     client = MlflowClient(f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}")
 
     # Before anything ran there is nothing to resume: one error line, exit 2.
