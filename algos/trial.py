@@ -58,6 +58,8 @@ class Method:
     them (gail's uniform weights and the oracle's labels do not)."""
     imitation: str | None = None
     """The stage 2 the method is (``sail``); None: the trial's ``imitation``."""
+    uses_id_feas: bool = False
+    """Its weights come from the inverse-dynamics model of ``TrialConfig.id_feas``."""
 
 
 def _baseline(name: str) -> Callable[[Setting, Mapping[str, DemonstrationSet], TrialConfig], dict[str, np.ndarray]]:
@@ -82,8 +84,8 @@ METHODS: dict[str, Method] = {
         ),
         Method("gail", "uniform weights", baseline=_baseline("gail"), estimates_feasibility=False),
         Method("oracle", "the setting's feasibility labels", baseline=_baseline("oracle"), estimates_feasibility=False),
-        Method("id_feas", "inverse-dynamics feasibility", baseline=_baseline("id_feas")),
-        Method("ral", "id_feas times optimality", baseline=_baseline("ral")),
+        Method("id_feas", "inverse-dynamics feasibility", baseline=_baseline("id_feas"), uses_id_feas=True),
+        Method("ral", "id_feas times optimality", baseline=_baseline("ral"), uses_id_feas=True),
         Method(
             "sail",
             "SAIL (state alignment, Liu et al. 2020): uniform weights, its own stage 2",
@@ -133,6 +135,20 @@ class TrialConfig(BaseModel):
     """Options of the id_feas and ral baselines (unused by the other methods)."""
     acquisition: AcquisitionConfig | None = None
     """Start from a few demonstrations per demonstrator and acquire more under a budget (D.2)."""
+
+    def sections_in_use(self) -> set[str]:
+        """The top-level fields this trial reads: stage 1's (``fmdp``, ``weights``) only for a
+        method with an f-MDP, ``id_feas`` only for the methods built on it, the options of its own
+        stage 2 only, ``acquisition`` only where set. The others hold values nothing reads."""
+        method = METHODS[self.method]
+        unused = {"gaifo", "goal_vae", "sail"} - {self.imitation}
+        if not method.uses_fmdp:
+            unused |= {"fmdp", "weights"}
+        if not method.uses_id_feas:
+            unused.add("id_feas")
+        if self.acquisition is None:
+            unused.add("acquisition")
+        return set(type(self).model_fields) - unused
 
     @property
     def stage2_steps(self) -> int:

@@ -21,6 +21,7 @@ this budget have given ours > baseline at p < 0.05?" for every budget up to the 
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -43,6 +44,7 @@ from harness.analysis import (
     mean_weight,
     success_rates,
 )
+from harness.config import flatten
 from harness.errors import UsageError
 from harness.results import (
     BEST_RETURN,
@@ -53,6 +55,7 @@ from harness.results import (
     TAG_METHOD,
     TAG_ROLE,
     TAG_SETTING,
+    TAG_TRIAL_CONFIG,
     TrialRecord,
     load_results,
     mean_weights,
@@ -116,6 +119,15 @@ def _labelled(runs: list[TrialRecord]) -> list[TrialRecord]:
     return sorted(runs, key=lambda r: (r.setting, r.config, r.method, r.seed))
 
 
+def _trial_params(run: Any) -> dict[str, str]:
+    """A trial run's whole config, flattened as its params would be: from its config tag (its
+    params hold only what its method reads), or its params where it has no tag (older runs)."""
+    tagged = run.data.tags.get(TAG_TRIAL_CONFIG)
+    if tagged is None:
+        return dict(run.data.params)
+    return {k: str(v) for k, v in flatten(json.loads(tagged)).items()}
+
+
 def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, list[TrialRecord]]:
     paths.check_tracking_store(reading=True)
     if "MLFLOW_TRACKING_URI" not in os.environ and not (paths.mlruns_dir() / "mlflow.db").exists():
@@ -150,7 +162,7 @@ def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, l
                 mean_weights=mean_weights(m),
                 best_return=float(m.get(BEST_RETURN, m[FINAL_RETURN])),
                 curve=sorted(curve),
-                params=dict(r.data.params),
+                params=_trial_params(r),
                 run_id=r.info.run_id,
                 final_success=float(m[FINAL_SUCCESS]) if FINAL_SUCCESS in m else None,
             )

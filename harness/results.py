@@ -63,6 +63,8 @@ TAG_METHOD = "method"
 TAG_CONFIG = "config"
 """What varies in the sweep besides method and seed (harness.analysis.config_labels)."""
 TAG_RESUMED_AT = "resumed_at_step"
+TAG_TRIAL_CONFIG = "trial_config"
+"""The trial's whole config as compact JSON (its params hold only the fields its method reads)."""
 
 
 def mean_weight_key(demonstrator: str) -> str:

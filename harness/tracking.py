@@ -40,6 +40,7 @@ from harness.results import (
     TAG_RESUMED_AT,
     TAG_ROLE,
     TAG_SETTING,
+    TAG_TRIAL_CONFIG,
     TAG_TRIAL_ID,
 )
 
@@ -166,14 +167,18 @@ class MlflowTrialLogger(Callback):
         resolved = resolve_trial(trial.config)
         cfg = TrialConfig.model_validate(resolved)
         label = search_label(trial.config) or self.labels.get(trial_key(resolved), "default")
+        full = cfg.model_dump(mode="json")
         tags = {TAG_TRIAL_ID: trial.trial_id, TAG_SETTING: cfg.setting, TAG_METHOD: cfg.method, TAG_CONFIG: label}
+        tags[TAG_TRIAL_CONFIG] = json.dumps(full, separators=(",", ":"), sort_keys=True)
         demo_key = demonstrations_key(cfg.setting, cfg.demo_draw)
         tags.update(provenance_tags(self.provenance, demo_key) if self.provenance else {})
         if self.parent_run_id:
             tags["mlflow.parentRunId"] = self.parent_run_id
         run = self.client.create_run(self.experiment_id, run_name=trial_run_name(cfg, label), tags=tags)
         self.run_ids[trial.trial_id] = run.info.run_id
-        params = [Param(k, str(v)) for k, v in flatten(cfg.model_dump(mode="json")).items()]
+        # the params: only the fields this trial's method reads (the whole config is the tag)
+        in_use = cfg.sections_in_use()
+        params = [Param(k, str(v)) for k, v in flatten({k: v for k, v in full.items() if k in in_use}).items()]
         for i in range(0, len(params), 100):  # one call per hundred (MLflow's limit per batch)
             self.client.log_batch(run.info.run_id, params=params[i : i + 100])
         demos = self.provenance.get("demonstrations", {}).get(demo_key)

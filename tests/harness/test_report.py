@@ -212,3 +212,44 @@ def test_experts_list_json_matches_the_committed_experts(capsys):
         meta = json.loads((experts / name / "meta.json").read_text())
         assert (row["steps"], row["return_mean"]) == (meta["steps"], meta["return_mean"])
     assert rows["Hopper-gravity12"]["roles"] == ["hopper imitator"]
+
+
+def test_runs_log_only_their_methods_params_and_the_report_still_groups_by_the_swept_option(harness_home):
+    """A grid of ours and gail over weights.sigma: gail's runs do not log weights.* (gail reads
+    no stage-1 option), yet the report puts each gail run into its sigma's group, from the whole
+    config each run carries as a tag."""
+    from types import SimpleNamespace
+
+    from harness.analysis import config_labels
+    from harness.config import flatten, make_trial_config
+    from harness.tracking import MlflowTrialLogger, ensure_experiment
+    from harness.trial import trial_key
+
+    trials = [
+        make_trial_config({"setting": "pointmass", "method": m, "seed": s, "weights": {"sigma": sigma}})
+        for m in ("ours", "gail")
+        for sigma in (1.0, 5.0)
+        for s in (0, 1)
+    ]
+    dumps = [t.model_dump(mode="json") for t in trials]
+    labels = {trial_key(d): lab for d, lab in zip(dumps, config_labels([flatten(d) for d in dumps]))}
+    experiment = ensure_experiment("per-method")
+    logger = MlflowTrialLogger(experiment, None, labels)
+    parent = logger.client.create_run(experiment, tags={"role": "analysis"})
+    logger.parent_run_id = parent.info.run_id
+    for i, (cfg, dump) in enumerate(zip(trials, dumps)):
+        trial = SimpleNamespace(trial_id=f"t{i}", config={"trial": dump})
+        logger.on_trial_start(0, [], trial)
+        ret = (10.0 if cfg.method == "ours" else 2.0) + cfg.weights.sigma + cfg.seed  # type: ignore[operator]
+        logger.on_trial_result(0, [], trial, {"eval/return": ret, "eval/final_return": ret, "env_steps": 100})
+        logger.on_trial_complete(0, [], trial)
+        params = logger.client.get_run(logger.run_ids[trial.trial_id]).data.params
+        assert ("weights.sigma" in params) == (cfg.method == "ours") and "gaifo.steps" in params
+        if cfg.method == "gail":
+            assert not any(k.startswith(("fmdp.", "weights.", "id_feas.", "sail.", "goal_vae.")) for k in params)
+    report = build_report("per-method")
+    assert {(r.method, r.config) for r in report.runs} == {
+        (m, f"weights.sigma={s}") for m in ("ours", "gail") for s in (1.0, 5.0)
+    }
+    assert "| pointmass | weights.sigma=1.0 | gail | 2 | 3.50 +- 0.71 |" in report.markdown
+    assert "| pointmass | weights.sigma=5.0 | ours | 2 | 15.50 +- 0.71 |" in report.markdown

@@ -7,7 +7,7 @@ import json
 from mlflow.tracking import MlflowClient
 
 from harness import paths
-from harness.config import sweep_spec_from_dict
+from harness.config import flatten, sweep_spec_from_dict
 from harness.sweep import run_sweep
 from harness.tracking import EXPERIMENT_KIND, MODEL_TRAINING
 
@@ -49,7 +49,14 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
         params = run.data.params
         assert params["setting"] == "pointmass" and params["seed"] == "3"
         assert params["method"] in {"ours", "gail"}
-        assert params["fmdp.steps"] == "400" and params["gaifo.steps"] == "400"
+        # the params are exactly the fields the run's method reads; the whole config is a tag
+        full = json.loads(run.data.tags["trial_config"])
+        assert full["fmdp"]["steps"] == 400 and full["gaifo"]["steps"] == 400
+        sections = {"setting", "method", "seed", "demo_percentage", "demo_draw", "imitation", "gaifo"}
+        if params["method"] == "ours":
+            sections |= {"fmdp", "weights"}
+        assert set(params) == set(flatten({k: v for k, v in full.items() if k in sections}))
+        assert params["gaifo.steps"] == "400"
         history = client.get_metric_history(run.info.run_id, "eval/return")
         assert len(history) >= 2 and history[-1].step == 400
         assert {f"feasibility/{d}/mean_weight" for d in ("rotated", "weak", "fast", "ghost")} <= set(run.data.metrics)
