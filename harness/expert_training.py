@@ -23,7 +23,9 @@ from envs.settings import variants
 from harness import paths
 
 RECIPE_BY_ENV: dict[str, dict[str, Any]] = {
-    "Swimmer": {"gamma": 0.9999},  # its forward reward needs a long horizon (as in rl-zoo)
+    # its forward reward needs a long horizon, unscaled rewards and smaller minibatches (as in
+    # rl-zoo); benchmarks/expert_recipe.py measures the difference
+    "Swimmer": {"gamma": 0.9999, "norm_reward": False, "batch_size": 64},
 }
 
 

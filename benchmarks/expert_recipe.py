@@ -1,0 +1,105 @@
+"""Expert recipes side by side: dynamics variants' PPO experts trained from scratch under
+several recipes (and seeds), in parallel processes, one torch thread each.
+
+Each recipe is the variant's own (``harness.expert_training.recipe``) with the fields given
+overridden: ``LABEL={"field": value, ...}`` (fields of ``algos.experts.ExpertConfig``); a bare
+``LABEL`` (``committed``) is the recipe as it stands. Every (recipe, seed) trains ``--steps``
+environment steps in a scratch folder and is scored like a committed expert (10 deterministic
+episodes in its own dynamics). Nothing under ``experts/`` changes; ``--keep DIR`` keeps every
+trained expert folder under DIR (a committed expert's three files, for ``keep_best``). Usage:
+
+    .venv/bin/python benchmarks/expert_recipe.py --variants Swimmer-rot3_10 Swimmer-rot3_12 \\
+        --steps 1000000 --recipes committed 'zoo={"norm_reward": false, "batch_size": 64}' \\
+        --seeds 0 --json-out results/expert-recipe/swimmer.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import tempfile
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, replace
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+
+def parse_recipe(text: str) -> tuple[str, dict[str, Any]]:
+    """'committed' -> ('committed', {}); 'LABEL={...}' -> ('LABEL', {...})."""
+    if "=" not in text:
+        return text, {}
+    label, fields = text.split("=", 1)
+    return label, json.loads(fields)
+
+
+def train_one(variant_name: str, label: str, overrides: dict[str, Any], steps: int, seed: int, scratch: str) -> dict:
+    import torch
+
+    from algos.experts import train_expert
+    from envs.settings import variants
+    from harness.expert_training import recipe
+
+    torch.set_num_threads(1)
+    v = variants()[variant_name]
+    config = replace(recipe(v, steps), **overrides)
+    meta = train_expert(v.make, Path(scratch) / f"{variant_name}-{label}-seed{seed}", config, seed=seed, resume=False)
+    return {
+        "variant": variant_name,
+        "recipe": label,
+        "overrides": overrides,
+        "config": asdict(config),
+        "seed": seed,
+        "steps": steps,
+        "seconds": meta["train_seconds_last_call"],
+        "return_mean": meta["return_mean"],
+        "return_std": meta["return_std"],
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--variants", nargs="+", required=True, help="dynamics variants, e.g. Swimmer-rot3_10")
+    ap.add_argument("--steps", type=int, default=1_000_000)
+    ap.add_argument("--recipes", nargs="+", default=["committed"])
+    ap.add_argument("--seeds", nargs="+", type=int, default=[0])
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--json-out", help="also write the rows to this file")
+    ap.add_argument("--keep", help="copy each trained expert's folder under this folder")
+    args = ap.parse_args()
+    recipes = [parse_recipe(r) for r in args.recipes]
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="expert-recipe-") as scratch:
+        with ProcessPoolExecutor(max_workers=args.workers, mp_context=get_context("spawn")) as pool:
+            jobs = [
+                pool.submit(train_one, variant, label, fields, args.steps, seed, scratch)
+                for variant in args.variants
+                for label, fields in recipes
+                for seed in args.seeds
+            ]
+            for job in as_completed(jobs):
+                row = job.result()
+                rows.append(row)
+                if args.keep:
+                    name = f"{row['variant']}-{row['recipe']}-seed{row['seed']}"
+                    shutil.copytree(Path(scratch) / name, Path(args.keep) / name, dirs_exist_ok=True)
+                print(
+                    f"{row['variant']} {row['recipe']} seed {row['seed']}: {row['return_mean']:.1f} +- {row['return_std']:.1f}"
+                    f" ({row['seconds']:.0f} s)",
+                    flush=True,
+                )
+    rows.sort(key=lambda r: (r["variant"], r["recipe"], r["seed"]))
+    print("\n| variant | recipe | seed | steps | seconds | expected return |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        print(
+            f"| {r['variant']} | {r['recipe']} | {r['seed']} | {r['steps']:,} | {r['seconds']:.0f} | {r['return_mean']:.1f} +- {r['return_std']:.1f} |"
+        )
+    if args.json_out:
+        Path(args.json_out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json_out).write_text(json.dumps(rows, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
