@@ -26,6 +26,12 @@ profiles:
       setting: [hopper]
       method: [oracle, gail]
       seed: [0, 1, 2, 3, 4]
+  swimmer:
+    description: Swimmer alone with the paper's backbone (10 trials, about 50 min on 2 cores)
+    grid:
+      setting: [swimmer]
+      method: [oracle, gail]
+      seed: [0, 1, 2, 3, 4]
   hopper-ppo:
     description: Hopper alone with the ppo backbone (10 trials, about an hour on 2 cores)
     base: {gaifo: {backbone: ppo}}
