@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from mlflow.tracking import MlflowClient
 
 from harness import paths
@@ -105,3 +106,31 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
     import matplotlib.pyplot as plt
 
     plt.close("all")  # the two reports' figures, never written
+
+
+@pytest.mark.expensive(minutes=1.5)
+def test_eight_trials_at_once_log_every_evaluation_to_one_sqlite_store(ray_local, harness_home):
+    """Eight trials run at the same time (fractional CPUs) and their results reach the one
+    sqlite store through the driver: every run FINISHED with each evaluation once, no failure,
+    no lock error in the sweep's log."""
+    spec = sweep_spec_from_dict(
+        {
+            "experiment": "eight",
+            "base": {"setting": "pointmass", "method": "gail", "gaifo": {**TINY["gaifo"], "steps": 1200}},
+            "grid": {"seed": list(range(8))},
+            "resources": {"trial_cpus": 0.2, "actor_cpus": 0.01, "max_actors": 1},
+        }
+    )
+    outcomes, metrics, _ = run_sweep(spec, verbose=0)
+    assert len(outcomes) == 8 and metrics["summary/trials_failed"] == 0
+    client = MlflowClient(paths.tracking_uri())
+    exp = client.get_experiment_by_name("eight")
+    runs = [r for r in client.search_runs([exp.experiment_id]) if r.data.tags.get("role") != "analysis"]
+    assert len(runs) == 8 and sorted(int(r.data.params["seed"]) for r in runs) == list(range(8))
+    for r in runs:
+        assert r.info.status == "FINISHED"
+        assert [m.step for m in client.get_metric_history(r.info.run_id, "eval/return")] == list(range(0, 1201, 200))
+    # they ran at the same time: every run started before any ended
+    assert max(r.info.start_time for r in runs) < min(r.info.end_time for r in runs)
+    logs = list((harness_home / "logs").glob("sweep-eight-*.log"))
+    assert not any("database is locked" in f.read_text() for f in logs)
