@@ -30,4 +30,5 @@ def init_local(num_cpus: int, **kwargs: Any) -> None:
     import ray
 
     loopback_only()
-    ray.init(num_cpus=num_cpus, include_dashboard=False, _node_ip_address="127.0.0.1", **kwargs)
+    # address "local": a new Ray of its own, even where `ray start` left a cluster to join
+    ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, _node_ip_address="127.0.0.1", **kwargs)

@@ -255,7 +255,7 @@ def run_sweep(
         else:
             demonstrations[demonstrations_key(name, draw)] = _summaries(name, draw)
     storage = paths.tune_storage()
-    storage.mkdir(mode=0o700, parents=True, exist_ok=True)  # Tune restores from it: trusted storage only
+    storage.mkdir(mode=0o700, parents=True, exist_ok=True)  # a search's --resume unpickles Tune's state from it
     lock = FileLock(str(storage / f".{spec.experiment}.lock"))
     try:
         lock.acquire(timeout=0)
@@ -287,7 +287,7 @@ def _check_resumable(spec: SweepSpec) -> None:
     """A UsageError unless the experiment has an interrupted sweep of this very spec."""
     folder = sweep_dir(spec.experiment)
     state_file = folder / SWEEP_STATE
-    if not state_file.exists() or not tune.Tuner.can_restore(str(folder)):
+    if not state_file.exists() or (spec.search is not None and not tune.Tuner.can_restore(str(folder))):
         raise UsageError(
             f"--resume: no interrupted sweep {spec.experiment!r} under {paths.tune_storage()} (run it without --resume)"
         )
@@ -336,7 +336,7 @@ def _run_sweep(
     if spec.scheduler is not None:
         tune_config["scheduler"] = make_scheduler(spec, trials)
     trainable = tune.with_resources(tune_trainable, placement(spec.resources))
-    if resume:  # Tune restores the trials, the searcher and the run config (callbacks included)
+    if resume and spec.search is not None:  # Tune restores the trials and the searcher's state
         tuner = tune.Tuner.restore(  # the same param space (the spec is the same): Tune's grid goes on from it
             str(sweep_dir(spec.experiment)),
             trainable,
@@ -344,7 +344,9 @@ def _run_sweep(
             resume_errored=True,
             param_space=param_space,
         )
-    else:
+    else:  # a grid resumes as a new Tuner over the same grid: nothing of Tune's state is unpickled;
+        # finished trials replay from their done markers, unfinished ones continue from their
+        # progress checkpoints, and each finds its MLflow run by its config hash
         tuner = tune.Tuner(
             trainable,
             param_space=param_space,
@@ -365,12 +367,13 @@ def _run_sweep(
         )
     grid = tuner.fit()
     finished: list[tuple[dict[str, Any], dict[str, Any]]] = []
-    figures: list[tuple[str, dict[str, Any]]] = []
+    figures: list[tuple[str, str, dict[str, Any]]] = []
     stopped = 0
     for result in (grid[i] for i in range(len(grid))):
         if result.error is None and result.metrics is not None and is_final(result.metrics):
             finished.append((resolve_trial(result.config or {}), result.metrics))
-            figures.append((str(result.metrics.get("trial_id")), json.loads(result.metrics.get(DETAIL) or "{}")))
+            key = trial_key(resolve_trial(result.config or {}))
+            figures.append((key, str(result.metrics.get("trial_id")), json.loads(result.metrics.get(DETAIL) or "{}")))
         elif result.error is None and result.metrics and EVAL_RETURN in result.metrics:
             stopped += 1  # ended by the scheduler before its budget
     if labels:  # a grid: what varies across the whole grid, as the MLflow runs are named

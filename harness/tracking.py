@@ -42,6 +42,7 @@ from harness.results import (
     TAG_SETTING,
     TAG_TRIAL_CONFIG,
     TAG_TRIAL_ID,
+    TAG_TRIAL_KEY,
 )
 
 
@@ -135,17 +136,17 @@ class MlflowTrialLogger(Callback):
             self._client = client()
         return self._client
 
-    def _existing_run(self, trial_id: str) -> Any:
-        query = f"tags.{TAG_TRIAL_ID} = '{trial_id}'"
-        if self.parent_run_id:
-            query += f" and tags.mlflow.parentRunId = '{self.parent_run_id}'"
-        runs = self.client.search_runs([self.experiment_id], filter_string=query, max_results=1)
-        return runs[0] if runs else None
+    def _existing_run(self, trial: Any) -> Any:
+        from harness.trial import trial_key
+
+        return find_trial_run(
+            self.client, self.experiment_id, self.parent_run_id, trial_key(resolve_trial(trial.config)), trial.trial_id
+        )
 
     def on_trial_start(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
         if trial.trial_id in self.run_ids:
             return
-        existing = self._existing_run(trial.trial_id)
+        existing = self._existing_run(trial)
         if existing is not None:  # a resumed sweep: this trial's run exists already
             self.run_ids[trial.trial_id] = existing.info.run_id
             if existing.info.status == "FINISHED":
@@ -168,7 +169,8 @@ class MlflowTrialLogger(Callback):
         cfg = TrialConfig.model_validate(resolved)
         label = search_label(trial.config) or self.labels.get(trial_key(resolved), "default")
         full = cfg.model_dump(mode="json")
-        tags = {TAG_TRIAL_ID: trial.trial_id, TAG_SETTING: cfg.setting, TAG_METHOD: cfg.method, TAG_CONFIG: label}
+        tags = {TAG_TRIAL_ID: trial.trial_id, TAG_TRIAL_KEY: trial_key(resolved), TAG_SETTING: cfg.setting}
+        tags.update({TAG_METHOD: cfg.method, TAG_CONFIG: label})
         tags[TAG_TRIAL_CONFIG] = json.dumps(full, separators=(",", ":"), sort_keys=True)
         demo_key = demonstrations_key(cfg.setting, cfg.demo_draw)
         tags.update(provenance_tags(self.provenance, demo_key) if self.provenance else {})
@@ -271,23 +273,36 @@ def start_parent_run(
     return run.info.run_id
 
 
-def log_feasibility_figures(experiment_id: str, parent_run_id: str, finished: list[tuple[str, dict[str, Any]]]) -> None:
+def find_trial_run(client: MlflowClient, experiment_id: str, parent_run_id: str | None, key: str, trial_id: str) -> Any:
+    """The run of the trial with config hash ``key`` under ``parent_run_id``, or (runs logged
+    before runs carried their key) of Tune's ``trial_id``; None if it has none yet."""
+    under = f" and tags.mlflow.parentRunId = '{parent_run_id}'" if parent_run_id else ""
+    for query in (f"tags.{TAG_TRIAL_KEY} = '{key}'", f"tags.{TAG_TRIAL_ID} = '{trial_id}'"):
+        runs = client.search_runs([experiment_id], filter_string=query + under, max_results=1)
+        if runs:
+            return runs[0]
+    return None
+
+
+def log_feasibility_figures(
+    experiment_id: str, parent_run_id: str, finished: list[tuple[str, str, dict[str, Any]]]
+) -> None:
     """Each finished trial's weight histograms (methods that score demonstrations) and one f-MDP
-    rollout per demonstrator (ours) into its run: ``finished`` holds (trial id, decoded detail).
+    rollout per demonstrator (ours) into its run: ``finished`` holds (trial key, Tune's trial id,
+    decoded detail).
     Drawn by the driver once the sweep has ended, not in Tune's result callback."""
     import matplotlib.pyplot as plt
 
     from harness.plots import fmdp_rollout, weight_histograms
 
     c = client()
-    for trial_id, data in finished:
+    for key, trial_id, data in finished:
         if data.get("method") in ("gail", "oracle", "sail") or not data.get("weights"):
             continue
-        query = f"tags.{TAG_TRIAL_ID} = '{trial_id}' and tags.mlflow.parentRunId = '{parent_run_id}'"
-        runs = c.search_runs([experiment_id], filter_string=query, max_results=1)
-        if not runs:
+        run = find_trial_run(c, experiment_id, parent_run_id, key, trial_id)
+        if run is None:
             continue
-        run_id = runs[0].info.run_id
+        run_id = run.info.run_id
         fig = weight_histograms(data["weights"], data.get("feasible"))
         c.log_figure(run_id, fig, "feasibility/weights_histogram.png")
         plt.close(fig)

@@ -32,6 +32,16 @@ SPEC = {
 }
 
 
+class _Payload:
+    """Unpickling this creates the marker file: the proof that a loader ran stored code."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.touch, (self.marker,))
+
+
 WARNING_LINE = re.compile(r"^.*\b(?:warn(?:ing)?s?|traceback)\b.*$", re.I | re.M)
 
 
@@ -92,8 +102,17 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     finished_before = {k: v for k, v in killed_at.items() if v[0] == "FINISHED"}
     end_times = {k: client.get_run(k).info.end_time for k in finished_before}
 
+    # Whoever can write the shared Tune storage must not run code in the resumed sweep: every
+    # pickle Tune left there is replaced by one that would create a marker file if unpickled
+    marker = tmp_path / "ran-stored-code"
+    pickles = list((tmp_path / "tune" / "resume").rglob("*.pkl"))
+    assert pickles, "Tune left no pickle to replace"
+    for f in pickles:
+        f.write_bytes(pickle.dumps(_Payload(marker)))
+
     resumed = run_cli(["sweep", str(spec_file), "--resume", "--json"], tmp_path)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert not marker.exists()
     # Piped output: progress lines and the table, no warning from Ray, Tune or MLflow (those go
     # to the log files, which hold them: Ray's own notices, Tune's banner)
     for out in (driver_out.read_text(), resumed.stdout + resumed.stderr):
