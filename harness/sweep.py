@@ -37,6 +37,7 @@ from harness.tracking import (
     ensure_experiment,
     log_analysis,
     log_feasibility_figures,
+    log_final_checkpoints,
     start_parent_run,
 )
 from harness.trial import trial_key, tune_trainable
@@ -388,6 +389,7 @@ def _run_sweep(
         metrics[f"summary/{name}/imitator_expert_return"] = ret
         table += f"\n\nCeiling on {name}: the imitator's own expert (the point mass: its planner) returns {ret:.2f}."
     log_feasibility_figures(experiment_id, parent, figures)
+    log_final_checkpoints(experiment_id, parent, sweep_dir(spec.experiment) / DONE_DIR, figures)
     log_analysis(parent, metrics, table, summary_figure(outcomes) if outcomes else None, mean_curves(outcomes))
     if write_results:
         write_sweep_results(spec.experiment, spec.description, finished, table, provenance)

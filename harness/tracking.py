@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from pathlib import Path
 from typing import Any
 
 import mlflow
@@ -310,6 +311,22 @@ def log_feasibility_figures(
             fig = fmdp_rollout(name, rec["example_rollout"], rec["example_demo"])
             c.log_figure(run_id, fig, f"feasibility/rollout_{name}.png")
             plt.close(fig)
+
+
+def log_final_checkpoints(
+    experiment_id: str, parent_run_id: str, done_dir: Path, finished: list[tuple[str, str, Any]]
+) -> None:
+    """Each finished trial's last checkpoint (harness.trial.FINAL_CHECKPOINT) into its run as the
+    ``checkpoint/`` artifact, once (a resumed sweep does not log it again); ``finished`` holds
+    (trial key, Tune's trial id, anything)."""
+    from harness.trial import FINAL_CHECKPOINT
+
+    c = client()
+    for key, trial_id, _ in finished:
+        folder = done_dir / f"{key}{FINAL_CHECKPOINT}"
+        run = find_trial_run(c, experiment_id, parent_run_id, key, trial_id) if folder.is_dir() else None
+        if run is not None and not c.list_artifacts(run.info.run_id, "checkpoint"):
+            c.log_artifacts(run.info.run_id, str(folder), "checkpoint")
 
 
 def log_analysis(

@@ -150,6 +150,27 @@ def trial_key(trial: Mapping[str, Any]) -> str:
     return hashlib.sha256(json.dumps(trial, sort_keys=True).encode()).hexdigest()[:16]
 
 
+FINAL_CHECKPOINT = ".checkpoint"
+"""``<done dir>/<trial key>.checkpoint/``: a finished trial's last checkpoint (its trained policy,
+observation statistics, discriminator and curve; no replay buffer), logged into its MLflow run
+as the ``checkpoint/`` artifact when the sweep ends."""
+
+
+def keep_final_checkpoint(checkpoint_dir: Path, done_dir: Path, key: str) -> None:
+    """Copy a finished trial's checkpoint beside its done marker, atomically, without the
+    off-policy replay buffer (large, and only needed to go on training)."""
+    from algos.gaifo import CHECKPOINT_REPLAY
+
+    if not has_checkpoint(checkpoint_dir) or not checkpoint_dir.is_dir():
+        return
+    final = done_dir / f"{key}{FINAL_CHECKPOINT}"
+    tmp = done_dir / f".{key}{FINAL_CHECKPOINT}.tmp"
+    shutil.rmtree(tmp, ignore_errors=True)
+    shutil.copytree(checkpoint_dir, tmp, ignore=shutil.ignore_patterns(CHECKPOINT_REPLAY))
+    shutil.rmtree(final, ignore_errors=True)
+    tmp.rename(final)
+
+
 def write_done_marker(done_dir: Path, key: str, final: Mapping[str, Any]) -> None:
     """The finished trial's final result, written atomically (a temp file renamed)."""
     done_dir.mkdir(parents=True, exist_ok=True)
@@ -196,6 +217,8 @@ def tune_trainable(config: dict[str, Any]) -> None:
 
     def report(metrics: dict[str, Any]) -> None:
         if metrics.get(DONE) and done_dir is not None:
+            done_dir.mkdir(parents=True, exist_ok=True)
+            keep_final_checkpoint(checkpoint_dir, done_dir, key)  # before the marker that says it is done
             write_done_marker(done_dir, key, metrics)
         # Tune's copy of the checkpoint (for a trial restarted where the progress folder is not
         # shared) at most every TUNE_CHECKPOINT_EVERY s: each one Tune keeps past num_to_keep

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 from mlflow.tracking import MlflowClient
 
+from algos.imitation import read_state
 from harness import paths
 from harness.config import flatten, sweep_spec_from_dict
 from harness.sweep import run_sweep
@@ -60,6 +62,11 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
         assert params["gaifo.steps"] == "400"
         history = client.get_metric_history(run.info.run_id, "eval/return")
         assert len(history) >= 2 and history[-1].step == 400
+        # the trained policy, its observation statistics and discriminator: the run's last checkpoint
+        saved = {a.path for a in client.list_artifacts(run.info.run_id, "checkpoint")}
+        assert saved == {"checkpoint/generator.zip", "checkpoint/discriminator.pt"}
+        state = read_state(Path(client.download_artifacts(run.info.run_id, "checkpoint")))
+        assert [tuple(c) for c in state["curve"]] == [(m.step, m.value) for m in history]
         assert {f"feasibility/{d}/mean_weight" for d in ("rotated", "weak", "fast", "ghost")} <= set(run.data.metrics)
         art = json.loads(open(client.download_artifacts(run.info.run_id, "feasibility.json")).read())
         assert set(art["weights"]) == {"rotated", "weak", "fast", "ghost"}
