@@ -564,10 +564,21 @@ def _print_sweep(spec_name: str, table: str) -> None:
 
     print(f"\nExperiment {spec_name!r}\n")
     print(table)
+    from harness.tracking import client
+
+    exp = client().get_experiment_by_name(spec_name)
     print("\nOpen these runs in the MLflow UI:")
     print(
         f"    harness ui      # or: mlflow ui --backend-store-uri {paths.redacted(paths.tracking_uri())} --host 127.0.0.1"
     )
+    if exp is not None:
+        print(f"    then http://127.0.0.1:5000/{runs_page(exp.experiment_id)}")
+
+
+def runs_page(experiment_id: str) -> str:
+    """The UI's page of an experiment's runs, in chart view (MLflow 3's UI otherwise opens an
+    experiment on its GenAI overview in a browser that never chose "Model training")."""
+    return f"#/experiments/{experiment_id}/runs?compareRunsMode=CHART"
 
 
 def _sweep_and_print(spec: Any, args: argparse.Namespace, **kwargs: Any) -> int:
@@ -661,8 +672,17 @@ def cmd_ui(args: argparse.Namespace) -> int:
         "127.0.0.1",
         "--port",
         str(args.port),
+        "--workers",  # one user on 127.0.0.1: one server process, not MLflow's four
+        "1",
     ]
     print(f"MLflow UI on http://127.0.0.1:{args.port} (Ctrl-C stops it)")
+    if "MLFLOW_TRACKING_URI" in os.environ or (paths.mlruns_dir() / "mlflow.db").exists():
+        from harness.tracking import client
+
+        for exp in client().search_experiments():
+            if exp.name != "Default":
+                print(f"    {exp.name}: http://127.0.0.1:{args.port}/{runs_page(exp.experiment_id)}")
+    sys.stdout.flush()
     return subprocess.call(cmd)
 
 
