@@ -52,8 +52,9 @@ def client() -> MlflowClient:
 
 
 EXPERIMENT_KIND, MODEL_TRAINING = "mlflow.experimentKind", "custom_model_development"
-"""The experiment tag by which MLflow 3's UI opens an experiment on its runs (a model-training
-experiment), not on its GenAI trace overview."""
+"""The experiment tag that marks a model-training experiment in MLflow 3 (its UI still opens an
+experiment on the GenAI overview in a browser that never chose "Model training": ``harness ui``
+prints each experiment's runs page, harness.cli.runs_page)."""
 
 
 def ensure_experiment(name: str) -> str:
