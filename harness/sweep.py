@@ -34,6 +34,7 @@ from harness.results import (
 )
 from harness.tracking import (
     MlflowTrialLogger,
+    client,
     ensure_experiment,
     log_analysis,
     log_feasibility_figures,
@@ -203,7 +204,9 @@ def _start_or_resume(spec: SweepSpec, n_trials: int, resume: bool, provenance: d
     spec_json = spec.model_dump(mode="json")
     experiment_id = ensure_experiment(spec.experiment)
     if resume:  # run_sweep checked that it can (_check_resumable)
-        return experiment_id, json.loads(state_file.read_text())["parent_run_id"]
+        parent_run_id = json.loads(state_file.read_text())["parent_run_id"]
+        client().update_run(parent_run_id, status="RUNNING")  # it may have been closed FAILED or KILLED
+        return experiment_id, parent_run_id
     parent = start_parent_run(
         experiment_id, spec.experiment, {"n_trials": n_trials, "spec": spec.experiment}, provenance_tags(provenance)
     )
@@ -312,6 +315,25 @@ def _run_sweep(
     provenance = {"git_commit": git_commit(), "description": spec.description, "demonstrations": demonstrations}
     init_ray(address)  # an unreachable cluster stops the sweep before its MLflow runs exist
     experiment_id, parent = _start_or_resume(spec, spec.n_trials(), resume, provenance)
+    try:
+        return _sweep_under(spec, trials, experiment_id, parent, provenance, verbose, use_cache, resume, write_results)
+    except BaseException as exc:  # the analysis run does not stay RUNNING (--resume finishes it later)
+        client().set_terminated(parent, "KILLED" if isinstance(exc, KeyboardInterrupt) else "FAILED")
+        raise
+
+
+def _sweep_under(
+    spec: SweepSpec,
+    trials: list[Any],
+    experiment_id: str,
+    parent: str,
+    provenance: dict[str, Any],
+    verbose: int,
+    use_cache: bool,
+    resume: bool,
+    write_results: bool,
+) -> tuple[list[TrialRecord], dict[str, float], str]:
+    """The sweep's Tune run under its analysis run ``parent``, then the analysis."""
     param_space: dict[str, Any] = {
         "data_dir": str(paths.data_dir()),
         "cache_dir": str(paths.fmdp_cache_dir()) if use_cache else None,

@@ -141,3 +141,22 @@ def test_eight_trials_at_once_log_every_evaluation_to_one_sqlite_store(ray_local
     assert max(r.info.start_time for r in runs) < min(r.info.end_time for r in runs)
     logs = list((harness_home / "logs").glob("sweep-eight-*.log"))
     assert not any("database is locked" in f.read_text() for f in logs)
+
+
+def test_a_sweep_that_fails_closes_its_analysis_run_as_failed(ray_local, harness_home, monkeypatch):
+    """An error after the analysis run was created (here injected into the analysis) leaves it
+    FAILED, not RUNNING for ever."""
+    import harness.sweep
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the analysis broke")
+
+    monkeypatch.setattr(harness.sweep, "summarise", broken)
+    spec = sweep_spec_from_dict(
+        {"experiment": "broken", "base": {"setting": "pointmass", "method": "gail", **TINY}, "grid": {"seed": [0]}}
+    )
+    with pytest.raises(RuntimeError, match="the analysis broke"):
+        run_sweep(spec, verbose=0)
+    client = MlflowClient(paths.tracking_uri())
+    runs = client.search_runs([client.get_experiment_by_name("broken").experiment_id])
+    assert [r.info.status for r in runs if r.data.tags.get("role") == "analysis"] == ["FAILED"]
