@@ -27,11 +27,11 @@ profiles:
       method: [oracle, gail]
       seed: [0, 1, 2, 3, 4]
   swimmer:
-    description: Swimmer alone with the paper's backbone (10 trials, about 50 min on 2 cores)
+    description: Swimmer alone with the paper's backbone (10 trials, about 50 min on 2 cores; seed by seed, so that a stopped run holds pairs)
     grid:
       setting: [swimmer]
-      method: [oracle, gail]
       seed: [0, 1, 2, 3, 4]
+      method: [oracle, gail]
   hopper-ppo:
     description: Hopper alone with the ppo backbone (10 trials, about an hour on 2 cores)
     base: {gaifo: {backbone: ppo}}
