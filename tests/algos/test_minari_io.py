@@ -65,8 +65,11 @@ def test_minari_without_state_or_with_wrong_width_is_refused(tmp_path):
     write_minari(tmp_path / "b")
     with pytest.raises(DemonstrationError, match="width 12"):
         from_minari(tmp_path / "b", "hopper", DEMO.name, DEMO.variant.gym_id, state_dim=18)
-    with pytest.raises(DemonstrationError, match="not a Minari dataset"):
+    with pytest.raises(DemonstrationError, match="does not exist"):
         from_minari(tmp_path / "nothing", "hopper", DEMO.name, DEMO.variant.gym_id, state_dim=12)
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(DemonstrationError, match="not a Minari dataset"):
+        from_minari(tmp_path / "empty", "hopper", DEMO.name, DEMO.variant.gym_id, state_dim=12)
 
 
 def _import(source, home):
