@@ -178,6 +178,8 @@ def summarise(records: Sequence[TrialRecord], reference: str = REFERENCE) -> tup
     setting and config. With a single group the metrics are ``summary/<method>/...`` and
     ``stats/.../<reference>_vs_<method>``; with several, ``<setting>/<config>/`` comes after
     ``summary/`` and ``stats/<kind>/``. Holm's correction runs within each group."""
+    if not records:  # stopped before any trial finished
+        return {}, "No trial finished."
     by_group: dict[tuple[str, str], list[TrialRecord]] = defaultdict(list)
     for o in records:
         by_group[(o.setting, o.config)].append(o)

@@ -122,3 +122,8 @@ def test_mean_curves_average_the_seeds_at_the_steps_all_of_them_reached():
     assert curves["curve/gail/mean"] == curves["curve/gail/lower"] == [(0, 0.5), (100, 1.0)]
     other = TrialRecord("hopper", "gail", 0, 9.0, config="weights.sigma=5", curve=[(0, 9.0)])
     assert "curve/hopper/weights.sigma:5/gail/mean" in mean_curves([a, other])
+
+
+def test_a_sweep_stopped_before_any_trial_finished_summarises_to_nothing():
+    assert summarise([]) == ({}, "No trial finished.")
+    assert mean_curves([]) == {}
