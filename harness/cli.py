@@ -676,7 +676,7 @@ def cmd_ui(args: argparse.Namespace) -> int:
         "1",
     ]
     print(f"MLflow UI on http://127.0.0.1:{args.port} (Ctrl-C stops it)")
-    if "MLFLOW_TRACKING_URI" in os.environ or (paths.mlruns_dir() / "mlflow.db").exists():
+    if paths.has_store():
         from harness.tracking import client
 
         for exp in client().search_experiments():

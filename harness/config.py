@@ -66,6 +66,11 @@ def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def param_strings(config: dict[str, Any]) -> dict[str, str]:
+    """A (possibly partial) trial config as MLflow params: flattened, every value a string."""
+    return {k: str(v) for k, v in flatten(config).items()}
+
+
 class Resources(BaseModel):
     """CPU shares of one trial: its own process plus one actor per concurrently trained f-MDP.
 

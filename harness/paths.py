@@ -34,6 +34,12 @@ def mlruns_dir() -> Path:
     return ROOT / "mlruns"
 
 
+def has_store() -> bool:
+    """Whether there is an MLflow store to read: MLFLOW_TRACKING_URI names one, or the embedded
+    sqlite store exists (``tracking_uri`` would create it)."""
+    return "MLFLOW_TRACKING_URI" in os.environ or (mlruns_dir() / "mlflow.db").exists()
+
+
 TRACKING_SCHEMES = ("file", "sqlite", "http", "https", "postgresql", "mysql", "mssql", "databricks")
 """The MLflow tracking-store URI schemes (``mysql+pymysql`` and the like count as ``mysql``)."""
 

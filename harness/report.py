@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,7 +43,7 @@ from harness.analysis import (
     mean_weight,
     success_rates,
 )
-from harness.config import flatten
+from harness.config import param_strings
 from harness.errors import UsageError
 from harness.results import (
     BEST_RETURN,
@@ -125,12 +124,12 @@ def _trial_params(run: Any) -> dict[str, str]:
     tagged = run.data.tags.get(TAG_TRIAL_CONFIG)
     if tagged is None:
         return dict(run.data.params)
-    return {k: str(v) for k, v in flatten(json.loads(tagged)).items()}
+    return param_strings(json.loads(tagged))
 
 
 def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, list[TrialRecord]]:
     paths.check_tracking_store(reading=True)
-    if "MLFLOW_TRACKING_URI" not in os.environ and not (paths.mlruns_dir() / "mlflow.db").exists():
+    if not paths.has_store():
         raise UsageError(f"no MLflow store under {paths.mlruns_dir()} (no sweep has run here): nothing to report")
     c = client()
     exp = c.get_experiment_by_name(experiment)

@@ -184,7 +184,7 @@ def _record(
     run_id: str = "",
     final_success: float | None = None,
 ) -> TrialRecord:
-    from harness.config import flatten
+    from harness.config import param_strings
 
     return TrialRecord(
         str(trial["setting"]),
@@ -195,7 +195,7 @@ def _record(
         config,
         float(best_return),
         sorted((int(s), float(x)) for s, x in curve),
-        {k: str(v) for k, v in flatten(dict(trial)).items()},
+        param_strings(dict(trial)),
         run_id,
         None if final_success is None else float(final_success),
     )

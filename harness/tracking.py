@@ -1,6 +1,7 @@
 """MLflow from the driver only: one run per trial (child of the sweep's parent run).
 
-A Tune callback creates each trial's run when it starts, logs the flattened config as params,
+A Tune callback creates each trial's run when it starts, logs the config fields its method reads
+as params (the whole config as the ``trial_config`` tag),
 ``eval/return`` and ``feasibility/<demonstrator>/mean_weight`` as metrics against environment
 steps, the per-trajectory weights and the learning curve as artifacts, and closes the run with the
 trial's status. Each run is tagged with the checkout's commit (``git_commit``), the spec's
@@ -24,7 +25,7 @@ from ray.tune import Callback
 
 from algos.pipeline import demonstration_path
 from harness import paths
-from harness.config import TrialConfig, flatten, resolve_trial
+from harness.config import TrialConfig, param_strings, resolve_trial
 from harness.provenance import demonstrations_key, provenance_tags
 from harness.results import (
     DETAIL,
@@ -138,17 +139,14 @@ class MlflowTrialLogger(Callback):
             self._client = client()
         return self._client
 
-    def _existing_run(self, trial: Any) -> Any:
-        from harness.trial import trial_key
-
-        return find_trial_run(
-            self.client, self.experiment_id, self.parent_run_id, trial_key(resolve_trial(trial.config)), trial.trial_id
-        )
-
     def on_trial_start(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
         if trial.trial_id in self.run_ids:
             return
-        existing = self._existing_run(trial)
+        from harness.trial import trial_key
+
+        resolved = resolve_trial(trial.config)
+        key = trial_key(resolved)
+        existing = find_trial_run(self.client, self.experiment_id, self.parent_run_id, key, trial.trial_id)
         if existing is not None:  # a resumed sweep: this trial's run exists already
             self.run_ids[trial.trial_id] = existing.info.run_id
             if existing.info.status == "FINISHED":
@@ -165,13 +163,10 @@ class MlflowTrialLogger(Callback):
                 history = self.client.get_metric_history(existing.info.run_id, EVAL_RETURN)
                 self.logged_until[trial.trial_id] = max((m.step for m in history), default=-1)
             return
-        from harness.trial import trial_key
-
-        resolved = resolve_trial(trial.config)
         cfg = TrialConfig.model_validate(resolved)
         label = search_label(trial.config) or self.labels.get(trial_key(resolved), "default")
         full = cfg.model_dump(mode="json")
-        tags = {TAG_TRIAL_ID: trial.trial_id, TAG_TRIAL_KEY: trial_key(resolved), TAG_SETTING: cfg.setting}
+        tags = {TAG_TRIAL_ID: trial.trial_id, TAG_TRIAL_KEY: key, TAG_SETTING: cfg.setting}
         tags.update({TAG_METHOD: cfg.method, TAG_CONFIG: label})
         tags[TAG_TRIAL_CONFIG] = json.dumps(full, separators=(",", ":"), sort_keys=True)
         demo_key = demonstrations_key(cfg.setting, cfg.demo_draw)
@@ -182,7 +177,7 @@ class MlflowTrialLogger(Callback):
         self.run_ids[trial.trial_id] = run.info.run_id
         # the params: only the fields this trial's method reads (the whole config is the tag)
         in_use = cfg.sections_in_use()
-        params = [Param(k, str(v)) for k, v in flatten({k: v for k, v in full.items() if k in in_use}).items()]
+        params = [Param(k, v) for k, v in param_strings({k: v for k, v in full.items() if k in in_use}).items()]
         for i in range(0, len(params), 100):  # one call per hundred (MLflow's limit per batch)
             self.client.log_batch(run.info.run_id, params=params[i : i + 100])
         demos = self.provenance.get("demonstrations", {}).get(demo_key)

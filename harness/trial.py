@@ -163,6 +163,7 @@ def keep_final_checkpoint(checkpoint_dir: Path, done_dir: Path, key: str) -> Non
 
     if not has_checkpoint(checkpoint_dir) or not checkpoint_dir.is_dir():
         return
+    done_dir.mkdir(parents=True, exist_ok=True)
     final = done_dir / f"{key}{FINAL_CHECKPOINT}"
     tmp = done_dir / f".{key}{FINAL_CHECKPOINT}.tmp"
     shutil.rmtree(tmp, ignore_errors=True)
@@ -217,7 +218,6 @@ def tune_trainable(config: dict[str, Any]) -> None:
 
     def report(metrics: dict[str, Any]) -> None:
         if metrics.get(DONE) and done_dir is not None:
-            done_dir.mkdir(parents=True, exist_ok=True)
             keep_final_checkpoint(checkpoint_dir, done_dir, key)  # before the marker that says it is done
             write_done_marker(done_dir, key, metrics)
         # Tune's copy of the checkpoint (for a trial restarted where the progress folder is not
