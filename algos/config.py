@@ -544,6 +544,73 @@ class SailConfig(_Strict):
         return v
 
 
+class DccConfig(_Strict):
+    """The DCC baseline (Zhang, Xiao, Efros, Pinto, Wang, "Learning Cross-Domain Correspondence for
+    Control with Dynamics Cycle-Consistency", ICLR 2021; algos.dcc), in its cross-physics form
+    (the same state space on both sides: the state map is the identity, the action maps are
+    learned). Defaults are the authors' code's (its cross-physics experiment: 100 episodes a
+    side, Adam, batches of 32, 30 epochs of 3000 steps, L1 losses, the cycle loss weighted 20,
+    an LSGAN on actions with pools of 256); the demonstrators' policy, which the code has and
+    this setting has not, is cloned from the demonstrations."""
+
+    random_episodes: int = Field(100, ge=1)
+    """Episodes of the imitator under uniform random actions: the imitator's side of the
+    correspondence (the code: 100 episodes a side)."""
+    branch_width: int = Field(128, ge=1)
+    """Forward model and action maps: the state and the action each through a ReLU layer of this
+    width, concatenated."""
+    joint_width: int = Field(256, ge=1)
+    """Forward model and action maps: the concatenation through a ReLU layer of this width, then
+    out (the action maps through tanh, scaled to the action bounds)."""
+    policy_hidden: tuple[int, ...] = (256, 256)
+    """Hidden ReLU layers of the demonstrators' cloned policy (the code's TD3 actor: 256, 256,
+    tanh out)."""
+    discriminator_hidden: tuple[int, ...] = (256, 64)
+    """Hidden ReLU layers of the discriminator between the demonstrations' actions and the
+    translated ones."""
+    init: Literal["default", "kaiming"] = "default"
+    """Initialisation of the action maps and the discriminator: torch's default, or Kaiming
+    normal with zero biases (the code's choice on Walker2d only)."""
+    batch_size: int = Field(32, ge=1)
+    """Minibatch of every network (pairs drawn from p_w on the demonstrations' side, uniformly on
+    the imitator's)."""
+    steps_per_epoch: int = Field(3000, ge=1)
+    """Gradient steps per epoch (the code's pair_n)."""
+    pretrain_epochs: int = Field(30, ge=1)
+    """Epochs of the demonstrations' forward model and of the cloned policy, each."""
+    pretrain_lr: tuple[tuple[int, float], ...] = ((0, 1e-3), (10, 3e-4), (20, 1e-4))
+    """(first epoch, Adam learning rate) of the forward model and the cloned policy; a fresh Adam
+    at each change (the code's forward model)."""
+    epochs: int = Field(30, ge=1)
+    """Epochs of the action maps: the curve's steps are their gradient steps (``epochs`` times
+    ``steps_per_epoch`` in all)."""
+    map_lr: tuple[tuple[int, float], ...] = ((0, 1e-3),)
+    """(first epoch, Adam learning rate) of the action maps and the discriminator; a fresh Adam at
+    each change (the code: 1e-3 throughout, except on HalfCheetah, where it is ``pretrain_lr``'s
+    schedule)."""
+    cycle_weight: float = Field(20.0, ge=0, allow_inf_nan=False)
+    """Weight of the dynamics cycle loss |F(s, H(s, a)) - s'|_1 on the imitator's transitions."""
+    back_weight: float = Field(1.0, ge=0, allow_inf_nan=False)
+    """Weight of the action cycle loss |P(s, H(s, a)) - a|_1."""
+    gan_weight: float = Field(1.0, ge=0, allow_inf_nan=False)
+    """Weight of the adversarial loss that makes H's actions look like the demonstrations'."""
+    pool_size: int = Field(256, ge=0)
+    """Past actions the discriminator also sees, per side (CycleGAN's image pool; 0: none)."""
+    eval_episodes: int = Field(10, ge=1)
+    """Deterministic episodes per evaluation (after pretraining and after every epoch) on the
+    imitator, true reward."""
+
+    @field_validator("pretrain_lr", "map_lr")
+    @classmethod
+    def _schedule(cls, v: tuple[tuple[int, float], ...]) -> tuple[tuple[int, float], ...]:
+        epochs = [e for e, _ in v]
+        if not v or epochs[0] != 0 or epochs != sorted(set(epochs)):
+            raise ValueError("a schedule is (epoch, rate) pairs starting at epoch 0, epochs increasing")
+        if any(not (math.isfinite(lr) and lr > 0) for _, lr in v):
+            raise ValueError("learning rates must be > 0")
+        return v
+
+
 class AcquisitionConfig(_Strict):
     """Acquiring demonstrations under a budget (appendix D.2; harness.acquisition)."""
 

@@ -14,7 +14,7 @@ import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from algos.baselines import id_feas_weights
-from algos.config import FmdpConfig, GaifoConfig, GoalVaeConfig, IdFeasConfig, SailConfig, WeightConfig
+from algos.config import DccConfig, FmdpConfig, GaifoConfig, GoalVaeConfig, IdFeasConfig, SailConfig, WeightConfig
 from algos.demonstrations import DemonstrationError, DemonstrationSet
 from algos.experts import ExpertPolicy, expert_demonstrations, scripted_demonstrations
 from algos.feasibility import adaptive_sigma, distance_weights, split_pooled
@@ -229,15 +229,22 @@ def imitate(
     setting: Setting,
     demos: Mapping[str, DemonstrationSet],
     weights: Mapping[str, np.ndarray],
-    config: GaifoConfig | GoalVaeConfig | SailConfig,
+    config: GaifoConfig | GoalVaeConfig | SailConfig | DccConfig,
     seed: int,
     on_eval: OnEval | None = None,
     checkpoint_dir: Path | None = None,
 ) -> ImitationResult:
     """Stage 2 on the imitator from the weighted demonstrations: weighted GAIfO (a GaifoConfig),
-    the goal VAE (a GoalVaeConfig) or SAIL (a SailConfig); with ``checkpoint_dir``, checkpointed
-    after every evaluation and resumed from a checkpoint found there."""
+    the goal VAE (a GoalVaeConfig), SAIL (a SailConfig) or DCC (a DccConfig); with
+    ``checkpoint_dir``, checkpointed after every evaluation and resumed from a checkpoint found there."""
     names = list(demos)
+    if isinstance(config, DccConfig):
+        from algos.dcc import Dcc
+
+        dcc = Dcc(
+            setting.imitator.make, [demos[n] for n in names], [weights[n] for n in names], config, seed, checkpoint_dir
+        )
+        return dcc.learn(on_eval=on_eval)
     if isinstance(config, SailConfig):
         from algos.sail import Sail
 

@@ -21,7 +21,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, model_validator
 
-from algos.config import FmdpConfig, GaifoConfig, GoalVaeConfig, SailConfig, WeightConfig
+from algos.config import DccConfig, FmdpConfig, GaifoConfig, GoalVaeConfig, SailConfig, WeightConfig
 
 _SECTIONS: dict[str, type[BaseModel]] = {
     "fmdp": FmdpConfig,
@@ -29,6 +29,7 @@ _SECTIONS: dict[str, type[BaseModel]] = {
     "gaifo": GaifoConfig,
     "goal_vae": GoalVaeConfig,
     "sail": SailConfig,
+    "dcc": DccConfig,
 }
 
 
@@ -46,6 +47,7 @@ class Fragment(BaseModel):
     gaifo: dict[str, Any] = {}
     goal_vae: dict[str, Any] = {}
     sail: dict[str, Any] = {}
+    dcc: dict[str, Any] = {}
 
     @model_validator(mode="after")
     def _sections_validate(self) -> Fragment:
@@ -69,7 +71,7 @@ class SettingOptions:
 
     def __post_init__(self) -> None:
         for kind in ("label_free", "tuned"):
-            if getattr(self, kind).gaifo or getattr(self, kind).goal_vae or getattr(self, kind).sail:
+            if any(getattr(getattr(self, kind), stage2) for stage2 in ("gaifo", "goal_vae", "sail", "dcc")):
                 raise ValueError(f"{kind} options are stage 1's: they set no stage-2 field")
 
 

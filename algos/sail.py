@@ -51,10 +51,7 @@ from algos.imitation import (
     save_checkpoint,
 )
 from algos.nets import EnvFactory, mlp
-from algos.seeds import EVAL_SEED_OFFSET
-
-SAIL_ROLLOUT_SEED_OFFSET = 20_000
-"""The imitator's training episodes (warm-up and RL) reset with seeds from here plus the trial's."""
+from algos.seeds import EVAL_SEED_OFFSET, SAIL_ROLLOUT_SEED_OFFSET
 
 
 class InverseModel(nn.Module):

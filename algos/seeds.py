@@ -12,6 +12,8 @@ and the demonstrations' own seeds are fixed so that every trial imitates the sam
 | GAIfO (torch, numpy, the vectorised environments) | the trial seed |
 | GAIfO's evaluation episode j; the point mass's ceiling episode j | ``EVAL_SEED_OFFSET + seed + j`` / ``EVAL_SEED_OFFSET + j`` |
 | id_feas's random-exploration reference trajectories | ``seed + REFERENCE_SEED_OFFSET`` |
+| SAIL's training episode k (warm-up and RL) | ``SAIL_ROLLOUT_SEED_OFFSET + seed + k`` |
+| DCC's random episode k of the imitator (and its random actions) | ``DCC_RANDOM_SEED_OFFSET + seed + k`` |
 | the acquisition's order of demonstrator k's demonstrations | ``acquisition_rng(seed, k)`` |
 | a trained expert's evaluation episodes | ``EXPERT_EVAL_SEED + j`` |
 """
@@ -37,6 +39,13 @@ EXPERT_EVAL_SEED = 50_000
 
 REFERENCE_SEED_OFFSET = 10_007
 """id_feas's exploration trajectories: the trial seed plus this, apart from the model's own seed."""
+
+
+SAIL_ROLLOUT_SEED_OFFSET = 20_000
+"""SAIL's training episodes (warm-up and RL) reset with seeds from here plus the trial's."""
+
+DCC_RANDOM_SEED_OFFSET = 30_000
+"""DCC's random episodes of the imitator reset with seeds from here plus the trial's."""
 
 
 def demonstration_seed(k: int, draw: int = 0) -> int:

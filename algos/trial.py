@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal, cast
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -23,6 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from algos.config import (
     MAX_SEED,
     AcquisitionConfig,
+    DccConfig,
     FmdpConfig,
     GaifoConfig,
     GoalVaeConfig,
@@ -57,7 +58,7 @@ class Method:
     """Whether its weights estimate feasibility, so that an acquisition can spend its budget by
     them (gail's uniform weights and the oracle's labels do not)."""
     imitation: str | None = None
-    """The stage 2 the method is (``sail``); None: the trial's ``imitation``."""
+    """The stage 2 the method is (``sail``, ``dcc``); None: the trial's ``imitation``."""
     uses_id_feas: bool = False
     """Its weights come from the inverse-dynamics model of ``TrialConfig.id_feas``."""
 
@@ -93,6 +94,13 @@ METHODS: dict[str, Method] = {
             estimates_feasibility=False,
             imitation="sail",
         ),
+        Method(
+            "dcc",
+            "DCC (dynamics cycle-consistency, Zhang et al. 2021): uniform weights, its own stage 2",
+            baseline=_baseline("gail"),
+            estimates_feasibility=False,
+            imitation="dcc",
+        ),
     )
 }
 """Every method a trial can run, by name."""
@@ -120,17 +128,20 @@ class TrialConfig(BaseModel):
     """Stage 1: the f-MDP of each demonstrator and the RL that solves it."""
     weights: WeightConfig = WeightConfig()
     """How stage 1's distances become the demonstrations' weights."""
-    imitation: Literal["gaifo", "goal_vae", "sail"] = "gaifo"
+    imitation: Literal["gaifo", "goal_vae", "sail", "dcc"] = "gaifo"
     """Stage 2: weighted GAIfO (``gaifo``, every setting); the goal VAE of the paper's robot
     experiment (``goal_vae``: the settings whose imitator has a controlled point, the point mass
     and the robot arm); SAIL's state alignment (``sail``: the ``sail`` method, or any method's
-    weights in SAIL). A method with its own stage 2 (``sail``) sets it."""
+    weights in SAIL); DCC's translated demonstrations (``dcc``: the ``dcc`` method, or any method's
+    weights in DCC). A method with its own stage 2 (``sail``, ``dcc``) sets it."""
     gaifo: GaifoConfig = GaifoConfig()
     """Stage 2's weighted GAIfO (used with ``imitation: gaifo``)."""
     goal_vae: GoalVaeConfig = GoalVaeConfig()
     """Options of the goal VAE (used with ``imitation: goal_vae``)."""
     sail: SailConfig = SailConfig()
     """Options of SAIL (used with ``imitation: sail``)."""
+    dcc: DccConfig = DccConfig()
+    """Options of DCC (used with ``imitation: dcc``)."""
     id_feas: IdFeasConfig = IdFeasConfig()
     """Options of the id_feas and ral baselines (unused by the other methods)."""
     acquisition: AcquisitionConfig | None = None
@@ -141,7 +152,7 @@ class TrialConfig(BaseModel):
         method with an f-MDP, ``id_feas`` only for the methods built on it, the options of its own
         stage 2 only, ``acquisition`` only where set. The others hold values nothing reads."""
         method = METHODS[self.method]
-        unused = {"gaifo", "goal_vae", "sail"} - {self.imitation}
+        unused = {"gaifo", "goal_vae", "sail", "dcc"} - {self.imitation}
         if not method.uses_fmdp:
             unused |= {"fmdp", "weights"}
         if not method.uses_id_feas:
@@ -153,15 +164,17 @@ class TrialConfig(BaseModel):
     @property
     def stage2_steps(self) -> int:
         """Stage 2's budget in the steps of its learning curve: GAIfO's and SAIL's environment
-        steps, the goal VAE's training iterations."""
-        return {"goal_vae": self.goal_vae.iterations, "sail": self.sail.steps}.get(self.imitation, self.gaifo.steps)
+        steps, the goal VAE's training iterations, DCC's gradient steps of its action maps."""
+        return {
+            "goal_vae": self.goal_vae.iterations,
+            "sail": self.sail.steps,
+            "dcc": self.dcc.epochs * self.dcc.steps_per_epoch,
+        }.get(self.imitation, self.gaifo.steps)
 
     @property
-    def stage2(self) -> GaifoConfig | GoalVaeConfig | SailConfig:
+    def stage2(self) -> GaifoConfig | GoalVaeConfig | SailConfig | DccConfig:
         """The options of the trial's stage 2."""
-        if self.imitation == "goal_vae":
-            return self.goal_vae
-        return self.sail if self.imitation == "sail" else self.gaifo
+        return cast(GaifoConfig | GoalVaeConfig | SailConfig | DccConfig, getattr(self, self.imitation))
 
     @model_validator(mode="before")
     @classmethod

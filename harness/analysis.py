@@ -312,6 +312,8 @@ def budget_line(records: Sequence[TrialRecord]) -> str:
         imitation = r.params.get("imitation", "gaifo")
         if imitation == "goal_vae":
             budgets.add(f"{int(r.params.get('goal_vae.iterations', 0)):,} goal-VAE iterations")
+        elif imitation == "dcc" and "dcc.epochs" in r.params:
+            budgets.add(f"{int(r.params['dcc.epochs'])} DCC epochs of {int(r.params['dcc.steps_per_epoch']):,} steps")
         elif f"{imitation}.steps" in r.params:
             budgets.add(
                 f"{int(r.params[f'{imitation}.steps']):,} {'SAIL' if imitation == 'sail' else 'GAIfO'} environment steps"

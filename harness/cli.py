@@ -208,9 +208,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--imitation",
         choices=_choices(TrialConfig, "imitation"),
         help="stage 2: weighted GAIfO (the default); the goal VAE of the paper's robot experiment (point mass, "
-        "panda); SAIL (the sail method's own)",
+        "panda); SAIL (the sail method's own); DCC (the dcc method's own)",
     )
-    t.add_argument("--steps", type=int, help="stage 2's budget: GAIfO environment steps, the goal VAE's iterations")
+    t.add_argument(
+        "--steps",
+        type=int,
+        help="stage 2's budget: GAIfO's and SAIL's environment steps, the goal VAE's iterations, DCC's epochs",
+    )
     t.add_argument("--fmdp-steps", type=int, help="f-MDP training steps per demonstrator")
     t.add_argument("--draw", type=int, default=0, help="which draw of demonstrations (harness demos build --draw K)")
     t.add_argument("--seed", type=int, default=0)
@@ -515,7 +519,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     }
     cfg = make_trial_config(raw)
     if args.steps is not None:  # stage 2's budget, in its own unit
-        field = {"goal_vae": "iterations"}.get(cfg.imitation, "steps")
+        field = {"goal_vae": "iterations", "dcc": "epochs"}.get(cfg.imitation, "steps")
         cfg = make_trial_config({**raw, cfg.imitation: {**raw.get(cfg.imitation, {}), field: args.steps}})
     resources = Resources()
     if METHODS[cfg.method].uses_fmdp:  # stage 1's actors: a CPU each, as many as the cluster's CPUs hold

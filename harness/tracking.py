@@ -24,6 +24,7 @@ from mlflow.tracking import MlflowClient
 from ray.tune import Callback
 
 from algos.pipeline import demonstration_path
+from algos.trial import METHODS
 from harness import paths
 from harness.config import TrialConfig, param_strings, resolve_trial
 from harness.provenance import demonstrations_key, provenance_tags
@@ -294,7 +295,8 @@ def log_feasibility_figures(
 
     c = client()
     for key, trial_id, data in finished:
-        if data.get("method") in ("gail", "oracle", "sail") or not data.get("weights"):
+        method = METHODS.get(str(data.get("method")))
+        if method is None or not method.estimates_feasibility or not data.get("weights"):
             continue
         run = find_trial_run(c, experiment_id, parent_run_id, key, trial_id)
         if run is None:

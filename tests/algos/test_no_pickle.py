@@ -1,5 +1,5 @@
 """Nothing the harness loads from storage that a user or another node could have written is
-unpickled: a crafted pickle in a GAIfO, goal-VAE or SAIL checkpoint or in an expert's folder is
+unpickled: a crafted pickle in a GAIfO, goal-VAE, SAIL or DCC checkpoint or in an expert's folder is
 refused, and the code inside it never runs."""
 
 from __future__ import annotations
@@ -79,6 +79,21 @@ def test_a_crafted_goal_vae_checkpoint_is_refused(tmp_path, pairs):
     _crafted(ck / CHECKPOINT_STATE, marker)
     with pytest.raises(UnreadableCheckpoint):
         WeightedGoalVae(SETTING.imitator.make, [ds], [np.ones(2)], cfg, seed=0, checkpoint_dir=ck)
+    assert not marker.exists()
+
+
+def test_a_crafted_dcc_checkpoint_is_refused(tmp_path, pairs):
+    from algos.config import DccConfig
+    from algos.dcc import Dcc
+
+    ds, _ = pairs
+    cfg = DccConfig(random_episodes=1, steps_per_epoch=2, pretrain_epochs=1, epochs=1, eval_episodes=1)
+    ck = tmp_path / "ck"
+    Dcc(SETTING.imitator.make, [ds], [np.ones(2)], cfg, seed=0, checkpoint_dir=ck).learn()
+    marker = tmp_path / "ran"
+    _crafted(ck / CHECKPOINT_STATE, marker)
+    with pytest.raises(UnreadableCheckpoint):
+        Dcc(SETTING.imitator.make, [ds], [np.ones(2)], cfg, seed=0, checkpoint_dir=ck)
     assert not marker.exists()
 
 

@@ -121,7 +121,7 @@ def test_every_closed_set_option_lists_its_choices_in_its_help():
         ("feasibility", "--distance"): set(typing.get_args(WeightConfig.model_fields["distance"].annotation)),
         ("train", "--method"): set(METHODS),
         ("train", "--backbone"): set(BACKBONES),
-        ("train", "--imitation"): {"gaifo", "goal_vae", "sail"},
+        ("train", "--imitation"): {"gaifo", "goal_vae", "sail", "dcc"},
     }
     for key, values in expected.items():
         parser, action = found[key]

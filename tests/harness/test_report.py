@@ -246,7 +246,9 @@ def test_runs_log_only_their_methods_params_and_the_report_still_groups_by_the_s
         params = logger.client.get_run(logger.run_ids[trial.trial_id]).data.params
         assert ("weights.sigma" in params) == (cfg.method == "ours") and "gaifo.steps" in params
         if cfg.method == "gail":
-            assert not any(k.startswith(("fmdp.", "weights.", "id_feas.", "sail.", "goal_vae.")) for k in params)
+            assert not any(
+                k.startswith(("fmdp.", "weights.", "id_feas.", "sail.", "dcc.", "goal_vae.")) for k in params
+            )
     report = build_report("per-method")
     assert {(r.method, r.config) for r in report.runs} == {
         (m, f"weights.sigma={s}") for m in ("ours", "gail") for s in (1.0, 5.0)

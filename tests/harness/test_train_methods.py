@@ -76,3 +76,20 @@ def test_a_sail_trial_reports_its_evaluations_and_final_result(tmp_path):
     assert set(result.mean_weights.values()) == {1.0} and result.env_steps >= 900
     assert [r[ENV_STEPS] for r in reports[:-1]] == [s for s, _ in result.curve[:-1]]  # each evaluation, then the final
     assert [s for s, _ in result.curve] == [0, 300, 600, 900]  # start, after the warm-up, each iteration
+
+
+def test_a_dcc_trial_reports_its_evaluations_and_final_result(tmp_path):
+    """The dcc method through the harness's trial: uniform weights, DCC's stage 2, the untranslated
+    cloned policy at step 0, then one evaluation per epoch of the action maps, then the final."""
+    from harness.config import Resources, make_trial_config
+    from harness.results import ENV_STEPS, TrialResult
+    from harness.trial import run_trial
+
+    tiny = {"random_episodes": 2, "steps_per_epoch": 20, "pretrain_epochs": 1, "epochs": 2, "eval_episodes": 1}
+    cfg = make_trial_config({"setting": "pointmass", "method": "dcc", "dcc": tiny})
+    reports = []
+    final = run_trial(cfg, tmp_path / "data", Resources(), reports.append)
+    result = TrialResult.from_metrics(final)
+    assert set(result.mean_weights.values()) == {1.0}
+    assert [r[ENV_STEPS] for r in reports[:-1]] == [s for s, _ in result.curve[:-1]]
+    assert [s for s, _ in result.curve] == [0, 20, 40]
