@@ -14,8 +14,11 @@ position (``exclude_current_positions_from_observation=False``), as the paper's 
 
 from __future__ import annotations
 
+import functools
 import importlib
+import re
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -53,10 +56,40 @@ def apply_changes(model: mujoco.MjModel, data: mujoco.MjData, changes: Sequence[
     mujoco.mj_setConst(model, data)
 
 
+_TOTAL_MASS = re.compile(r'\s+settotalmass="([^"]+)"')
+
+
+def compile_model(path: str) -> mujoco.MjModel:
+    """The model of the XML file at ``path``. A deprecated ``settotalmass`` compiler attribute
+    (gymnasium's HalfCheetah has one: MuJoCo then writes a warning into MUJOCO_LOG.TXT in the
+    working directory on every compile) is taken out and applied to the compiled model instead,
+    with ``mj_setTotalmass``, which scales the masses and inertias as the compiler does."""
+    xml = Path(path).read_text()
+    found = _TOTAL_MASS.search(xml)
+    if found is None:
+        return mujoco.MjModel.from_xml_path(path)
+    model = mujoco.MjModel.from_xml_string(_TOTAL_MASS.sub("", xml, count=1))
+    mujoco.mj_setTotalmass(model, float(found.group(1)))
+    return model
+
+
+@functools.cache
+def _compiled_without_deprecations(env_cls: type) -> type:
+    """``env_cls`` with its model compiled by ``compile_model``."""
+
+    def _initialize_simulation(self: Any) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        model = compile_model(self.fullpath)
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+        return model, mujoco.MjData(model)
+
+    return type(env_cls.__name__, (env_cls,), {"_initialize_simulation": _initialize_simulation})
+
+
 def make_variant(base: str, changes: Sequence[Change] = (), **kwargs: Any) -> Any:
     """Entry point: ``base`` is 'module:Class' of a gymnasium MuJoCo env; returns it, changed."""
     module, cls = base.split(":")
-    env_cls = getattr(importlib.import_module(module), cls)
+    env_cls = _compiled_without_deprecations(getattr(importlib.import_module(module), cls))
     kwargs.setdefault("exclude_current_positions_from_observation", False)
     env = env_cls(**kwargs)
     apply_changes(env.model, env.data, changes)

@@ -24,3 +24,8 @@ profiles:
     grid:
       method: [ours, gail, sail, dcc, id_feas]
       seed: [0, 1]
+  dcc:
+    description: DCC alone at its code's budget (100 random episodes, 30 + 30 epochs of 3000 batches), 5 seeds
+    grid:
+      method: [dcc]
+      seed: [0, 1, 2, 3, 4]

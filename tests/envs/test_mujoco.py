@@ -9,6 +9,7 @@ import pytest
 
 from algos.demonstrations import DemonstrationSet, rollout
 from envs import MUJOCO_SETTINGS, get_setting
+from envs.mujoco import apply_changes
 from envs.physics import get_state, set_state
 
 MUJOCO = list(MUJOCO_SETTINGS)
@@ -159,3 +160,37 @@ def test_ours_keeps_the_papers_stage1_options_and_only_ours_tuned_gets_the_label
         1,
         100_000,
     )
+
+
+def test_making_every_variant_writes_nothing_into_the_working_directory(tmp_path, monkeypatch):
+    """gymnasium's HalfCheetah XML carries the deprecated ``settotalmass``, over which MuJoCo
+    writes MUJOCO_LOG.TXT into the working directory on every compile; the variants compile
+    without it and apply the total mass to the compiled model."""
+    monkeypatch.chdir(tmp_path)
+    for setting in MUJOCO:
+        for variant in (setting.imitator, *(d.variant for d in setting.demonstrators)):
+            variant.make().close()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_total_mass_on_the_compiled_model_is_the_compilers(tmp_path, monkeypatch):
+    """HalfCheetah compiled without ``settotalmass`` and given its total mass afterwards has the
+    masses and inertias of gymnasium's own model and steps exactly as it does."""
+    from gymnasium.envs.mujoco.half_cheetah_v5 import HalfCheetahEnv
+
+    monkeypatch.chdir(tmp_path)  # gymnasium's own compile writes its warning log here
+    ours = get_setting("halfcheetah-first").demonstrators[2].variant.make().unwrapped
+    theirs = HalfCheetahEnv(exclude_current_positions_from_observation=False)
+    apply_changes(
+        theirs.model, theirs.data, get_setting("halfcheetah-first").demonstrators[2].variant.kwargs["changes"]
+    )
+    assert np.array_equal(ours.model.body_mass, theirs.model.body_mass) and ours.model.body_mass.sum() == pytest.approx(
+        14
+    )
+    assert np.array_equal(ours.model.body_inertia, theirs.model.body_inertia)
+    rng = np.random.default_rng(0)
+    a_obs, b_obs = ours.reset(seed=3)[0], theirs.reset(seed=3)[0]
+    assert np.array_equal(a_obs, b_obs)
+    for _ in range(50):
+        act = rng.uniform(-1, 1, 6)
+        assert np.array_equal(ours.step(act)[0], theirs.step(act)[0])
