@@ -687,7 +687,41 @@ def cmd_ui(args: argparse.Namespace) -> int:
             if exp.name != "Default":
                 print(f"    {exp.name}: http://127.0.0.1:{args.port}/{runs_page(exp.experiment_id)}")
     sys.stdout.flush()
-    return subprocess.call(cmd)
+    return _serve_until_stopped(subprocess.Popen(cmd, start_new_session=True))
+
+
+class _Stopped(Exception):
+    """A SIGTERM or SIGHUP reached ``harness ui``."""
+
+
+def _serve_until_stopped(server: Any) -> int:
+    """Wait on the MLflow server, which runs in a process group of its own; Ctrl-C, SIGTERM or
+    SIGHUP to ``harness ui`` stop that whole group (MLflow's server and its worker), so none
+    outlives the command. Returns the server's exit code, or 128 + the signal's number."""
+    import os
+    import signal
+    import subprocess
+
+    def stopped(signum: int, frame: Any) -> None:
+        raise _Stopped(signum)
+
+    previous = {sig: signal.signal(sig, stopped) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        return int(server.wait())
+    except (KeyboardInterrupt, _Stopped) as exc:
+        for sig, timeout in ((signal.SIGTERM, 15), (signal.SIGKILL, 5)):
+            try:
+                os.killpg(server.pid, sig)
+                server.wait(timeout=timeout)
+                break
+            except ProcessLookupError:
+                break
+            except subprocess.TimeoutExpired:
+                continue
+        return 128 + (exc.args[0] if isinstance(exc, _Stopped) else signal.SIGINT)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 COMMANDS = {

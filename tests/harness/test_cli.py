@@ -10,6 +10,7 @@ import sys
 import time
 import typing
 import urllib.request
+from pathlib import Path
 
 import pytest
 import yaml
@@ -17,7 +18,7 @@ import yaml
 from harness.cli import DEMO_SPEC, build_parser
 from tests.conftest import cli_env
 
-ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.parametrize(
@@ -69,7 +70,27 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_ui_serves_on_loopback_and_stops(tmp_path):
+def _serving_on(port: int) -> list[int]:
+    """The processes whose command line names ``--port PORT`` (harness ui and MLflow's server)."""
+    import os
+
+    out = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            args = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if any(a == b"--port" and b == str(port).encode() for a, b in zip(args, args[1:], strict=False)):
+            out.append(int(pid))
+    return out
+
+
+def test_ui_serves_on_loopback_and_a_sigterm_stops_it_with_its_server(tmp_path):
+    """``harness ui`` answers on 127.0.0.1; a SIGTERM to it alone (what pkill or a service manager
+    sends) stops MLflow's server and its worker with it."""
+    import os
+    import signal
+
     port = _free_port()
     proc = subprocess.Popen(
         [sys.executable, "-m", "harness.cli", "ui", "--port", str(port)],
@@ -87,11 +108,16 @@ def test_ui_serves_on_loopback_and_stops(tmp_path):
             except OSError:
                 time.sleep(0.5)
         assert body is not None, "MLflow UI did not answer"
+        assert len(_serving_on(port)) >= 2  # harness ui and the server it started
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=30) == 128 + signal.SIGTERM
+        deadline = time.time() + 20
+        while _serving_on(port) and time.time() < deadline:
+            time.sleep(0.5)
+        assert _serving_on(port) == []
     finally:
-        import os
-        import signal
-
-        os.killpg(proc.pid, signal.SIGTERM)
+        for pid in _serving_on(port):
+            os.kill(pid, signal.SIGKILL)
         proc.wait(timeout=30)
 
 
