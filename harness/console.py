@@ -19,6 +19,8 @@ from datetime import datetime
 from pathlib import Path
 from typing import IO, Any
 
+from algos.trial import METHODS
+
 QUIET, NORMAL, VERBOSE = 0, 1, 2
 LIBRARY_LOGGERS = ("ray", "mlflow", "alembic", "py.warnings", "filelock", "urllib3")
 """The loggers whose records go to the log file (Tune's and Train's propagate to ``ray``)."""
@@ -206,7 +208,11 @@ class SweepProgress:
                 steps = min(self.steps.get(trial_id, 0), budget)
                 done_steps += steps
                 ret = self.returns.get(trial_id)
-                at = f" {steps:,} steps" + (f", return {ret:.4g}" if ret is not None else "") if steps else " stage 1"
+                if steps or ret is not None:
+                    at = f" {steps:,} steps" + (f", return {ret:.4g}" if ret is not None else "")
+                else:  # nothing reported yet: stage 1 where the method has one, else stage 2's set-up
+                    method = METHODS.get(str(config.get("method")))
+                    at = " stage 1" if method is not None and method.uses_fmdp else " starting"
                 running.append(f"{self.label(config)}{at}")
             else:
                 counts["pending"] += 1

@@ -44,10 +44,11 @@ def test_progress_lines_come_at_their_rate_with_counts_running_trials_and_an_eta
     p.status(table)
     lines = out.getvalue().splitlines()
     assert len(lines) == 2
-    assert lines[0] == "[0:00] 0/3 done, 2 running, 1 pending  |  ours seed 0 stage 1  |  gail seed 0 stage 1"
+    # nothing reported yet: ours is in stage 1, gail (no f-MDP) is setting up its stage 2
+    assert lines[0] == "[0:00] 0/3 done, 2 running, 1 pending  |  ours seed 0 stage 1  |  gail seed 0 starting"
     # 400 of 3000 steps in 20 s: 2600 left at 20 steps/s
     assert lines[1] == (
-        "[0:20] 0/3 done, 2 running, 1 pending; ETA 2 min  |  ours seed 0 400 steps, return 2.25  |  gail seed 0 stage 1"
+        "[0:20] 0/3 done, 2 running, 1 pending; ETA 2 min  |  ours seed 0 400 steps, return 2.25  |  gail seed 0 starting"
     )
     clock.t = 25
     p.ended("a", cfg["a"], 3.5, 1, 3)
@@ -57,7 +58,7 @@ def test_progress_lines_come_at_their_rate_with_counts_running_trials_and_an_eta
     assert lines[0] == "[0:25] finished ours seed 0: final return 3.5 (1/3 done)"
     assert lines[1] == "[0:25] FAILED gail seed 0: RuntimeError: boom"
     # the failed trial's budget leaves the total: 1000 of 2000 done in 25 s
-    assert lines[2] == "[0:25] 1/3 done, 1 running, 0 pending, 1 failed; ETA 25 s  |  oracle seed 0 stage 1"
+    assert lines[2] == "[0:25] 1/3 done, 1 running, 0 pending, 1 failed; ETA 25 s  |  oracle seed 0 starting"
 
 
 def test_a_resumed_sweeps_finished_trials_do_not_speed_up_the_eta():
