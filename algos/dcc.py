@@ -199,6 +199,7 @@ class Dcc:
         p = pair_probabilities(w, np.array([len(tr) for tr in trs]))
         keep = p > 0
         self.p = torch.as_tensor(p[keep] / p[keep].sum(), dtype=torch.float32)
+        self.cdf = torch.as_tensor(np.cumsum(p[keep] / p[keep].sum()), dtype=torch.float64)
 
         def rows(get: Any) -> torch.Tensor:
             return torch.as_tensor(np.concatenate([get(tr) for tr in trs])[keep], dtype=torch.float32)
@@ -250,7 +251,10 @@ class Dcc:
 
     # pieces ----------------------------------------------------------------------------------
     def _demo_batch(self) -> torch.Tensor:
-        return torch.multinomial(self.p, self.config.batch_size, replacement=True, generator=self.gen)
+        """Demonstration transitions drawn from p_w, by inverting its cumulative sum (a draw costs
+        log n, where torch.multinomial's costs n: a million transitions on Swimmer)."""
+        u = torch.rand(self.config.batch_size, generator=self.gen, dtype=torch.float64) * self.cdf[-1]
+        return torch.searchsorted(self.cdf, u, right=True).clamp_(max=len(self.cdf) - 1)
 
     def _own_batch(self) -> torch.Tensor:
         return torch.randint(len(self.own["s"]), (self.config.batch_size,), generator=self.gen)

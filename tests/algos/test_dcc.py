@@ -158,3 +158,17 @@ def test_a_learning_rate_schedule_must_start_at_epoch_0_and_increase():
     for bad in (((1, 1e-3),), ((0, 1e-3), (0, 1e-4)), ((0, 0.0),), ()):
         with pytest.raises(ValidationError):
             DccConfig(map_lr=bad)
+
+
+def test_demonstration_transitions_are_drawn_from_p_w(rotated_and_ghost):
+    """The sampler's frequencies follow p_w: a demonstration of weight 3 is drawn three times as
+    often per transition as one of weight 1."""
+    ds = rotated_and_ghost["rotated"]
+    tiny = SMALL.model_copy(update={"random_episodes": 1, "batch_size": 20_000})
+    dcc = Dcc(POINTMASS.imitator.make, [ds], [np.array([3.0, 1.0, 1.0, 1.0])], tiny, seed=0)
+    first = len(ds.trajectories[0])
+    drawn = dcc._demo_batch()
+    share = float((drawn < first).float().mean())
+    expected = 3 * first / (3 * first + sum(len(tr) for tr in ds.trajectories[1:]))
+    assert share == pytest.approx(expected, abs=0.015)
+    assert int(drawn.max()) < len(dcc.demo_s)
