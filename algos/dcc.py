@@ -43,7 +43,7 @@ from torch import nn
 
 from algos.config import DccConfig
 from algos.demonstrations import DemonstrationSet
-from algos.feasibility import pair_probabilities
+from algos.feasibility import demonstration_transitions
 from algos.imitation import (
     CHECKPOINT_STATE,
     ImitationResult,
@@ -192,11 +192,7 @@ class Dcc:
         self.config = c = config
         self.seed = seed
         self.checkpoint_dir = Path(checkpoint_dir) if checkpoint_dir else None
-        trs = [tr for ds in demos for tr in ds.trajectories]
-        w = np.concatenate([np.asarray(x, dtype=np.float64) for x in weights])
-        if len(w) != len(trs):
-            raise ValueError(f"{len(w)} weights for {len(trs)} trajectories")
-        p = pair_probabilities(w, np.array([len(tr) for tr in trs]))
+        trs, p = demonstration_transitions(demos, weights)
         keep = p > 0
         self.p = torch.as_tensor(p[keep] / p[keep].sum(), dtype=torch.float32)
         self.cdf = torch.as_tensor(np.cumsum(p[keep] / p[keep].sum()), dtype=torch.float64)

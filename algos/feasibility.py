@@ -9,11 +9,14 @@ over all pairs into p_w.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from algos.distances import get_metric
+
+if TYPE_CHECKING:
+    from algos.demonstrations import DemonstrationSet, Trajectory
 
 EXPONENT_CLIP = 50.0
 """Upper clip of the weight's exponent (the paper's code), so a user-given C cannot overflow."""
@@ -110,6 +113,18 @@ def pair_probabilities(weights: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     if not total > 0:
         raise ValueError("every demonstration has weight 0: nothing to imitate")
     return w / total
+
+
+def demonstration_transitions(
+    demos: Sequence[DemonstrationSet], weights: Sequence[np.ndarray]
+) -> tuple[list[Trajectory], np.ndarray]:
+    """Every trajectory of ``demos`` in order, one weight per trajectory in ``weights`` (one array
+    per set), and p_w over all their transitions (``pair_probabilities``)."""
+    trs = [tr for ds in demos for tr in ds.trajectories]
+    w = np.concatenate([np.asarray(x, dtype=np.float64) for x in weights])
+    if len(w) != len(trs):
+        raise ValueError(f"{len(w)} weights for {len(trs)} trajectories")
+    return trs, pair_probabilities(w, np.array([len(tr) for tr in trs]))
 
 
 def control_position(weights: Mapping[str, np.ndarray], control: str) -> tuple[int, float]:

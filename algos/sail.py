@@ -38,7 +38,7 @@ from torch import nn
 
 from algos.config import SailConfig
 from algos.demonstrations import DemonstrationSet
-from algos.feasibility import pair_probabilities
+from algos.feasibility import demonstration_transitions
 from algos.goal_vae import GoalVaeNet, kl_to_unit
 from algos.imitation import (
     CHECKPOINT_STATE,
@@ -121,11 +121,7 @@ class Sail:
         self.config = c = config
         self.seed = seed
         self.checkpoint_dir = Path(checkpoint_dir) if checkpoint_dir else None
-        trs = [tr for ds in demos for tr in ds.trajectories]
-        w = np.concatenate([np.asarray(x, dtype=np.float64) for x in weights])
-        if len(w) != len(trs):
-            raise ValueError(f"{len(w)} weights for {len(trs)} trajectories")
-        p = pair_probabilities(w, np.array([len(tr) for tr in trs]))
+        trs, p = demonstration_transitions(demos, weights)
         s = np.concatenate([tr.observations[:-1] for tr in trs])
         self.mean = (p[:, None] * s).sum(0)
         self.std = np.sqrt((p[:, None] * (s - self.mean) ** 2).sum(0))
