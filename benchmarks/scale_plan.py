@@ -1,6 +1,6 @@
 """The scale plan (docs/GUIDE.md), computed from the sweep specs and measured throughput.
 
-    .venv/bin/python benchmarks/scale_plan.py [--gaifo-rate 1100] [--fmdp-rate 2400] [--cpus 64]
+    .venv/bin/python benchmarks/scale_plan.py [--gaifo-rate 1100] [--fmdp-rate 2400] [--cpus 64] [--dcc-hours 0.45]
 
 For each spec under sweeps/ (at its full scale): trials, GAIfO CPU-hours (trial budgets / the
 GAIfO rate per CPU), distinct f-MDPs (one per setting, demonstrator, seed, demonstration subset
@@ -23,11 +23,17 @@ from harness.config import load_sweep_spec
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def plan(path: Path, gaifo_rate: float, fmdp_rate: float, cpus: int) -> dict:
+def plan(path: Path, gaifo_rate: float, fmdp_rate: float, cpus: int, dcc_hours: float = 0.45) -> dict:
     spec = load_sweep_spec(path)
     trials = spec.trials() if spec.search is None else spec.trials()[:1] * spec.search.num_samples
-    # stage 2's environment steps (SAIL's counted at GAIfO's rate: its own is not measured)
-    gaifo_h = [(t.sail.steps if t.imitation == "sail" else t.gaifo.steps) / gaifo_rate / 3600 for t in trials]
+    # stage 2's environment steps (SAIL's counted at GAIfO's rate: its own is not measured); a DCC
+    # trial takes no RL steps: its measured hours at its defaults, scaled by its epochs
+    gaifo_h = [
+        dcc_hours * (t.dcc.pretrain_epochs + t.dcc.epochs) / 60
+        if t.imitation == "dcc"
+        else (t.sail.steps if t.imitation == "sail" else t.gaifo.steps) / gaifo_rate / 3600
+        for t in trials
+    ]
     fmdps: dict[str, int] = {}
     for t in trials:
         if METHODS[t.method].uses_fmdp:
@@ -56,12 +62,15 @@ def main() -> None:
     ap.add_argument("--gaifo-rate", type=float, default=1100.0)
     ap.add_argument("--fmdp-rate", type=float, default=2400.0)
     ap.add_argument("--cpus", type=int, default=64)
+    ap.add_argument(
+        "--dcc-hours", type=float, default=0.45, help="CPU-hours of a DCC trial at its defaults (Swimmer, measured)"
+    )
     args = ap.parse_args()
     print("| spec | trials | GAIfO CPU-h | f-MDPs trained | f-MDP CPU-h | wall on", args.cpus, "CPUs |")
     print("|---|---|---|---|---|---|")
     total = 0.0
     for path in sorted((ROOT / "sweeps").glob("*.yaml")):
-        p = plan(path, args.gaifo_rate, args.fmdp_rate, args.cpus)
+        p = plan(path, args.gaifo_rate, args.fmdp_rate, args.cpus, args.dcc_hours)
         total += p["gaifo_cpu_h"] + p["fmdp_cpu_h"]
         print(
             f"| {p['spec']} | {p['trials']} | {p['gaifo_cpu_h']:,.1f} | {p['fmdps']} | "
