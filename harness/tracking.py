@@ -243,6 +243,17 @@ class MlflowTrialLogger(Callback):
         if trial.trial_id in self.run_ids and trial.trial_id not in self.finished:
             self.client.set_terminated(self.run_ids[trial.trial_id], "FAILED")
 
+    def on_experiment_end(self, trials: list, **info: Any) -> None:
+        """A sweep stopped before its trials ended (Ctrl-C, SIGTERM): the runs of the trials that
+        neither finished nor failed are closed KILLED, not left RUNNING (``--resume`` sets them
+        RUNNING again)."""
+        for trial in trials:
+            run_id = self.run_ids.get(trial.trial_id)
+            if run_id is None or trial.trial_id in self.finished:
+                continue
+            if self.client.get_run(run_id).info.status == "RUNNING":
+                self.client.set_terminated(run_id, "KILLED")
+
 
 def demonstration_inputs(setting: str, summaries: dict[str, dict[str, Any]], draw: int = 0) -> list[DatasetInput]:
     """One MLflow dataset input per demonstrator of ``setting``: its file, content hash, size."""

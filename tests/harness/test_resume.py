@@ -285,3 +285,20 @@ def test_a_killed_trial_worker_is_retried_from_its_checkpoint_into_the_same_run(
     assert steps == list(range(0, 3001, 200))  # each evaluation once, none missing
     # continued from a checkpoint at or after the evaluations the driver had logged, not from 0
     assert int(runs[0].data.tags["resumed_at_step"]) > 0 and logged_before == steps[: len(logged_before)]
+
+
+def test_a_stopped_sweep_closes_its_unfinished_trials_runs_killed(harness_home: Path):
+    """Tune ends the experiment without completing a trial (a sweep stopped with Ctrl-C): its run
+    is closed KILLED, a finished one stays FINISHED, and a resume sets it RUNNING again."""
+    logger, trial = _started_logger("stopped")
+    done = SimpleNamespace(trial_id="t1", config=trial.config | {"seed_note": 1})
+    logger.run_ids["t1"] = logger.client.create_run(logger.experiment_id).info.run_id
+    logger.on_trial_result(0, [], trial, {"eval/return": 1.0, "env_steps": 0})
+    logger.client.set_terminated(logger.run_ids["t1"], "FINISHED")
+    logger.finished.add("t1")
+    logger.on_experiment_end([trial, done])
+    assert logger.client.get_run(logger.run_ids["t0"]).info.status == "KILLED"
+    assert logger.client.get_run(logger.run_ids["t1"]).info.status == "FINISHED"
+    resumed = pickle.loads(pickle.dumps(logger))
+    resumed.on_trial_start(0, [], trial)
+    assert resumed.client.get_run(resumed.run_ids["t0"]).info.status == "RUNNING"
