@@ -19,8 +19,6 @@ from datetime import datetime
 from pathlib import Path
 from typing import IO, Any
 
-from algos.trial import METHODS
-
 QUIET, NORMAL, VERBOSE = 0, 1, 2
 LIBRARY_LOGGERS = ("ray", "mlflow", "alembic", "py.warnings", "filelock", "urllib3")
 """The loggers whose records go to the log file (Tune's and Train's propagate to ``ray``)."""
@@ -159,8 +157,11 @@ class SweepProgress:
         every: float = 10.0,
         log: Path | None = None,
         clock: Callable[[], float] = time.monotonic,
+        waiting: Callable[[dict[str, Any]], str] = lambda config: "stage 1",
     ) -> None:
         self.budget, self.label, self.out, self.every, self.log, self.clock = budget, label, out, every, log, clock
+        self.waiting = waiting
+        """What a running trial that has reported nothing yet is doing (``stage 1``, ``starting``)."""
         self.started = clock()
         self.last_line = float("-inf")
         self.steps: dict[str, int] = {}
@@ -210,9 +211,8 @@ class SweepProgress:
                 ret = self.returns.get(trial_id)
                 if steps or ret is not None:
                     at = f" {steps:,} steps" + (f", return {ret:.4g}" if ret is not None else "")
-                else:  # nothing reported yet: stage 1 where the method has one, else stage 2's set-up
-                    method = METHODS.get(str(config.get("method")))
-                    at = " stage 1" if method is not None and method.uses_fmdp else " starting"
+                else:
+                    at = f" {self.waiting(config)}"
                 running.append(f"{self.label(config)}{at}")
             else:
                 counts["pending"] += 1

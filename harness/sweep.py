@@ -13,7 +13,7 @@ from filelock import FileLock, Timeout
 from ray import tune
 
 from algos.pipeline import builds_own_demonstrations, demonstration_path, load_demonstrations
-from algos.trial import TrialConfig
+from algos.trial import METHODS, TrialConfig
 from envs import get_setting
 from harness import console, paths
 from harness.analysis import config_labels, mean_curves, summarise
@@ -120,11 +120,17 @@ class ProgressCallback(tune.Callback):
         extra = self.labels.get(trial_key(t), "default")
         return f"{t['method']} seed {t['seed']}" + ("" if extra == "default" else f" ({extra})")
 
+    def _waiting(self, config: dict[str, Any]) -> str:
+        """Before a trial's first report: stage 1 where its method has an f-MDP, else stage 2's set-up."""
+        return "stage 1" if METHODS[resolve_trial(config)["method"]].uses_fmdp else "starting"
+
     @property
     def progress(self) -> console.SweepProgress:
         if self._progress is None:
             out, log = console.terminal()
-            self._progress = console.SweepProgress(self._budget, self._label, out, self.every, log)
+            self._progress = console.SweepProgress(
+                self._budget, self._label, out, self.every, log, waiting=self._waiting
+            )
         return self._progress
 
     def _table(self, trials: list[Any]) -> list[tuple[str, str, dict[str, Any]]]:

@@ -26,7 +26,12 @@ class Clock:
 
 def _progress(out: io.StringIO, clock: Clock) -> console.SweepProgress:
     return console.SweepProgress(
-        budget=lambda c: c["steps"], label=lambda c: f"{c['method']} seed {c['seed']}", out=out, every=10, clock=clock
+        budget=lambda c: c["steps"],
+        label=lambda c: f"{c['method']} seed {c['seed']}",
+        out=out,
+        every=10,
+        clock=clock,
+        waiting=lambda c: "stage 1" if c["method"] == "ours" else "starting",
     )
 
 
