@@ -58,13 +58,25 @@ from algos.nets import EnvFactory, mlp
 from algos.seeds import DCC_RANDOM_SEED_OFFSET, EVAL_SEED_OFFSET
 
 
+class TanhBounds(nn.Module):
+    """y -> tanh(y) scaled onto the box ``bounds`` ((2, dim): low, high)."""
+
+    centre: torch.Tensor  # buffers (register_buffer)
+    radius: torch.Tensor
+
+    def __init__(self, bounds: np.ndarray) -> None:
+        super().__init__()
+        self.register_buffer("centre", torch.as_tensor((bounds[0] + bounds[1]) / 2, dtype=torch.float32))
+        self.register_buffer("radius", torch.as_tensor((bounds[1] - bounds[0]) / 2, dtype=torch.float32))
+
+    def forward(self, y: torch.Tensor) -> torch.Tensor:
+        return self.centre + self.radius * torch.tanh(y)
+
+
 class PairNet(nn.Module):
     """(s, a) -> out: s and a each through a ReLU layer of ``branch``, concatenated, a ReLU layer of
     ``joint``, then out. The forward model (out: the next state) and the action maps (out: an
     action, through tanh scaled to ``bounds``)."""
-
-    centre: torch.Tensor  # buffers (register_buffer)
-    radius: torch.Tensor
 
     def __init__(
         self, obs_dim: int, act_dim: int, out_dim: int, branch: int, joint: int, bounds: np.ndarray | None = None
@@ -74,31 +86,16 @@ class PairNet(nn.Module):
         self.action_fc = nn.Linear(act_dim, branch)
         self.joint = nn.Linear(2 * branch, joint)
         self.out = nn.Linear(joint, out_dim)
-        self.bounded = bounds is not None
-        low, high = bounds if bounds is not None else np.zeros((2, out_dim))
-        self.register_buffer("centre", torch.as_tensor((low + high) / 2, dtype=torch.float32))
-        self.register_buffer("radius", torch.as_tensor((high - low) / 2, dtype=torch.float32))
+        self.squash: nn.Module = nn.Identity() if bounds is None else TanhBounds(bounds)
 
     def forward(self, s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         h = torch.cat([torch.relu(self.action_fc(a)), torch.relu(self.state_fc(s))], dim=-1)
-        y = self.out(torch.relu(self.joint(h)))
-        return self.centre + self.radius * torch.tanh(y) if self.bounded else cast(torch.Tensor, y)
+        return cast(torch.Tensor, self.squash(self.out(torch.relu(self.joint(h)))))
 
 
-class BoundedPolicy(nn.Module):
+def bounded_policy(obs_dim: int, hidden: tuple[int, ...], bounds: np.ndarray) -> nn.Sequential:
     """s -> a: a ReLU MLP, tanh scaled to the action bounds (the code's TD3 actor)."""
-
-    centre: torch.Tensor  # buffers (register_buffer)
-    radius: torch.Tensor
-
-    def __init__(self, obs_dim: int, hidden: tuple[int, ...], bounds: np.ndarray) -> None:
-        super().__init__()
-        self.net = mlp([obs_dim, *hidden, bounds.shape[1]], activation=nn.ReLU)
-        self.register_buffer("centre", torch.as_tensor((bounds[0] + bounds[1]) / 2, dtype=torch.float32))
-        self.register_buffer("radius", torch.as_tensor((bounds[1] - bounds[0]) / 2, dtype=torch.float32))
-
-    def forward(self, s: torch.Tensor) -> torch.Tensor:
-        return cast(torch.Tensor, self.centre + self.radius * torch.tanh(self.net(s)))
+    return nn.Sequential(mlp([obs_dim, *hidden, bounds.shape[1]], activation=nn.ReLU), TanhBounds(bounds))
 
 
 class Pool:
@@ -194,7 +191,6 @@ class Dcc:
         self.checkpoint_dir = Path(checkpoint_dir) if checkpoint_dir else None
         trs, p = demonstration_transitions(demos, weights)
         keep = p > 0
-        self.p = torch.as_tensor(p[keep] / p[keep].sum(), dtype=torch.float32)
         self.cdf = torch.as_tensor(np.cumsum(p[keep] / p[keep].sum()), dtype=torch.float64)
 
         def rows(get: Any) -> torch.Tensor:
@@ -215,7 +211,7 @@ class Dcc:
         torch.manual_seed(seed)
         self.gen = torch.Generator().manual_seed(seed)
         self.forward_model = PairNet(obs_dim, act_dim, obs_dim, c.branch_width, c.joint_width)
-        self.policy = BoundedPolicy(obs_dim, c.policy_hidden, bounds)
+        self.policy = bounded_policy(obs_dim, c.policy_hidden, bounds)
         self.to_demo = PairNet(obs_dim, act_dim, act_dim, c.branch_width, c.joint_width, bounds)  # H
         self.to_own = PairNet(obs_dim, act_dim, act_dim, c.branch_width, c.joint_width, bounds)  # P
         self.discriminator = mlp([act_dim, *c.discriminator_hidden, 2], activation=nn.ReLU)

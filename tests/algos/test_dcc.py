@@ -84,7 +84,7 @@ def test_only_demonstrations_of_positive_weight_are_learned_from(rotated_and_gho
     only_ghost = Dcc(POINTMASS.imitator.make, sets, [np.zeros(4), np.ones(4)], tiny, seed=0)
     ghost_states = np.concatenate([tr.observations[:-1] for tr in sets[1].trajectories])
     assert np.allclose(only_ghost.demo_s.numpy(), ghost_states.astype(np.float32))
-    assert torch.allclose(only_ghost.p.sum(), torch.tensor(1.0))
+    assert float(only_ghost.cdf[-1]) == pytest.approx(1.0)  # p_w over the kept transitions
     with pytest.raises(ValueError, match="every demonstration has weight 0"):
         Dcc(POINTMASS.imitator.make, sets, [np.zeros(4), np.zeros(4)], tiny, seed=0)
 
