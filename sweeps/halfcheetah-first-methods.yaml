@@ -1,14 +1,10 @@
-# Stage 2's measured result on HalfCheetah first (the imitator's front-leg gears x0.01; the paper's
-# Table 2, 100 % column: GAIL 2443.6 against ours 2830.6): ours-tuned against gail, 5 seeds, 1e6
-# GAIfO steps per trial (what 2 cores afford), f-MDPs at 1e5 steps with this
-# setting's label-chosen options (f_dis over positions only: the ranking holds in every seed,
-# BENCHMARKS.md) and the adaptive sigma: with positions only D is ~10x smaller than with the full state, and sigma 5
-# leaves ~85 % of p_w on the two infeasible demonstrators (they have 20x the trajectories);
-# adaptive sigma (~0.94 here) puts ~99 % on the two feasible ones (BENCHMARKS.md).
+# Stage 2 on HalfCheetah first (the imitator's front-leg gears x0.01; the paper's Table 2, 100 %
+# column: GAIL 2443.6 against ours 2830.6): ours-tuned against gail, 5 seeds, 1e6 GAIfO steps per
+# trial (what 2 cores afford), f-MDPs at 1e5 steps with this setting's label-chosen options (f_dis
+# over positions only, the adaptive sigma). Results: BENCHMARKS.md.
 # 10 trials; the oracle and id_feas profiles 5 more each on the same seeds. Profile `long`: ours and
 # gail at 5e6 steps, seed by seed (each seed's pair runs together), for `harness report`'s budget
-# section, which reads every budget up to 5e6 off the curves; about 4.6 h on 2 cores (the first
-# pair: 55 min), resumable.
+# section, which reads every budget up to 5e6 off the curves; about 4.6 h on 2 cores, resumable.
 experiment: halfcheetah-first-methods
 description: ours-tuned (positions only, adaptive sigma) vs gail on HalfCheetah first, 5 seeds, 1e6 GAIfO steps
 base:

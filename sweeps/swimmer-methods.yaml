@@ -1,11 +1,9 @@
-# Stage 2's measured result (the weighted-GAIfO issue): ours against gail, id_feas and oracle on
-# Swimmer (the paper's Table 3: GAIL 31.2 +- 22.3, ID-Feas 49.0 +- 38.5, ours 74.9 +- 19.7), 5 seeds,
-# 1e6 GAIfO steps per trial. ours-tuned: stage-1 options chosen with the labels. Conditioning on
-# s^d_{t+1}: with the paper's s^d_0 and 1e5 f-MDP steps the Swimmer ranking fails (BENCHMARKS.md,
-# feasibility ranking); velocities counted in f_dis, as when
-# this was measured (Swimmer's default is now positions only), sigma 5 (its default is now the
-# adaptive sigma) and the single start s^d_0 (its default is now 8 windows). 20 trials; at the measured ~3,000 GAIfO steps per second per trial plus the
-# evaluation episodes, about 2 hours on 2 cores.
+# Stage 2 on Swimmer: ours-tuned against gail, id_feas and oracle (the paper's Table 3: GAIL
+# 31.2 +- 22.3, ID-Feas 49.0 +- 38.5, ours 74.9 +- 19.7), 5 seeds, 1e6 GAIfO steps per trial.
+# ours-tuned: stage-1 options chosen with the labels, pinned here to conditioning on s^d_{t+1}
+# (with the paper's s^d_0 and 1e5 f-MDP steps the Swimmer ranking fails: BENCHMARKS.md), velocities
+# counted in f_dis, sigma 5 and the single start s^d_0 (Swimmer's defaults are positions only, the
+# adaptive sigma and 8 windows). 20 trials; about 2 hours on 2 cores.
 experiment: swimmer-methods
 description: ours-tuned vs gail, id_feas and oracle on Swimmer, 5 seeds, 1e6 GAIfO steps
 base:

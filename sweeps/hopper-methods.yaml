@@ -1,0 +1,16 @@
+# Stage 2 on Hopper at 1e6 steps with the paper's backbone (the setting and budget of the power
+# check, sweeps/power-check.yaml): ours (its stage-1 options chosen without
+# labels: positions only, adaptive sigma) against gail, the oracle and id_feas. Held out: seeds
+# 100-109 and the second draw of the demonstrations (built on first use), which no choice saw; the
+# power check and the positive-control rule used seeds 0-4 on the first draw. Seed by seed, so that
+# a stopped run holds whole seeds and `--resume` continues it. 40 trials; about 4 min a trial, two
+# at a time on 2 cores, plus stage 1 for ours and id_feas.
+experiment: hopper-methods
+description: ours vs gail, oracle and id_feas on Hopper, held-out seeds 100-109 on the second draw, 1e6 GAIfO steps
+base:
+  setting: hopper
+  demo_draw: 1
+  gaifo: {steps: 1000000, backbone: paper}
+grid:
+  seed: [100, 101, 102, 103, 104, 105, 106, 107, 108, 109]
+  method: [ours, gail, oracle, id_feas]
