@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
+from contextlib import closing
 from pathlib import Path
 from typing import Any
 
@@ -50,7 +52,54 @@ from harness.results import (
 
 
 def client() -> MlflowClient:
+    """The MLflow client on the tracking store; the embedded store's artifact paths are first
+    moved to where the store now is (``relocate_artifacts``)."""
+    relocate_artifacts()
     return MlflowClient(tracking_uri=paths.tracking_uri())
+
+
+def relocate_artifacts() -> int:
+    """Point the embedded sqlite store's artifact locations at its own ``mlruns/artifacts``.
+
+    MLflow records each experiment's and run's artifact location as an absolute file URI, so a
+    store moved or copied elsewhere (another disk, another user's home, a laptop) would show runs
+    whose artifacts it cannot find. An experiment this harness created keeps its artifacts in
+    ``<artifact root>/<name>``; where that root is not the store's own (the store and its
+    artifacts were moved or copied together), the experiment's, its runs' and its logged models'
+    locations are rewritten to the store's root. Returns how many experiments moved (a line on
+    stderr says so); a tracking server or a database elsewhere is left alone."""
+    import sqlite3
+    import sys
+
+    db = paths.mlruns_dir() / "mlflow.db"
+    if "MLFLOW_TRACKING_URI" in os.environ or not db.exists():
+        return 0
+    root = paths.artifact_root()
+    moved = 0
+    with closing(sqlite3.connect(db, timeout=60)) as con, con:
+        tables = {name for (name,) in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if "experiments" not in tables:
+            return 0
+        for exp_id, name, location in con.execute(
+            "SELECT experiment_id, name, artifact_location FROM experiments"
+        ).fetchall():
+            old_root, _, leaf = (location or "").rpartition("/")
+            ours = leaf == name and old_root.startswith("file://") and old_root.endswith("/mlruns/artifacts")
+            if not ours or old_root == root:
+                continue
+            new = f"{root}/{name}"
+            con.execute("UPDATE experiments SET artifact_location = ? WHERE experiment_id = ?", (new, exp_id))
+            for table, column in (("runs", "artifact_uri"), ("logged_models", "artifact_location")):
+                if table in tables:
+                    con.execute(
+                        f"UPDATE {table} SET {column} = ? || substr({column}, ?) "
+                        f"WHERE experiment_id = ? AND substr({column}, 1, ?) = ?",
+                        (new, len(location) + 1, exp_id, len(location), location),
+                    )
+            moved += 1
+    if moved:
+        print(f"harness: the MLflow store moved: {moved} experiments' artifact paths now under {root}", file=sys.stderr)
+    return moved
 
 
 EXPERIMENT_KIND, MODEL_TRAINING = "mlflow.experimentKind", "custom_model_development"

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 from scipy import stats
 
@@ -255,3 +256,32 @@ def test_runs_log_only_their_methods_params_and_the_report_still_groups_by_the_s
     }
     assert "| pointmass | weights.sigma=1.0 | gail | 2 | 3.50 +- 0.71 |" in report.markdown
     assert "| pointmass | weights.sigma=5.0 | ours | 2 | 15.50 +- 0.71 |" in report.markdown
+
+
+def test_a_moved_store_finds_its_artifacts(tmp_path, monkeypatch, capsys):
+    """MLflow records artifact locations as absolute paths; after the harness home (store and
+    artifacts together) moves, the harness's client points them at the store's new place, once."""
+    import shutil
+
+    from harness import tracking
+    from tests.conftest import point_home_at
+
+    point_home_at(tmp_path / "before", monkeypatch)
+    experiment = tracking.ensure_experiment("moved")
+    c = tracking.client()
+    run = c.create_run(experiment)
+    (tmp_path / "weights.json").write_text('{"rotated": 0.6}')
+    c.log_artifact(run.info.run_id, str(tmp_path / "weights.json"), "feasibility")
+    c.set_terminated(run.info.run_id)
+
+    shutil.move(tmp_path / "before", tmp_path / "after")
+    home = point_home_at(tmp_path / "after", monkeypatch)
+    stale = MlflowClient(f"sqlite:///{home / 'mlruns' / 'mlflow.db'}")
+    with pytest.raises(MlflowException, match="Failed to download"):  # MLflow alone looks where the store was
+        stale.download_artifacts(run.info.run_id, "feasibility/weights.json", str(tmp_path))
+    c = tracking.client()
+    assert "artifact paths now under" in capsys.readouterr().err
+    assert c.get_experiment(experiment).artifact_location == (home / "mlruns" / "artifacts" / "moved").as_uri()
+    got = Path(c.download_artifacts(run.info.run_id, "feasibility/weights.json", str(tmp_path)))
+    assert got.read_text() == '{"rotated": 0.6}'
+    assert tracking.relocate_artifacts() == 0  # nothing left to move
