@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -138,6 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=0,
         help="another draw of episodes from the same experts (K > 0: <demonstrator>.drawK.npz; trials pick it with demo_draw)",
     )
+    b.add_argument("--json", action="store_true", help="print JSON (one object per demonstrator built)")
     im = dsub.add_parser("import", help="import a Minari dataset as one demonstrator's demonstrations")
     im.add_argument("setting")
     im.add_argument("demonstrator")
@@ -147,6 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="the observation is the full physics state (no qpos/qvel in the infos)",
     )
+    im.add_argument("--json", action="store_true", help="print one JSON object (what was imported, where)")
 
     e = sub.add_parser("experts", help="expert policies of the MuJoCo dynamics variants")
     esub = e.add_subparsers(dest="experts_command", required=True, parser_class=_Parser)
@@ -163,6 +166,9 @@ def build_parser() -> argparse.ArgumentParser:
     et.add_argument("--fresh", action="store_true", help="start over instead of continuing")
     et.add_argument("--variant", action="append", help="only this variant (repeatable), e.g. Hopper-gravity15")
     et.add_argument("--address", help="Ray cluster address (default: local 2-CPU Ray)")
+    et.add_argument(
+        "--json", action="store_true", help="print JSON (one object per expert; progress lines go to stderr)"
+    )
     el = esub.add_parser("list", help="markdown table of every expert's budget and return")
     el.add_argument("settings", nargs="*")
     el.add_argument("--json", action="store_true", help="print JSON (one object per expert)")
@@ -327,7 +333,20 @@ def cmd_demos_import(args: argparse.Namespace) -> int:
         )
     out = demonstration_path(paths.data_dir(), setting.name, d.name)
     ds.save(out)
-    print(f"{d.name}: {len(ds)} demonstrations from {args.path} -> {out}")
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "setting": setting.name,
+                    "demonstrator": d.name,
+                    "demonstrations": len(ds),
+                    "source": str(args.path),
+                    "path": str(out),
+                }
+            )
+        )
+    else:
+        print(f"{d.name}: {len(ds)} demonstrations from {args.path} -> {out}")
     return 0
 
 
@@ -339,7 +358,7 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
     from algos.experts import POLICY_FILE
     from envs import SETTINGS
     from harness import paths
-    from harness.demos import build_many, return_table
+    from harness.demos import build_many, return_rows, return_table
     from harness.expert_training import experts_dir
     from harness.sweep import init_ray
 
@@ -355,18 +374,22 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
                 raise UsageError(
                     f"no expert for {d.variant.name} in {experts_dir()} (run `harness experts train {s.name}`)"
                 )
-    init_ray(None)
     started = time.perf_counter()
     total = sum(len(s.demonstrators) for s in settings)
-    with tqdm(total=total, desc="demonstrators", unit="file", disable=console.bar_disabled()) as bar:
+    with contextlib.redirect_stdout(sys.stderr) if args.json else contextlib.nullcontext():
+        init_ray(None)
+        with tqdm(total=total, desc="demonstrators", unit="file", disable=console.bar_disabled()) as bar:
 
-        def done(setting: str, demonstrator: str, path: Path) -> None:
-            bar.update(1)
-            console.info(f"{setting}/{demonstrator}: {path}")
+            def done(setting: str, demonstrator: str, path: Path) -> None:
+                bar.update(1)
+                console.info(f"{setting}/{demonstrator}: {path}")
 
-        build_many(settings, paths.data_dir(), experts_dir(), args.count, on_done=done, draw=args.draw)
-    console.info(f"\nbuilt {total} demonstrators in {time.perf_counter() - started:.0f} s\n")
-    print(return_table(settings, paths.data_dir(), args.draw))
+            build_many(settings, paths.data_dir(), experts_dir(), args.count, on_done=done, draw=args.draw)
+        console.info(f"\nbuilt {total} demonstrators in {time.perf_counter() - started:.0f} s\n")
+    if args.json:
+        print(json.dumps(return_rows(settings, paths.data_dir(), args.draw)))
+    else:
+        print(return_table(settings, paths.data_dir(), args.draw))
     return 0
 
 
@@ -394,20 +417,28 @@ def cmd_experts(args: argparse.Namespace) -> int:
             raise UsageError(f"a seed must be in 0..{MAX_SEED}, got {seed}")
     if len(set(seeds)) < len(seeds):
         raise UsageError(f"--seeds repeats a seed ({' '.join(map(str, seeds))}): each candidate needs its own")
-    init_ray(args.address)
     from tqdm import tqdm
 
-    with tqdm(total=len(vs) * len(seeds), desc="experts", unit="expert", disable=console.bar_disabled()) as bar:
+    compare = args.seeds is not None  # --seeds: candidates, kept only if better, even for one seed
+    with contextlib.redirect_stdout(sys.stderr) if args.json else contextlib.nullcontext():
+        init_ray(args.address)
+        with tqdm(total=len(vs) * len(seeds), desc="experts", unit="expert", disable=console.bar_disabled()) as bar:
 
-        def done(meta: dict[str, Any]) -> None:
-            bar.update(1)
-            console.info(
-                f"{meta['variant']} (seed {meta['seed']}): {meta['steps']:,} steps, "
-                f"return {meta['return_mean']:.1f} +- {meta['return_std']:.1f}"
-            )
+            def done(meta: dict[str, Any]) -> None:
+                bar.update(1)
+                console.info(
+                    f"{meta['variant']} (seed {meta['seed']}): {meta['steps']:,} steps, "
+                    f"return {meta['return_mean']:.1f} +- {meta['return_std']:.1f}"
+                )
 
-        compare = args.seeds is not None  # --seeds: candidates, kept only if better, even for one seed
-        kept = train_all(vs, args.steps, resume=not args.fresh, on_done=done, seeds=seeds, candidates=compare)
+            kept = train_all(vs, args.steps, resume=not args.fresh, on_done=done, seeds=seeds, candidates=compare)
+    if args.json:
+        rows = expert_rows(vs)
+        if compare:
+            chosen = {meta["variant"]: meta["kept"] for meta in kept}
+            rows = [{**r, "kept": chosen.get(r.get("variant"))} for r in rows]
+        print(json.dumps(rows))
+        return 0
     if compare:
         for meta in kept:
             print(f"{meta['variant']}: kept {meta['kept']}", flush=True)
@@ -588,7 +619,6 @@ def runs_page(experiment_id: str) -> str:
 def _sweep_and_print(spec: Any, args: argparse.Namespace, **kwargs: Any) -> int:
     """Run a sweep, then print its table (or, with --json, one JSON object on stdout while the
     progress lines go to stderr)."""
-    import contextlib
 
     from harness.results import finite, record_summary
     from harness.sweep import run_sweep

@@ -49,27 +49,48 @@ def build_many(
     return out
 
 
-def return_table(settings: list[Setting], root: Path, draw: int = 0) -> str:
-    """Markdown: mean return of each demonstrator's demonstrations against the paper's Table 4."""
+def return_rows(settings: list[Setting], root: Path, draw: int = 0) -> list[dict[str, Any]]:
+    """Each built demonstrator's demonstrations: count, mean and std of their return, the paper's
+    Table 4 return of the setting, its feasibility label and its file."""
     from algos.pipeline import demonstration_path
 
-    rows = [
-        "| setting | demonstrator | demonstrations | return (mean +- std) | paper Table 4 | ratio |",
-        "|---|---|---|---|---|---|",
-    ]
+    rows = []
     for s in settings:
         for d in s.demonstrators:
             path = demonstration_path(root, s.name, d.name, draw)
             if not path.exists():
                 continue
             rets = np.array([t.ret for t in DemonstrationSet.load(path).trajectories])
-            paper = s.paper_demo_return
-            ratio = f"{rets.mean() / paper:.0%}" if paper else ""
             rows.append(
-                f"| {s.name} | {d.name} | {len(rets)} | {rets.mean():.1f} +- {rets.std():.1f} | "
-                f"{paper if paper else ''} | {ratio} |"
+                {
+                    "setting": s.name,
+                    "demonstrator": d.name,
+                    "feasible": d.feasible,
+                    "demonstrations": len(rets),
+                    "return_mean": float(rets.mean()),
+                    "return_std": float(rets.std()),
+                    "paper_return": s.paper_demo_return,
+                    "draw": draw,
+                    "path": str(path),
+                }
             )
-    return "\n".join(rows)
+    return rows
 
 
-__all__: list[Any] = ["build_many", "return_table"]
+def return_table(settings: list[Setting], root: Path, draw: int = 0) -> str:
+    """Markdown: mean return of each demonstrator's demonstrations against the paper's Table 4."""
+    lines = [
+        "| setting | demonstrator | demonstrations | return (mean +- std) | paper Table 4 | ratio |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in return_rows(settings, root, draw):
+        paper = r["paper_return"]
+        ratio = f"{r['return_mean'] / paper:.0%}" if paper else ""
+        lines.append(
+            f"| {r['setting']} | {r['demonstrator']} | {r['demonstrations']} | "
+            f"{r['return_mean']:.1f} +- {r['return_std']:.1f} | {paper if paper else ''} | {ratio} |"
+        )
+    return "\n".join(lines)
+
+
+__all__: list[Any] = ["build_many", "return_rows", "return_table"]

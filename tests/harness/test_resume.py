@@ -17,6 +17,7 @@ import pytest
 import yaml
 from mlflow.tracking import MlflowClient
 
+from envs import SETTINGS
 from harness.config import make_trial_config
 from harness.tracking import MlflowTrialLogger, ensure_experiment
 from tests.conftest import cli_env, run_cli
@@ -60,8 +61,14 @@ def _steps(client: MlflowClient, run_id: str, key: str) -> list[int]:
 def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     spec_file = tmp_path / "resume.yaml"
     spec_file.write_text(yaml.safe_dump(SPEC))
-    built = run_cli(["demos", "build", "pointmass"], tmp_path)
+    built = run_cli(["demos", "build", "pointmass", "--json"], tmp_path)
     assert built.returncode == 0, built.stderr
+    rows = json.loads(built.stdout)  # stdout is the JSON alone; progress went to stderr
+    setting = SETTINGS["pointmass"]
+    assert [(r["demonstrator"], r["feasible"], r["demonstrations"]) for r in rows] == [
+        (d.name, d.feasible, d.count) for d in setting.demonstrators
+    ]
+    assert all(Path(r["path"]).is_file() and r["path"].startswith(str(tmp_path)) for r in rows)
     # it starts Ray in a fresh process: Ray's notices go to the log file, not the terminal
     assert not WARNING_LINE.findall(built.stdout + built.stderr), built.stderr
     client = MlflowClient(f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}")
