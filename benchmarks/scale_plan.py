@@ -1,6 +1,7 @@
 """The scale plan (docs/GUIDE.md), computed from the sweep specs and measured throughput.
 
     .venv/bin/python benchmarks/scale_plan.py [--gaifo-rate 1100] [--fmdp-rate 2400] [--cpus 64] [--dcc-hours 0.45]
+        [--goal-vae-hours 0.092]
 
 For each spec under sweeps/ (at its full scale): trials, GAIfO CPU-hours (trial budgets / the
 GAIfO rate per CPU), distinct f-MDPs (one per setting, demonstrator, seed, demonstration subset
@@ -18,22 +19,28 @@ from pathlib import Path
 
 from algos.trial import METHODS
 from envs import get_setting
-from harness.config import load_sweep_spec
+from harness.config import TrialConfig, load_sweep_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def plan(path: Path, gaifo_rate: float, fmdp_rate: float, cpus: int, dcc_hours: float = 0.45) -> dict:
+def stage2_hours(t: TrialConfig, gaifo_rate: float, dcc_hours: float, goal_vae_hours: float) -> float:
+    """CPU-hours of one trial's stage 2: its environment steps at GAIfO's rate (SAIL's too: its
+    own rate is not measured); DCC and the goal VAE take no RL steps, so their measured hours (at
+    DCC's default 60 epochs, at 20 goal-VAE iterations) scaled by their epochs or iterations."""
+    if t.imitation == "dcc":
+        return dcc_hours * (t.dcc.pretrain_epochs + t.dcc.epochs) / 60
+    if t.imitation == "goal_vae":
+        return goal_vae_hours * t.goal_vae.iterations / 20
+    return (t.sail.steps if t.imitation == "sail" else t.gaifo.steps) / gaifo_rate / 3600
+
+
+def plan(
+    path: Path, gaifo_rate: float, fmdp_rate: float, cpus: int, dcc_hours: float = 0.45, goal_vae_hours: float = 0.092
+) -> dict:
     spec = load_sweep_spec(path)
     trials = spec.trials() if spec.search is None else spec.trials()[:1] * spec.search.num_samples
-    # stage 2's environment steps (SAIL's counted at GAIfO's rate: its own is not measured); a DCC
-    # trial takes no RL steps: its measured hours at its defaults, scaled by its epochs
-    gaifo_h = [
-        dcc_hours * (t.dcc.pretrain_epochs + t.dcc.epochs) / 60
-        if t.imitation == "dcc"
-        else (t.sail.steps if t.imitation == "sail" else t.gaifo.steps) / gaifo_rate / 3600
-        for t in trials
-    ]
+    gaifo_h = [stage2_hours(t, gaifo_rate, dcc_hours, goal_vae_hours) for t in trials]
     fmdps: dict[str, int] = {}
     for t in trials:
         if METHODS[t.method].uses_fmdp:
@@ -65,12 +72,18 @@ def main() -> None:
     ap.add_argument(
         "--dcc-hours", type=float, default=0.45, help="CPU-hours of a DCC trial at its defaults (Swimmer, measured)"
     )
+    ap.add_argument(
+        "--goal-vae-hours",
+        type=float,
+        default=0.092,
+        help="CPU-hours of a goal-VAE trial of 20 iterations (the robot arm's two-core profile, measured)",
+    )
     args = ap.parse_args()
     print("| spec | trials | GAIfO CPU-h | f-MDPs trained | f-MDP CPU-h | wall on", args.cpus, "CPUs |")
     print("|---|---|---|---|---|---|")
     total = 0.0
     for path in sorted((ROOT / "sweeps").glob("*.yaml")):
-        p = plan(path, args.gaifo_rate, args.fmdp_rate, args.cpus, args.dcc_hours)
+        p = plan(path, args.gaifo_rate, args.fmdp_rate, args.cpus, args.dcc_hours, args.goal_vae_hours)
         total += p["gaifo_cpu_h"] + p["fmdp_cpu_h"]
         print(
             f"| {p['spec']} | {p['trials']} | {p['gaifo_cpu_h']:,.1f} | {p['fmdps']} | "
