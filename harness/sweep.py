@@ -121,8 +121,13 @@ class ProgressCallback(tune.Callback):
         return f"{t['method']} seed {t['seed']}" + ("" if extra == "default" else f" ({extra})")
 
     def _waiting(self, config: dict[str, Any]) -> str:
-        """Before a trial's first report: stage 1 where its method has an f-MDP, else stage 2's set-up."""
-        return "stage 1" if METHODS[resolve_trial(config)["method"]].uses_fmdp else "starting"
+        """Before a trial's first report: stage 1 where its method has an f-MDP; else the
+        pretraining of a stage 2 that has one (SAIL, DCC: their first evaluation follows it), or
+        stage 2's set-up."""
+        t = resolve_trial(config)
+        if METHODS[t["method"]].uses_fmdp:
+            return "stage 1"
+        return "pretraining" if TrialConfig.model_validate(t).imitation in ("sail", "dcc") else "starting"
 
     @property
     def progress(self) -> console.SweepProgress:

@@ -77,6 +77,25 @@ def test_a_resumed_sweeps_finished_trials_do_not_speed_up_the_eta():
     assert "ETA 2 min" in out.getvalue().splitlines()[1]  # 900 steps left at 10 steps/s (90 s), not at 110
 
 
+def test_a_trial_before_its_first_report_shows_what_it_is_doing():
+    """The sweep's label for a trial that has not reported yet comes from its resolved config:
+    stage 1 for the f-MDP methods, the pretraining of SAIL and DCC (whose first evaluation comes
+    after it), else stage 2's set-up."""
+    from harness.config import make_trial_config
+    from harness.sweep import ProgressCallback
+
+    waiting = ProgressCallback({}, 10.0, console.NORMAL)._waiting
+
+    def trial(**fields: str) -> dict:
+        return {"trial": make_trial_config({"setting": "pointmass", **fields}).model_dump(mode="json")}
+
+    assert waiting(trial(method="ours")) == "stage 1"
+    assert waiting(trial(method="ours", imitation="dcc")) == "stage 1"
+    assert waiting(trial(method="dcc")) == waiting(trial(method="sail")) == "pretraining"
+    assert waiting(trial(method="gail", imitation="sail")) == "pretraining"
+    assert waiting(trial(method="gail")) == waiting(trial(method="oracle")) == "starting"
+
+
 def test_library_output_goes_to_the_log_file_and_is_put_back(harness_home, capsys):
     ray_logger = logging.getLogger("ray")
     before = (list(ray_logger.handlers), ray_logger.propagate)
