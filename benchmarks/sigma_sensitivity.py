@@ -6,7 +6,7 @@ the cache is reported as missing. For each, the share of p_w (each demonstration
 onto its pairs, normalised) on i and ii under fixed sigmas and both adaptive rules. Usage:
 
     .venv/bin/python benchmarks/sigma_sensitivity.py [--settings pointmass hopper ...]
-        [--methods ours-paper ours-tuned] [--seeds 0 1 2] [--sigmas 0.5 1 2 5 10] [--json-out FILE]
+        [--methods ours-paper ours-tuned] [--seeds 0 1 2] [--sigmas 0.5 1 2 5 10] [--draw K] [--json-out FILE]
 
 The labels enter only the reported share, never the weights.
 """
@@ -35,11 +35,13 @@ def feasible_share(weights: dict[str, np.ndarray], demos: dict[str, Any], feasib
     return sum(mass[n] for n in feasible) / sum(mass.values())
 
 
-def shares(setting_name: str, method: str, seed: int, sigmas: list[Any], cache: FmdpCache) -> dict[str, Any] | None:
+def shares(
+    setting_name: str, method: str, seed: int, sigmas: list[Any], cache: FmdpCache, draw: int = 0
+) -> dict[str, Any] | None:
     """p_w's share on i and ii per sigma, or None when the cache lacks one of the f-MDPs."""
     setting = get_setting(setting_name)
     cfg = make_trial_config({"setting": setting_name, "method": method, "seed": seed})
-    demos = load_demonstrations(setting, paths.data_dir())
+    demos = load_demonstrations(setting, paths.data_dir(), draw=draw)
     distances = {}
     for k, (name, ds) in enumerate(demos.items()):
         found = cache.get(fmdp_key(key_inputs(setting, name, ds, cfg.fmdp, fmdp_seed(seed, k))))
@@ -54,7 +56,14 @@ def shares(setting_name: str, method: str, seed: int, sigmas: list[Any], cache: 
     for sigma in sigmas:
         w = demonstrator_weights(distances, WeightConfig(sigma=sigma, distance=cfg.weights.distance), exc)
         out[str(sigma)] = feasible_share(w, demos, feasible)
-    return {"setting": setting_name, "method": method, "seed": seed, "distance": cfg.weights.distance, "share": out}
+    return {
+        "setting": setting_name,
+        "method": method,
+        "seed": seed,
+        "draw": draw,
+        "distance": cfg.weights.distance,
+        "share": out,
+    }
 
 
 def main() -> None:
@@ -63,6 +72,7 @@ def main() -> None:
     ap.add_argument("--methods", nargs="+", default=["ours-paper", "ours-tuned"])
     ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     ap.add_argument("--sigmas", nargs="+", type=float, default=[0.5, 1.0, 2.0, 5.0, 10.0])
+    ap.add_argument("--draw", type=int, default=0, help="the demonstrations' draw (harness demos build --draw)")
     ap.add_argument("--json-out")
     args = ap.parse_args()
     sigmas: list[Any] = [*args.sigmas, "adaptive", "adaptive-index"]
@@ -72,9 +82,11 @@ def main() -> None:
         for m in args.methods:
             for seed in args.seeds:
                 try:
-                    r = shares(s, m, seed, sigmas, cache)
+                    r = shares(s, m, seed, sigmas, cache, args.draw)
                 except DemonstrationError:
-                    missing.append(f"{s} {m} seed {seed} (demonstrations not built: harness demos build {s})")
+                    missing.append(
+                        f"{s} {m} seed {seed} (demonstrations not built: harness demos build {s} --draw {args.draw})"
+                    )
                     continue
                 if r is None:
                     missing.append(f"{s} {m} seed {seed} (not in the f-MDP cache)")
