@@ -17,7 +17,17 @@ from scipy import stats
 from harness.results import TrialRecord
 
 REFERENCE = "ours"
-"""The method every baseline is compared with."""
+"""The method every baseline is compared with, where a sweep has it."""
+
+REFERENCES = (REFERENCE, "ours-tuned", "ours-paper", "oracle")
+"""The method under test, in order of precedence: ours, else its label-chosen or paper variant,
+else the oracle (a power check: the oracle against uniform weights)."""
+
+
+def reference_method(records: Sequence[TrialRecord]) -> str:
+    """The first of ``REFERENCES`` that the records hold (``ours`` where they hold none)."""
+    methods = {r.method for r in records}
+    return next((m for m in REFERENCES if m in methods), REFERENCE)
 
 
 GROUP_IGNORED = ("setting", "method", "seed")
@@ -173,13 +183,15 @@ def demonstrators_of(records: Sequence[TrialRecord]) -> list[str]:
     return sorted({d for r in records for d in r.mean_weights})
 
 
-def summarise(records: Sequence[TrialRecord], reference: str = REFERENCE) -> tuple[dict[str, float], str]:
+def summarise(records: Sequence[TrialRecord], reference: str | None = None) -> tuple[dict[str, float], str]:
     """Metrics for the parent run and markdown tables of returns and weights per method, one per
     setting and config. With a single group the metrics are ``summary/<method>/...`` and
     ``stats/.../<reference>_vs_<method>``; with several, ``<setting>/<config>/`` comes after
-    ``summary/`` and ``stats/<kind>/``. Holm's correction runs within each group."""
+    ``summary/`` and ``stats/<kind>/``. Holm's correction runs within each group. The reference
+    is ``reference_method``'s unless given."""
     if not records:  # stopped before any trial finished
         return {}, "No trial finished."
+    reference = reference or reference_method(records)
     by_group: dict[tuple[str, str], list[TrialRecord]] = defaultdict(list)
     for o in records:
         by_group[(o.setting, o.config)].append(o)
@@ -327,21 +339,23 @@ class BudgetComparison:
 
     setting: str
     config: str
+    reference: str
     baseline: str
     steps: np.ndarray
-    ours: np.ndarray  # (seeds, steps)
+    ref: np.ndarray  # the reference's returns (seeds, steps)
     other: np.ndarray
     p: np.ndarray  # Welch p per step
 
     def significant(self) -> np.ndarray:
-        """Steps where ours' mean is above the baseline's at p < 0.05 (not corrected over steps)."""
-        return (self.ours.mean(axis=0) > self.other.mean(axis=0)) & (self.p < 0.05)
+        """Steps where the reference's mean is above the baseline's at p < 0.05 (not corrected over steps)."""
+        return (self.ref.mean(axis=0) > self.other.mean(axis=0)) & (self.p < 0.05)
 
 
-def budget_comparisons(records: Sequence[TrialRecord], reference: str = REFERENCE) -> list[BudgetComparison]:
+def budget_comparisons(records: Sequence[TrialRecord], reference: str | None = None) -> list[BudgetComparison]:
     """Along the learning curves: at an evaluated step t, every trial's evaluation there is what a
     trial with budget t would have ended on, so Welch's p over seeds at t says whether that
-    budget would have put the reference above the baseline."""
+    budget would have put the reference (``reference_method``'s unless given) above the baseline."""
+    reference = reference or reference_method(records)
     by_key = groups(records)
     out = []
     for (setting, config, method), rs in by_key.items():
@@ -353,9 +367,9 @@ def budget_comparisons(records: Sequence[TrialRecord], reference: str = REFERENC
         if not common:
             continue
         ys = np.array([[c[t] for t in common] for c in curves])
-        ours, other = ys[: len(ref)], ys[len(ref) :]
-        p = np.array([welch_p_value(list(ours[:, i]), list(other[:, i])) for i in range(len(common))])
-        out.append(BudgetComparison(setting, config, method, np.array(common), ours, other, p))
+        mine, other = ys[: len(ref)], ys[len(ref) :]
+        p = np.array([welch_p_value(list(mine[:, i]), list(other[:, i])) for i in range(len(common))])
+        out.append(BudgetComparison(setting, config, reference, method, np.array(common), mine, other, p))
     return out
 
 

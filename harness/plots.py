@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from harness.analysis import REFERENCE, budget_comparisons, demonstrators_of, groups, mean_weight  # noqa: E402
+from harness.analysis import budget_comparisons, demonstrators_of, groups, mean_weight, reference_method  # noqa: E402
 from harness.results import TrialRecord  # noqa: E402
 
 
@@ -23,13 +23,15 @@ def close(fig: Figure) -> None:
 
 
 def budget_figure(runs: Sequence[TrialRecord]) -> Figure:
-    """Welch p of ours against each baseline over the budget (log scale), with the 0.05 line;
-    filled markers where ours' mean is above the baseline's."""
-    comparisons = budget_comparisons(runs)
+    """Welch p of the reference method (ours, or the oracle in a power check) against each
+    baseline over the budget (log scale), with the 0.05 line; filled markers where the
+    reference's mean is above the baseline's."""
+    reference = reference_method(runs)
+    comparisons = budget_comparisons(runs, reference)
     fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
     for b in comparisons:
-        above = b.ours.mean(axis=0) > b.other.mean(axis=0)
-        label = f"{b.setting}: {REFERENCE} vs {b.baseline}" + ("" if b.config == "default" else f" ({b.config})")
+        above = b.ref.mean(axis=0) > b.other.mean(axis=0)
+        label = f"{b.setting}: {reference} vs {b.baseline}" + ("" if b.config == "default" else f" ({b.config})")
         (line,) = ax.plot(b.steps, b.p, label=label)
         ax.scatter(b.steps[above], b.p[above], color=line.get_color(), s=14)
         ax.scatter(b.steps[~above], b.p[~above], facecolors="none", edgecolors=line.get_color(), s=14)
@@ -37,7 +39,7 @@ def budget_figure(runs: Sequence[TrialRecord]) -> Figure:
     ax.set_yscale("log")
     ax.set_xlabel("budget: environment steps")
     ax.set_ylabel("Welch p over seeds")
-    ax.set_title(f"{REFERENCE} against each baseline over the budget (filled: {REFERENCE} ahead)")
+    ax.set_title(f"{reference} against each baseline over the budget (filled: {reference} ahead)")
     if comparisons:
         ax.legend(fontsize=8)
     return fig

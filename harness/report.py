@@ -6,17 +6,19 @@ the same from a committed results file (harness.results) instead, without the ML
 Groups: trials are grouped by setting, by "config" (the params that vary across the sweep's trial
 runs other than method and seed, e.g. ``weights.sigma=5``) and by method; a group's seeds are its
 samples. Statistics are harness.analysis's: mean +- std, IQM with a 95% stratified bootstrap CI,
-Welch p-values of ours against each baseline in the same setting and config (Holm-corrected over
-those comparisons) and the probability of improvement.
+Welch p-values of the method under test against each baseline in the same setting and config
+(Holm-corrected over those comparisons) and the probability of improvement. The method under test
+is ours where the trials hold it, else ours-tuned or ours-paper, else the oracle (a power check:
+the oracle against uniform weights); harness.analysis.reference_method.
 
 Several experiments can be reported together (a sweep and its profiles, e.g. ``walker2d-methods``
 and ``walker2d-methods-oracle``): their trial runs are pooled, and the files go to the first
 experiment's analysis run.
 
-The budget section reads ours against each baseline along the learning curves: at an evaluated
+The budget section reads that method against each baseline along the learning curves: at an evaluated
 step t, every trial's evaluation there is what a trial with budget t would have ended on (nothing
 in GAIfO depends on the total step count), so the Welch p-value over seeds at t answers "would
-this budget have given ours > baseline at p < 0.05?" for every budget up to the one run.
+this budget have given it > baseline at p < 0.05?" for every budget up to the one run.
 """
 
 from __future__ import annotations
@@ -31,7 +33,6 @@ import numpy as np
 
 from harness import paths, plots
 from harness.analysis import (
-    REFERENCE,
     block_means,
     budget_comparisons,
     compare,
@@ -41,6 +42,7 @@ from harness.analysis import (
     groups,
     mean_std,
     mean_weight,
+    reference_method,
     success_rates,
 )
 from harness.config import param_strings
@@ -191,9 +193,11 @@ def returns_table(runs: list[TrialRecord]) -> str:
 
 def success_table(runs: list[TrialRecord]) -> str | None:
     """Where the imitator defines success (the robot arm): the final success rate per method, and
-    ours against each baseline on it (Welch over seeds, Holm within the setting and config)."""
+    the reference method against each baseline on it (Welch over seeds, Holm within the setting
+    and config)."""
+    reference = reference_method(runs)
     lines = [
-        f"| setting | config | method | seeds | final success rate (mean +- std) | {REFERENCE} vs it: Welch p (Holm) |",
+        f"| setting | config | method | seeds | final success rate (mean +- std) | {reference} vs it: Welch p (Holm) |",
         "|---|---|---|---|---|---|",
     ]
     by_key = groups(runs)
@@ -201,8 +205,8 @@ def success_table(runs: list[TrialRecord]) -> str | None:
         return None
     for setting, config in sorted({(s, c) for s, c, _ in by_key}):
         rates = success_rates([r for (s, c, _), rs in by_key.items() if (s, c) == (setting, config) for r in rs])
-        ref = rates.get(REFERENCE)
-        cmp = compare(ref, {m: y for m, y in rates.items() if m != REFERENCE}) if ref else {}
+        ref = rates.get(reference)
+        cmp = compare(ref, {m: y for m, y in rates.items() if m != reference}) if ref else {}
         for method, x in sorted(rates.items()):
             mean, std = mean_std(x)
             p = f"{cmp[method].p:.3g} ({cmp[method].p_holm:.3g})" if method in cmp else "-"
@@ -211,36 +215,42 @@ def success_table(runs: list[TrialRecord]) -> str | None:
 
 
 def stats_table(runs: list[TrialRecord]) -> str:
-    """Ours against each baseline in the same setting and config."""
+    """The reference method (ours, or the oracle in a power check) against each baseline in the
+    same setting and config."""
+    reference = reference_method(runs)
     by_key = groups(runs)
     lines = [
-        f"| setting | config | {REFERENCE} vs | Welch p | Holm-corrected p | P({REFERENCE} > other) |",
+        f"| setting | config | {reference} vs | Welch p | Holm-corrected p | P({reference} > other) |",
         "|---|---|---|---|---|---|",
     ]
     for setting, config in sorted({(s, c) for s, c, _ in by_key}):
-        ref = by_key.get((setting, config, REFERENCE))
+        ref = by_key.get((setting, config, reference))
         if not ref:
             continue
         others = {
             m: [r.final_return for r in rs]
             for (s, c, m), rs in by_key.items()
-            if (s, c) == (setting, config) and m != REFERENCE
+            if (s, c) == (setting, config) and m != reference
         }
         for method, cmp in compare([r.final_return for r in ref], others).items():
             lines.append(
                 f"| {setting} | {config} | {method} | {cmp.p:.3g} | {cmp.p_holm:.3g} | {_fmt(cmp.prob_improvement)} |"
             )
-    return "\n".join(lines) if len(lines) > 2 else "(no comparison: the sweep has no `ours` trials or no baseline)"
+    return (
+        "\n".join(lines) if len(lines) > 2 else f"(no comparison: the sweep has no `{reference}` trials or no baseline)"
+    )
 
 
 def budget_table(runs: list[TrialRecord], rows: int = 8) -> str:
-    """Per baseline: the first evaluated budget at which ours is above it at p < 0.05 and how
-    often that holds at the later evaluations, then mean returns and p at evenly spaced budgets."""
-    comparisons = budget_comparisons(runs)
+    """Per baseline: the first evaluated budget at which the reference method is above it at
+    p < 0.05 and how often that holds at the later evaluations, then mean returns and p at evenly
+    spaced budgets."""
+    reference = reference_method(runs)
+    comparisons = budget_comparisons(runs, reference)
     if not comparisons:
-        return "(no comparison along the curves: the sweep needs `ours` and a baseline with 2+ seeds each)"
+        return f"(no comparison along the curves: the sweep needs `{reference}` and a baseline with 2+ seeds each)"
     lines = [
-        f"| setting | config | {REFERENCE} vs | first budget with {REFERENCE} above it at p < 0.05 | "
+        f"| setting | config | {reference} vs | first budget with {reference} above it at p < 0.05 | "
         "evaluations from there on where it holds |",
         "|---|---|---|---|---|",
     ]
@@ -254,14 +264,14 @@ def budget_table(runs: list[TrialRecord], rows: int = 8) -> str:
         lines.append(f"| {b.setting} | {b.config} | {b.baseline} | {first_cell} | {later} |")
     lines += [
         "",
-        "| setting | config | " + f"{REFERENCE} vs | budget | mean {REFERENCE} | mean other | Welch p |",
+        "| setting | config | " + f"{reference} vs | budget | mean {reference} | mean other | Welch p |",
         "|---|---|---|---|---|---|---|",
     ]
     for b in comparisons:
         idx = sorted(set(np.linspace(0, len(b.steps) - 1, min(rows, len(b.steps))).round().astype(int)))
         for i in idx:
             lines.append(
-                f"| {b.setting} | {b.config} | {b.baseline} | {b.steps[i]:,} | {_fmt(float(b.ours[:, i].mean()))} | "
+                f"| {b.setting} | {b.config} | {b.baseline} | {b.steps[i]:,} | {_fmt(float(b.ref[:, i].mean()))} | "
                 f"{_fmt(float(b.other[:, i].mean()))} | {b.p[i]:.3g} |"
             )
     return "\n".join(lines)
@@ -397,12 +407,13 @@ def _report(experiment: str, parent: str | None, source: str, runs: list[TrialRe
     pivot = pivot_table(runs)
     if pivot:
         sections += ["## By the swept value", "", pivot]
+    reference = reference_method(runs)
     sections += [
-        f"## {REFERENCE} against the baselines",
+        f"## {reference} against the baselines",
         "",
         stats_table(runs),
         "",
-        f"## {REFERENCE} against the baselines over the budget",
+        f"## {reference} against the baselines over the budget",
         "",
         "At each evaluated step, the Welch p-value over seeds of the returns there (what a trial with "
         "that budget would end on). Not corrected over steps: a lone step under 0.05 among many is "

@@ -76,7 +76,7 @@ def test_budget_table_finds_the_first_budget_where_ours_is_ahead_and_how_long_it
     ours = curve_runs("ours", lead)
     (b,) = budget_comparisons(ours + gail)
     assert list(b.steps) == STEPS[1:]  # step 0 (before any training) is not a budget
-    assert b.baseline == "gail" and b.ours.shape == (5, 10)
+    assert b.reference == "ours" and b.baseline == "gail" and b.ref.shape == (5, 10)
     sig = b.significant()
     assert list(sig) == [t >= 400 and t != 800 for t in STEPS[1:]]
     table = budget_table(ours + gail)
@@ -95,6 +95,27 @@ def test_budget_table_says_none_when_ours_never_pulls_ahead_and_skips_one_seed_g
     lone = curve_runs("oracle", {t: [1.0] for t in STEPS})  # one seed: no p-value
     assert "| swimmer | default | gail | none up to 1,000 | - |" in budget_table(ours + gail + lone)
     assert [b.baseline for b in budget_comparisons(ours + gail + lone)] == ["gail"]
+
+
+def test_a_power_check_compares_the_oracle_with_gail_and_ours_takes_precedence():
+    """Without ours (a power check: the oracle against uniform weights), the oracle is the method
+    under test in the tables, the budget section and the parent run's metrics; with ours, ours is."""
+    from harness.analysis import summarise
+    from harness.report import stats_table
+
+    oracle = [run("oracle", s, x) for s, x in enumerate([40.0, 44.0, 61.0, 42.0, 44.5])]
+    gail = [run("gail", s, x) for s, x in enumerate([19.5, 34.0, 45.7, 30.7, 28.4])]
+    p = stats.ttest_ind([r.final_return for r in oracle], [r.final_return for r in gail], equal_var=False).pvalue
+    assert f"| swimmer | default | gail | {p:.3g} | {p:.3g} |" in stats_table(oracle + gail)
+    metrics, text = summarise(oracle + gail)
+    assert metrics["stats/p_value/oracle_vs_gail"] == pytest.approx(p)
+    assert "oracle vs gail: Welch p" in text
+    assert [b.reference for b in budget_comparisons(oracle + gail)] == ["oracle"]
+    ours = [run("ours", s, x) for s, x in enumerate([41.0, 45.0, 60.0, 43.0, 44.0])]
+    metrics, _ = summarise(ours + oracle + gail)
+    assert {"stats/p_value/ours_vs_oracle", "stats/p_value/ours_vs_gail"} <= set(metrics)
+    assert not any("oracle_vs" in k for k in metrics)
+    assert "ours vs |" in stats_table(ours + oracle + gail)
 
 
 def test_block_means_average_each_run_over_its_block_then_the_seeds():
