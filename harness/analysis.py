@@ -303,8 +303,9 @@ def _summarise_group(records: Sequence[TrialRecord], group: str, reference: str)
     return metrics, "\n".join(lines)
 
 
-MIN_SEEDS_FOR_IQM = 5
-"""Below this many seeds a method, the IQM is its mean and a bootstrap CI over them means little."""
+MIN_SEEDS_FOR_IQM = 10
+"""Below this many seeds a method, the IQM and a bootstrap CI over them mean little, so tables
+leave them out (the evaluation protocol: IQM and CIs only with 10 or more runs per cell)."""
 
 
 def _feasible_labels(records: Sequence[TrialRecord]) -> dict[str, bool]:

@@ -33,6 +33,7 @@ import numpy as np
 
 from harness import paths, plots
 from harness.analysis import (
+    MIN_SEEDS_FOR_IQM,
     block_means,
     budget_comparisons,
     compare,
@@ -174,20 +175,28 @@ def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, l
 
 
 def returns_table(runs: list[TrialRecord]) -> str:
+    """Final return per setting, config and method: mean +- std over seeds, the IQM with its 95%
+    bootstrap CI where every method has ``MIN_SEEDS_FOR_IQM`` seeds or more, the best evaluation."""
+    by_key = groups(runs)
+    with_iqm = bool(by_key) and min(len(rs) for rs in by_key.values()) >= MIN_SEEDS_FOR_IQM
+    iqm_head, iqm_rule = (" IQM [95% CI] |", "---|") if with_iqm else ("", "")
     lines = [
-        "| setting | config | method | seeds | final return (mean +- std) | IQM [95% CI] | best return (mean) |",
-        "|---|---|---|---|---|---|---|",
+        f"| setting | config | method | seeds | final return (mean +- std) |{iqm_head} best return (mean) |",
+        f"|---|---|---|---|---|{iqm_rule}---|",
     ]
-    for (setting, config, method), rs in groups(runs).items():
+    for (setting, config, method), rs in by_key.items():
         s = describe([r.final_return for r in rs])
         if s.ci is not None:  # one seed has no spread and no CI: say so rather than print +- 0
             ret, ci = f"{_fmt(s.mean)} +- {_fmt(s.std)}", f" [{_fmt(s.ci[0])}, {_fmt(s.ci[1])}]"
         else:
             ret, ci = f"{_fmt(s.mean)} (one seed)", ""
+        iqm_cell = f" {_fmt(s.iqm)}{ci} |" if with_iqm else ""
         lines.append(
-            f"| {setting} | {config} | {method} | {s.n} | {ret} | {_fmt(s.iqm)}{ci} | "
+            f"| {setting} | {config} | {method} | {s.n} | {ret} |{iqm_cell} "
             f"{_fmt(float(np.mean([r.best_return for r in rs])))} |"
         )
+    if not with_iqm:
+        lines += ["", f"IQM and its bootstrap CI are left out under {MIN_SEEDS_FOR_IQM} seeds a method."]
     return "\n".join(lines)
 
 

@@ -118,6 +118,17 @@ def test_a_power_check_compares_the_oracle_with_gail_and_ours_takes_precedence()
     assert "ours vs |" in stats_table(ours + oracle + gail)
 
 
+def test_the_returns_table_gives_the_iqm_only_with_ten_seeds_a_method():
+    from harness.report import returns_table
+
+    five = [run(m, s, float(s + k)) for k, m in enumerate(("ours", "gail")) for s in range(5)]
+    assert "IQM" not in returns_table(five).splitlines()[0]
+    assert "IQM and its bootstrap CI are left out under 10 seeds a method." in returns_table(five)
+    ten = [run(m, s, float(s + k)) for k, m in enumerate(("ours", "gail")) for s in range(10)]
+    head, _, first = returns_table(ten).splitlines()[:3]
+    assert "IQM [95% CI]" in head and len(first.split("|")) == len(head.split("|"))
+
+
 def test_block_means_average_each_run_over_its_block_then_the_seeds():
     # two seeds evaluated every 100 steps up to 1,000; five blocks of 200 steps
     a = run("gail", 0, 0.0, [(0, 0.0)] + [(t, float(t)) for t in range(100, 1001, 100)])
