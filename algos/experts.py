@@ -19,6 +19,7 @@ from typing import Any, cast
 import numpy as np
 
 from algos.demonstrations import DemonstrationSet, Trajectory, episode_returns, rollout
+from algos.rl import deterministic_act
 from algos.seeds import EVAL_SEED_OFFSET, EXPERT_EVAL_SEED
 from envs.physics import get_state
 
@@ -156,6 +157,7 @@ class ExpertPolicy:
             raise FileNotFoundError(f"no expert policy in {folder} (train it with `harness experts train`)")
         self.meta = json.loads((folder / "meta.json").read_text())
         self.policy = load_policy(folder / POLICY_FILE, tuple(self.meta["recipe"]["hidden"]))
+        self._act = deterministic_act(self.policy)  # = the policy's deterministic predict
         with np.load(folder / "obs_stats.npz", allow_pickle=False) as f:
             self.mean, self.var = f["mean"], f["var"]
             self.clip, self.eps = float(f["clip"]), float(f["epsilon"])
@@ -165,8 +167,7 @@ class ExpertPolicy:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Deterministic action(s) for raw observation(s): (obs_dim,) or (n, obs_dim)."""
-        action, _ = self.policy.predict(self.normalise(np.asarray(obs)), deterministic=True)
-        return action
+        return self._act(self.normalise(np.asarray(obs)))
 
 
 def save_policy(policy: Any, path: Path) -> None:

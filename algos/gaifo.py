@@ -52,7 +52,7 @@ from algos.imitation import (
     save_checkpoint,
 )
 from algos.nets import EnvFactory, mlp
-from algos.rl import make_algorithm
+from algos.rl import deterministic_act, make_algorithm
 from algos.seeds import EVAL_SEED_OFFSET
 
 CHECKPOINT_GENERATOR = "generator.zip"
@@ -502,11 +502,12 @@ class WeightedGaifo:
         """Evaluate the generator (``GaifoConfig.eval_episodes`` deterministic episodes, frozen
         normalisation), record it, checkpoint, then call ``on_eval``; returns the expected return."""
         prep = self._normalize if self.vecnorm is not None else (lambda obs: obs)
+        policy_act = deterministic_act(self.model.policy)  # = the model's deterministic predict
         ck = self.checkpoint_dir
         return evaluate_into(
             self.result,
             steps,
-            lambda obs: self.model.predict(prep(obs), deterministic=True)[0],
+            lambda obs: policy_act(prep(obs)),
             self.make_imitator,
             self.config.eval_episodes,
             EVAL_SEED_OFFSET + self.seed,

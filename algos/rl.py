@@ -7,8 +7,10 @@ random steps.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 import torch
 from sb3_contrib import TRPO
 from stable_baselines3 import PPO, SAC
@@ -28,6 +30,43 @@ def quiet(model: BaseAlgorithm) -> BaseAlgorithm:
     """
     model.set_logger(Logger(folder=None, output_formats=[]))
     return model
+
+
+def deterministic_act(policy: Any) -> Callable[[np.ndarray], np.ndarray]:
+    """``policy.predict(obs, deterministic=True)[0]``, bit for bit, for the action(s) of one
+    observation (obs_dim,) or a batch (n, obs_dim), without ``predict``'s per-call overhead (its
+    conversions, mode switch and distribution object: about two thirds of an evaluation step's
+    cost on MuJoCo). Where that is exact, an SB3 actor-critic policy (PPO's, TRPO's, the experts')
+    with a diagonal Gaussian over a Box action space and no squashing, the actor's own layers run
+    directly: the features, the actor's MLP, the mean action, clipped to the action bounds as
+    ``predict`` clips it. Any other policy (SAC's) keeps ``predict``."""
+    from gymnasium import spaces
+    from stable_baselines3.common.distributions import DiagGaussianDistribution
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    exact = (
+        isinstance(policy, ActorCriticPolicy)
+        and isinstance(policy.action_dist, DiagGaussianDistribution)
+        and isinstance(policy.action_space, spaces.Box)
+        and isinstance(policy.observation_space, spaces.Box)
+        and not policy.squash_output
+    )
+    if not exact:
+        return lambda obs: policy.predict(obs, deterministic=True)[0]
+    policy.set_training_mode(False)
+    obs_shape, act_shape = policy.observation_space.shape, policy.action_space.shape
+    low, high = policy.action_space.low, policy.action_space.high
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        single = np.ndim(obs) == len(obs_shape)
+        with torch.no_grad():
+            x = torch.as_tensor(np.asarray(obs)).reshape((-1, *obs_shape))
+            features = policy.extract_features(x, policy.pi_features_extractor)
+            mean = policy.action_net(policy.mlp_extractor.forward_actor(features))
+        actions = np.clip(mean.cpu().numpy().reshape((-1, *act_shape)), low, high)
+        return actions[0] if single else actions
+
+    return act
 
 
 def make_algorithm(

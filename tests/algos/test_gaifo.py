@@ -345,3 +345,31 @@ def test_the_replay_buffer_rewards_by_the_current_discriminator():
     np.random.seed(0)
     again = buf.sample(32)
     assert torch.equal(again.observations, batch.observations) and not torch.allclose(again.rewards, batch.rewards)
+
+
+@pytest.mark.parametrize("name", ["trpo", "ppo", "sac"])
+def test_the_evaluation_acts_exactly_as_predict_does(name):
+    """deterministic_act gives SB3's deterministic predict bit for bit, for one observation and a
+    batch, on a trained-looking (perturbed) policy with actions beyond the bounds to clip."""
+    import gymnasium as gym
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from algos.config import RLConfig
+    from algos.rl import deterministic_act, make_algorithm
+
+    env = make_vec_env(lambda: gym.make("Hopper-v5"), n_envs=1)
+    model = make_algorithm(name, env, RLConfig(hidden=(64, 64), steps=1000), seed=0)
+    torch.manual_seed(0)
+    with torch.no_grad():
+        for p in model.policy.parameters():
+            p.add_(torch.randn_like(p) * 0.5)
+    act = deterministic_act(model.policy)
+    obs = np.random.default_rng(0).normal(size=(200, env.observation_space.shape[0])) * 3
+    single = np.stack([act(o) for o in obs])
+    expected = np.stack([model.predict(o, deterministic=True)[0] for o in obs])
+    assert single.dtype == expected.dtype and np.array_equal(single, expected)
+    assert np.array_equal(act(obs), model.predict(obs, deterministic=True)[0])
+    if name != "sac":
+        assert np.any(np.abs(expected) == 1.0)  # some actions were clipped to the bounds
+        model.policy.predict = None  # the actor-critic path runs the layers, not predict
+        assert np.array_equal(np.stack([act(o) for o in obs]), expected)
