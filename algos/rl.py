@@ -35,8 +35,8 @@ def quiet(model: BaseAlgorithm) -> BaseAlgorithm:
 def deterministic_act(policy: Any) -> Callable[[np.ndarray], np.ndarray]:
     """``policy.predict(obs, deterministic=True)[0]``, bit for bit, for the action(s) of one
     observation (obs_dim,) or a batch (n, obs_dim), without ``predict``'s per-call overhead (its
-    conversions, mode switch and distribution object: about two thirds of an evaluation step's
-    cost on MuJoCo). Where that is exact, an SB3 actor-critic policy (PPO's, TRPO's, the experts')
+    conversions, mode switch and distribution object: nearly half of an evaluation step's time
+    on Swimmer, benchmarks/eval_throughput.py). Where that is exact, an SB3 actor-critic policy (PPO's, TRPO's, the experts')
     with a diagonal Gaussian over a Box action space and no squashing, the actor's own layers run
     directly: the features, the actor's MLP, the mean action, clipped to the action bounds as
     ``predict`` clips it. Any other policy (SAC's) keeps ``predict``."""
