@@ -4,7 +4,9 @@ ID-Feas fits a = g(s, s' - s) on the imitator's random exploration, replays ever
 through it in the imitator (closed loop: a_t = g(s_t, s^d_{t+1} - s_t) from the imitator's own
 state s_t) and scores the mean tracking error e(xi) = mean ||s_{t+1} - s^d_{t+1}||, min-max
 normalised between the replay errors of held-out random-exploration trajectories (feasible by
-construction) into a feasibility 1 - (e - e_lo) / (e_hi - e_lo) clipped to [0, 1]. RAL multiplies
+construction) into a feasibility 1 - (e - e_lo) / (e_hi - e_lo) clipped to [0, 1] (e_hi: twice the
+largest reference error, or the largest demonstration error where that is smaller, as the
+authors' code has it). RAL multiplies
 that by an optimality score, a Gaussian exp(-gap^2 / (2 sigma^2)) on how far a demonstration's
 return falls below the best feasible demonstration near its initial state. Both are weightings
 fed into the same GAIfO as the f-MDP's. The options (``IdFeasConfig``) keep this project's earlier
@@ -174,12 +176,16 @@ def tracking_errors(
 def id_feasibility(errors: Mapping[str, np.ndarray], reference: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Feasibility in [0, 1] from the tracking errors of every demonstrator's demonstrations.
 
-    ``reference``: the replay errors of random-exploration trajectories; a demonstration then
-    scores 1 - (e - min) / (max - min) of them, clipped ('exploration'). None: 1 - e / max e over
-    every demonstration ('max'; 1 when all e = 0).
+    ``reference``: the replay errors of random-exploration trajectories (feasible by
+    construction); a demonstration then scores 1 - (e - lo) / (hi - lo), clipped to [0, 1], with lo
+    the least reference error and hi the smaller of twice the largest reference error and the
+    largest demonstration error, as the authors' code bounds it ('exploration'). None: 1 - e / max e
+    over every demonstration ('max'; 1 when all e = 0).
     """
     if reference is not None:
-        lo, hi = float(np.min(reference)), float(np.max(reference))
+        lo = float(np.min(reference))
+        top = max(float(np.max(e)) for e in errors.values())
+        hi = min(2.0 * float(np.max(reference)), top)
         span = max(hi - lo, 1e-12)
         return {n: np.clip(1.0 - (np.asarray(e) - lo) / span, 0.0, 1.0) for n, e in errors.items()}
     top = max(float(np.max(e)) for e in errors.values())

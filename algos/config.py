@@ -376,9 +376,10 @@ class IdFeasConfig(_Strict):
     """Steps of each demonstration replayed through the inverse model ('full': all)."""
     normalise: Literal["exploration", "max"] = "exploration"
     """Feasibility from the tracking error e: 'exploration', 1 - (e - e_lo) / (e_hi - e_lo) clipped
-    to [0, 1], with e_lo and e_hi the least and the largest replay error of the reference
-    trajectories (random exploration held out from the fit: feasible by construction), as the
-    original; 'max', 1 - e / max e over the demonstrations (the worst demonstration gets 0)."""
+    to [0, 1], with e_lo the least replay error of the reference trajectories (random exploration
+    held out from the fit: feasible by construction) and e_hi twice their largest, or the largest
+    demonstration error where that is smaller, as the authors' code; 'max', 1 - e / max e over the
+    demonstrations (the worst demonstration gets 0)."""
     reference_trajectories: int = Field(50, ge=2)
     """Random-exploration trajectories replayed for 'exploration' (not fitted on)."""
     optimality: Literal["feasible_neighbours", "nearest"] = "feasible_neighbours"

@@ -55,10 +55,13 @@ def test_id_feas_orders_feasible_demonstrators_first(demos, inverse_model):
     mean = {n: float(v.mean()) for n, v in w.items()}
     # the infeasible ones are tracked far worse than any trajectory the imitator made itself: 0
     assert min(mean["rotated"], mean["weak"]) > 0.05 and max(mean["fast"], mean["ghost"]) == 0.0, mean
-    # a demonstration tracked worse than every reference trajectory scores 0, better than all 1
+    # the authors' bound: 1 at or below the least reference error, 0 from twice the largest one
+    # on, or from the largest demonstration error where that is smaller
     lo, hi = reference.min(), reference.max()
-    probe = id_feasibility({"x": np.array([lo / 2, hi * 2, (lo + hi) / 2])}, reference)["x"]
-    np.testing.assert_allclose(probe, [1.0, 0.0, 0.5])
+    probe = id_feasibility({"x": np.array([lo / 2, hi * 3, hi * 2, (lo + 2 * hi) / 2])}, reference)["x"]
+    np.testing.assert_allclose(probe, [1.0, 0.0, 0.0, 0.5])
+    near = id_feasibility({"x": np.array([lo, hi, (lo + hi) / 2])}, reference)["x"]
+    np.testing.assert_allclose(near, [1.0, 0.0, 0.5])  # the worst demonstration sets the bound
     # the earlier variant: 1 - e / max e over the demonstrations, so the worst one gets 0
     w_max = id_feasibility(errors)
     mean_max = {n: float(v.mean()) for n, v in w_max.items()}
