@@ -3,7 +3,7 @@
 # labels: positions only, adaptive sigma) against gail, the oracle and id_feas. Held out: seeds
 # 100-109 and the second draw of the demonstrations (built on first use), which no choice saw; the
 # power check and the positive-control rule used seeds 0-4 on the first draw. Seed by seed, so that
-# a stopped run holds whole seeds and `--resume` continues it. 40 trials; about 4 min a trial, two
+# a stopped run holds whole seeds and `--resume` continues it. 40 trials; about 6 min a trial, two
 # at a time on 2 cores, plus stage 1 for ours and id_feas.
 experiment: hopper-methods
 description: ours vs gail, oracle and id_feas on Hopper, held-out seeds 100-109 on the second draw, 1e6 GAIfO steps
