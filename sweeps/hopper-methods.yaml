@@ -14,3 +14,9 @@ base:
 grid:
   seed: [100, 101, 102, 103, 104, 105, 106, 107, 108, 109]
   method: [ours, gail, oracle, id_feas]
+profiles:
+  rest:
+    description: seeds 104-109 alone, to pool with a run that stopped after seed 103 (harness report results/hopper-methods results/hopper-methods-rest)
+    grid:
+      seed: [104, 105, 106, 107, 108, 109]
+      method: [ours, gail, oracle, id_feas]
