@@ -10,6 +10,16 @@ from pathlib import Path
 import pytest
 
 os.environ.setdefault("PYTHONWARNINGS", "ignore::DeprecationWarning")
+# One thread per test process, as the harness gives each trial and actor: make test's two workers
+# share two cores, and torch's default of a thread per core made each wait on the other's (a
+# 1 s SAC f-MDP test took 46 s beside a Ray sweep in the other worker).
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    import torch
+
+    torch.set_num_threads(1)
 
 
 def _expected_minutes(item: pytest.Item) -> float:
