@@ -369,7 +369,11 @@ def test_the_evaluation_acts_exactly_as_predict_does(name):
     expected = np.stack([model.predict(o, deterministic=True)[0] for o in obs])
     assert single.dtype == expected.dtype and np.array_equal(single, expected)
     assert np.array_equal(act(obs), model.predict(obs, deterministic=True)[0])
-    if name != "sac":
+    model.policy.predict = None
+    if name == "sac":  # no exact shortcut for SAC's squashed actor: it goes through predict
+        with pytest.raises(TypeError):
+            act(obs[0])
+    else:
         assert np.any(np.abs(expected) == 1.0)  # some actions were clipped to the bounds
-        model.policy.predict = None  # the actor-critic path runs the layers, not predict
+        # the actor-critic path runs the layers, not predict
         assert np.array_equal(np.stack([act(o) for o in obs]), expected)
