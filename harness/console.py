@@ -146,7 +146,7 @@ def _duration(seconds: float) -> str:
 class SweepProgress:
     """A sweep's progress as plain lines (so it reads the same piped into a file): at most one
     status line per ``every`` seconds (trials done / running / pending, each running trial's
-    label, env steps and latest return, an ETA from the env steps done so far), and one line as
+    label, env steps and latest return, an ETA from the env steps run in this process), and one line as
     each trial ends or fails. Driven by ``harness.sweep``'s Tune callback."""
 
     def __init__(
@@ -166,7 +166,9 @@ class SweepProgress:
         self.last_line = float("-inf")
         self.steps: dict[str, int] = {}
         self.returns: dict[str, float] = {}
-        self.first_steps: float | None = None
+        self.base: dict[str, int] = {}
+        """Each trial's env steps when this process first heard of it: a resumed trial's first
+        report is its checkpoint's, and a trial a resumed sweep had finished ends unheard."""
 
     def _say(self, text: str) -> None:
         print(f"[{_clock(self.clock() - self.started)}] {text}", file=self.out, flush=True)
@@ -174,11 +176,13 @@ class SweepProgress:
     def result(self, trial_id: str, steps: int | None, ret: float | None) -> None:
         if steps is not None:
             self.steps[trial_id] = int(steps)
+            self.base.setdefault(trial_id, int(steps))
         if ret is not None:
             self.returns[trial_id] = float(ret)
 
     def ended(self, trial_id: str, config: dict[str, Any], ret: float | None, done: int, total: int) -> None:
         self.steps[trial_id] = self.budget(config)
+        self.base.setdefault(trial_id, self.steps[trial_id])
         shown = f": final return {ret:.4g}" if ret is not None else ""
         self._say(f"finished {self.label(config)}{shown} ({done}/{total} done)")
 
@@ -193,7 +197,7 @@ class SweepProgress:
             return
         self.last_line = now
         counts = {"done": 0, "running": 0, "pending": 0, "failed": 0}
-        total_steps = done_steps = 0
+        total_steps = done_steps = ran = 0
         running: list[str] = []
         for trial_id, status, config in trials:
             budget = self.budget(config)
@@ -201,6 +205,7 @@ class SweepProgress:
             if status == "TERMINATED":
                 counts["done"] += 1
                 done_steps += budget
+                ran += budget - self.base.get(trial_id, budget)
             elif status == "ERROR":
                 counts["failed"] += 1
                 total_steps -= budget
@@ -208,6 +213,7 @@ class SweepProgress:
                 counts["running"] += 1
                 steps = min(self.steps.get(trial_id, 0), budget)
                 done_steps += steps
+                ran += max(steps - self.base.get(trial_id, steps), 0)
                 ret = self.returns.get(trial_id)
                 if steps or ret is not None:
                     at = f" {steps:,} steps" + (f", return {ret:.4g}" if ret is not None else "")
@@ -216,11 +222,9 @@ class SweepProgress:
                 running.append(f"{self.label(config)}{at}")
             else:
                 counts["pending"] += 1
-        if self.first_steps is None:  # trials a resumed sweep had finished do not count towards the rate
-            self.first_steps = done_steps
         head = f"{counts['done']}/{len(trials)} done, {counts['running']} running, {counts['pending']} pending"
         if counts["failed"]:
             head += f", {counts['failed']} failed"
-        rate = (done_steps - self.first_steps) / max(now - self.started, 1e-9)
+        rate = ran / max(now - self.started, 1e-9)  # only the steps run here: not a checkpoint's
         eta = f"; ETA {_duration((total_steps - done_steps) / rate)}" if rate > 0 and total_steps > done_steps else ""
         self._say(head + eta + ("  |  " + "  |  ".join(running) if running else ""))

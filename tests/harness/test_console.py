@@ -41,6 +41,7 @@ def test_progress_lines_come_at_their_rate_with_counts_running_trials_and_an_eta
     cfg = {t: {"method": m, "seed": 0, "steps": 1000} for t, m in (("a", "ours"), ("b", "gail"), ("c", "oracle"))}
     table = [("a", "RUNNING", cfg["a"]), ("b", "RUNNING", cfg["b"]), ("c", "PENDING", cfg["c"])]
     p.status(table)
+    p.result("a", 0, None)  # a trial's first evaluation is at step 0
     clock.t = 5
     p.result("a", 200, 1.5)
     p.status(table)  # within 10 s of the last line: nothing
@@ -66,15 +67,22 @@ def test_progress_lines_come_at_their_rate_with_counts_running_trials_and_an_eta
     assert lines[2] == "[0:25] 1/3 done, 1 running, 0 pending, 1 failed; ETA 25 s  |  oracle seed 0 starting"
 
 
-def test_a_resumed_sweeps_finished_trials_do_not_speed_up_the_eta():
+def test_a_resumed_sweeps_finished_and_checkpointed_steps_do_not_speed_up_the_eta():
+    """On --resume a trial that had finished ends at once without a report, and one resumed from
+    a checkpoint first reports the checkpoint's steps: neither was run by this process."""
     out, clock = io.StringIO(), Clock()
     p = _progress(out, clock)
     cfg = {"method": "ours", "seed": 0, "steps": 1000}
-    p.status([("a", "TERMINATED", cfg), ("b", "RUNNING", cfg)])
-    clock.t = 10
-    p.result("b", 100, None)
-    p.status([("a", "TERMINATED", cfg), ("b", "RUNNING", cfg)])
-    assert "ETA 2 min" in out.getvalue().splitlines()[1]  # 900 steps left at 10 steps/s (90 s), not at 110
+    p.status([("a", "RUNNING", cfg), ("b", "RUNNING", cfg)])
+    clock.t = 1
+    p.ended("a", cfg, 3.0, 1, 2)  # its done marker
+    p.result("b", 500, 2.0)  # its checkpoint
+    clock.t = 11
+    p.result("b", 600, 2.5)
+    p.status([("a", "TERMINATED", cfg), ("b", "RUNNING", cfg)], force=True)
+    line = out.getvalue().splitlines()[-1]
+    assert line.startswith("[0:11] 1/2 done, 1 running, 0 pending; ETA 44 s  |  ours seed 0 600 steps"), line
+    # 400 steps left at the 100 steps this process ran in 11 s (not at the 1600 it found done)
 
 
 def test_a_trial_before_its_first_report_shows_what_it_is_doing():
