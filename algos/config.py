@@ -327,6 +327,12 @@ class GaifoConfig(RLConfig):
     it update by update to zero at the end, so that the policy evaluated last is one the
     adversarial game has stopped moving. Read from the environment steps taken, so a resumed
     run decays as an unbroken one. Not in the paper's code."""
+    step_decay_of: Literal["bound", "length"] = "bound"
+    """What falls linearly under ``step_decay`` where the generator is TRPO: its KL bound
+    (``bound``), or the length of its step (``length``: the bound falls with the square of the
+    factor, since TRPO's natural-gradient step goes with the bound's square root, so at 10% of the
+    decay left the step is a tenth of the full one rather than a third). PPO's and SAC's learning
+    rate is a step length, so both read the same there."""
     eval_every: int = Field(5, ge=1)
     """Evaluate every this many iterations (paper's code: 5)."""
     eval_episodes: int = Field(10, ge=1)

@@ -422,7 +422,7 @@ class WeightedGaifo:
             return
         factor = step_factor(self.model.num_timesteps, c.steps, c.step_decay)
         if self._max_kl is not None:
-            cast(Any, self.model).target_kl = self._max_kl * factor
+            cast(Any, self.model).target_kl = self._max_kl * (factor**2 if c.step_decay_of == "length" else factor)
         else:
             cast(ScaledRate, self.model.lr_schedule).factor = factor
 

@@ -60,3 +60,10 @@ profiles:
       setting: [swimmer]
       seed: [0, 1, 2, 3, 4]
       method: [oracle, gail]
+  swimmer-decay-length:
+    description: Swimmer alone with the paper's backbone, step_decay 0.5 and TRPO's step length (not its KL bound) falling linearly; seed by seed (10 trials, about 45 min on 2 cores)
+    base: {gaifo: {backbone: paper, step_decay: 0.5, step_decay_of: length}}
+    grid:
+      setting: [swimmer]
+      seed: [0, 1, 2, 3, 4]
+      method: [oracle, gail]

@@ -414,3 +414,30 @@ def test_step_decay_shrinks_every_update_to_none_at_the_end(backbone):
     assert {t for t, s in decayed if s == full} == {t for t, _ in decayed if t <= steps / 2}
     constant, unchanged = run(0.0)
     assert {s for _, s in constant} == {full} and not unchanged
+
+
+@pytest.mark.parametrize("backbone", ["paper", "ppo"])
+def test_step_decay_of_the_length_squares_trpos_bound_and_leaves_a_learning_rate_as_it_is(backbone):
+    """``step_decay_of: length``: TRPO's step goes with the square root of its KL bound, so for its
+    step length to fall linearly the bound falls with the factor's square; a learning rate is a
+    step length already. Set update by update from the steps taken, as ``bound`` is."""
+    steps = 800
+    sizes: dict[str, list[tuple[int, float]]] = {}
+    for of in ("bound", "length"):
+        cfg = tiny(backbone, steps=steps, step_decay=0.5, step_decay_of=of, eval_every=10)
+        g = WeightedGaifo(SETTING.imitator.make, pairs_of([np.ones(2), np.ones(2)], cfg.absorbing), cfg, seed=0)
+        model, train, seen = g.model, g.model.train, sizes.setdefault(of, [])
+
+        def recorded_train(*args, model=model, train=train, seen=seen, **kwargs):
+            seen.append((model.num_timesteps, model.target_kl if backbone == "paper" else model.lr_schedule(1.0)))
+            train(*args, **kwargs)
+
+        model.train = recorded_train
+        g.learn()
+    assert [t for t, _ in sizes["bound"]] == [t for t, _ in sizes["length"]]
+    full = 0.01 if backbone == "paper" else GaifoConfig(backbone=backbone).learning_rate
+    for (t, bound), (_, length) in zip(sizes["bound"], sizes["length"], strict=True):
+        factor = min(1.0, (steps - t) / (0.5 * steps))
+        assert bound == pytest.approx(full * factor), t
+        assert length == pytest.approx(full * factor**2 if backbone == "paper" else full * factor), t
+    assert any(0 < b < 1 for b in (s / full for _, s in sizes["bound"]))  # some updates mid-decay
