@@ -186,6 +186,11 @@ class SweepProgress:
         shown = f": final return {ret:.4g}" if ret is not None else ""
         self._say(f"finished {self.label(config)}{shown} ({done}/{total} done)")
 
+    def retried(self, config: dict[str, Any], error: str, failures: int, retries: int) -> None:
+        """A trial that failed and is tried again (``resources.max_failures``), from its last
+        checkpoint: a lost node, a killed worker."""
+        self._say(f"RETRYING {self.label(config)} from its last checkpoint (retry {failures} of {retries}): {error}")
+
     def failed(self, config: dict[str, Any], error: str) -> None:
         where = f"; Ray's and Tune's output: {self.log}" if self.log else ""
         self._say(f"FAILED {self.label(config)}: {error}{where}")

@@ -65,10 +65,11 @@ def check_reachable(address: str, timeout: float = 5.0) -> None:
         raise UsageError(f"cannot reach the Ray cluster at {address}: {why}")
 
 
-def init_ray(address: str | None) -> None:
-    """Join ``address`` (or the cluster of ``ray job submit``), else start a local 2-CPU Ray."""
+def init_ray(address: str | None) -> bool:
+    """Join ``address`` (or the cluster of ``ray job submit``), else start a local 2-CPU Ray.
+    False where this process had Ray already (nothing done)."""
     if ray.is_initialized():
-        return
+        return False
     console.reclaim_library_loggers()  # Ray's import added its terminal handler
     env = {"env_vars": {"HARNESS_DATA": str(paths.data_dir()), "OMP_NUM_THREADS": "1"}}
     job_config = os.environ.get("RAY_JOB_CONFIG_JSON_ENV_VAR")  # set in a `ray job submit` driver
@@ -81,6 +82,7 @@ def init_ray(address: str | None) -> None:
         ray.init(address=target, runtime_env=env, log_to_driver=False)
     else:
         init_local(LOCAL_CPUS, runtime_env=env, log_to_driver=False)
+    return True
 
 
 def placement(resources: Resources) -> tune.PlacementGroupFactory:
@@ -155,6 +157,10 @@ class ProgressCallback(tune.Callback):
             done = sum(t.status == "TERMINATED" for t in trials) + (trial.status != "TERMINATED")
             ret = (trial.last_result or {}).get(FINAL_RETURN)
             self.progress.ended(trial.trial_id, trial.config, ret, done, len(trials))
+
+    def on_trial_recover(self, iteration: int, trials: list[Any], trial: Any, **info: Any) -> None:
+        if self.level >= console.NORMAL:
+            self.progress.retried(trial.config, _last_error_line(trial), trial.num_failures, trial.max_failures)
 
     def on_trial_error(self, iteration: int, trials: list[Any], trial: Any, **info: Any) -> None:
         if self.level >= console.NORMAL:
@@ -324,13 +330,19 @@ def _run_sweep(
     write_results: bool,
 ) -> tuple[list[TrialRecord], dict[str, float], str]:
     provenance = {"git_commit": git_commit(), "description": spec.description, "demonstrations": demonstrations}
-    init_ray(address)  # an unreachable cluster stops the sweep before its MLflow runs exist
-    experiment_id, parent = _start_or_resume(spec, spec.n_trials(), resume, provenance)
+    started = init_ray(address)  # an unreachable cluster stops the sweep before its MLflow runs exist
     try:
-        return _sweep_under(spec, trials, experiment_id, parent, provenance, verbose, use_cache, resume, write_results)
-    except BaseException as exc:  # the analysis run does not stay RUNNING (--resume finishes it later)
-        client().set_terminated(parent, "KILLED" if isinstance(exc, KeyboardInterrupt) else "FAILED")
-        raise
+        experiment_id, parent = _start_or_resume(spec, spec.n_trials(), resume, provenance)
+        try:
+            return _sweep_under(
+                spec, trials, experiment_id, parent, provenance, verbose, use_cache, resume, write_results
+            )
+        except BaseException as exc:  # the analysis run does not stay RUNNING (--resume finishes it later)
+            client().set_terminated(parent, "KILLED" if isinstance(exc, KeyboardInterrupt) else "FAILED")
+            raise
+    finally:
+        if started:  # here, while the libraries' output goes to the log: Ray prints the messages it
+            ray.shutdown()  # held back (a lost node's, say) when it disconnects, not into --json's output
 
 
 def _sweep_under(

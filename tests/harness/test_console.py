@@ -67,6 +67,17 @@ def test_progress_lines_come_at_their_rate_with_counts_running_trials_and_an_eta
     assert lines[2] == "[0:25] 1/3 done, 1 running, 0 pending, 1 failed; ETA 25 s  |  oracle seed 0 starting"
 
 
+def test_a_retried_trial_gets_a_line_with_its_error_and_the_retries_left():
+    out, clock = io.StringIO(), Clock()
+    p = _progress(out, clock)
+    clock.t = 65
+    p.retried({"method": "gail", "seed": 3}, "RayActorError: the node died", 1, 2)
+    assert (
+        out.getvalue()
+        == "[1:05] RETRYING gail seed 3 from its last checkpoint (retry 1 of 2): RayActorError: the node died\n"
+    )
+
+
 def test_a_resumed_sweeps_finished_and_checkpointed_steps_do_not_speed_up_the_eta():
     """On --resume a trial that had finished ends at once without a report, and one resumed from
     a checkpoint first reports the checkpoint's steps: neither was run by this process."""
