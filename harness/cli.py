@@ -254,6 +254,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--run-id", type=_run_id, help="the analysis run to report (default: the experiment's latest)")
     r.add_argument(
+        "--reference",
+        choices=sorted(METHODS),
+        help="the method compared with every other (default: ours, else ours-tuned, else ours-paper, else oracle)",
+    )
+    r.add_argument(
         "--json", action="store_true", help="print one JSON object (the trials, the summary, the files written)"
     )
 
@@ -659,14 +664,14 @@ def cmd_report(args: argparse.Namespace) -> int:
     from harness import paths
     from harness.report import build_report, write_report
 
-    report = build_report(args.experiment, args.run_id)
+    report = build_report(args.experiment, args.run_id, args.reference)
     out = Path(args.out) if args.out else paths.ROOT / "reports" / report.experiment.replace(" + ", "+")
     written = write_report(report, out)
     if args.json:
         from harness.analysis import summarise
         from harness.results import finite, record_summary
 
-        summary = finite(summarise(report.runs)[0]) if report.runs else {}
+        summary = finite(summarise(report.runs, args.reference)[0]) if report.runs else {}
         trials = [record_summary(r) for r in report.runs]
         files = [str(p) for p in written]
         print(

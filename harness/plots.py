@@ -22,11 +22,11 @@ def close(fig: Figure) -> None:
     plt.close(fig)
 
 
-def budget_figure(runs: Sequence[TrialRecord]) -> Figure:
+def budget_figure(runs: Sequence[TrialRecord], reference: str | None = None) -> Figure:
     """Welch p of the reference method (ours, or the oracle in a power check) against each
     baseline over the budget (log scale), with the 0.05 line; filled markers where the
     reference's mean is above the baseline's."""
-    reference = reference_method(runs)
+    reference = reference or reference_method(runs)
     comparisons = budget_comparisons(runs, reference)
     fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
     for b in comparisons:

@@ -9,7 +9,8 @@ samples. Statistics are harness.analysis's: mean +- std, IQM with a 95% stratifi
 Welch p-values of the method under test against each baseline in the same setting and config
 (Holm-corrected over those comparisons) and the probability of improvement. The method under test
 is ours where the trials hold it, else ours-tuned or ours-paper, else the oracle (a power check:
-the oracle against uniform weights); harness.analysis.reference_method.
+the oracle against uniform weights; harness.analysis.reference_method), or the one ``--reference``
+names (the oracle against gail in a sweep that has ours too, say).
 
 Several experiments can be reported together (a sweep and its profiles, e.g. ``walker2d-methods``
 and ``walker2d-methods-oracle``): their trial runs are pooled, and the files go to the first
@@ -200,11 +201,11 @@ def returns_table(runs: list[TrialRecord]) -> str:
     return "\n".join(lines)
 
 
-def success_table(runs: list[TrialRecord]) -> str | None:
+def success_table(runs: list[TrialRecord], reference: str | None = None) -> str | None:
     """Where the imitator defines success (the robot arm): the final success rate per method, and
     the reference method against each baseline on it (Welch over seeds, Holm within the setting
     and config)."""
-    reference = reference_method(runs)
+    reference = reference or reference_method(runs)
     lines = [
         f"| setting | config | method | seeds | final success rate (mean +- std) | {reference} vs it: Welch p (Holm) |",
         "|---|---|---|---|---|---|",
@@ -223,10 +224,10 @@ def success_table(runs: list[TrialRecord]) -> str | None:
     return "\n".join(lines)
 
 
-def stats_table(runs: list[TrialRecord]) -> str:
+def stats_table(runs: list[TrialRecord], reference: str | None = None) -> str:
     """The reference method (ours, or the oracle in a power check) against each baseline in the
     same setting and config."""
-    reference = reference_method(runs)
+    reference = reference or reference_method(runs)
     by_key = groups(runs)
     lines = [
         f"| setting | config | {reference} vs | Welch p | Holm-corrected p | P({reference} > other) |",
@@ -242,19 +243,21 @@ def stats_table(runs: list[TrialRecord]) -> str:
             if (s, c) == (setting, config) and m != reference
         }
         for method, cmp in compare([r.final_return for r in ref], others).items():
-            lines.append(
-                f"| {setting} | {config} | {method} | {cmp.p:.3g} | {cmp.p_holm:.3g} | {_fmt(cmp.prob_improvement)} |"
-            )
+            if np.isfinite(cmp.p):
+                p_cells = f"{cmp.p:.3g} | {cmp.p_holm:.3g}"
+            else:  # Welch's test needs 2 seeds a method
+                p_cells = f"none ({len(ref)} and {len(others[method])} seeds) | -"
+            lines.append(f"| {setting} | {config} | {method} | {p_cells} | {_fmt(cmp.prob_improvement)} |")
     return (
         "\n".join(lines) if len(lines) > 2 else f"(no comparison: the sweep has no `{reference}` trials or no baseline)"
     )
 
 
-def budget_table(runs: list[TrialRecord], rows: int = 8) -> str:
+def budget_table(runs: list[TrialRecord], rows: int = 8, reference: str | None = None) -> str:
     """Per baseline: the first evaluated budget at which the reference method is above it at
     p < 0.05 and how often that holds at the later evaluations, then mean returns and p at evenly
     spaced budgets."""
-    reference = reference_method(runs)
+    reference = reference or reference_method(runs)
     comparisons = budget_comparisons(runs, reference)
     if not comparisons:
         return f"(no comparison along the curves: the sweep needs `{reference}` and a baseline with 2+ seeds each)"
@@ -354,9 +357,10 @@ def _num(v: str) -> float:
         return math.inf
 
 
-def build_report(experiment: str | list[str], parent_run_id: str | None = None) -> Report:
+def build_report(experiment: str | list[str], parent_run_id: str | None = None, reference: str | None = None) -> Report:
     """One experiment (``parent_run_id``: its analysis run, default the latest) or several pooled,
-    from MLflow; or, where the arguments are paths, from results files (several are pooled)."""
+    from MLflow; or, where the arguments are paths, from results files (several are pooled).
+    ``reference``: the method compared with every other (default: ``reference_method``'s)."""
     names = [experiment] if isinstance(experiment, str) else list(experiment)
     if names and all(is_results_path(n) for n in names):
         if parent_run_id is not None:
@@ -367,7 +371,7 @@ def build_report(experiment: str | list[str], parent_run_id: str | None = None) 
             f"`{n}` (experiment {h['experiment']}, commit {h['git_commit'] or 'unknown'})"
             for n, (h, _) in zip(names, loaded)
         )
-        return _report(" + ".join(h["experiment"] for h, _ in loaded), None, f"Results file {sources}", runs)
+        return _report(" + ".join(h["experiment"] for h, _ in loaded), None, f"Results file {sources}", runs, reference)
     if any(is_results_path(n) for n in names):
         raise UsageError("report either experiments from MLflow or results files, not both")
     if isinstance(experiment, str):
@@ -377,10 +381,15 @@ def build_report(experiment: str | list[str], parent_run_id: str | None = None) 
             raise UsageError("--run-id names one analysis run: report one experiment with it")
         parent, runs = load_runs(experiment[0], parent_run_id) if len(experiment) == 1 else load_experiments(experiment)
         experiment = " + ".join(experiment)
-    return _report(experiment, parent, f"MLflow analysis run `{parent}`", runs)
+    return _report(experiment, parent, f"MLflow analysis run `{parent}`", runs, reference)
 
 
-def _report(experiment: str, parent: str | None, source: str, runs: list[TrialRecord]) -> Report:
+def _report(
+    experiment: str, parent: str | None, source: str, runs: list[TrialRecord], reference: str | None = None
+) -> Report:
+    if reference is not None and reference not in {r.method for r in runs}:
+        methods = ", ".join(sorted({r.method for r in runs}))
+        raise UsageError(f"--reference {reference}: the report's trials have no {reference} runs (they have {methods})")
     episodes = "/".join(sorted({r.params.get("gaifo.eval_episodes", "?") for r in runs}))
     sections = [
         f"# Report: {experiment}",
@@ -403,7 +412,7 @@ def _report(experiment: str, parent: str | None, source: str, runs: list[TrialRe
         returns_table(runs),
         "",
     ]
-    success = success_table(runs)
+    success = success_table(runs, reference)
     if success:
         sections += [
             "## Success rate",
@@ -416,11 +425,11 @@ def _report(experiment: str, parent: str | None, source: str, runs: list[TrialRe
     pivot = pivot_table(runs)
     if pivot:
         sections += ["## By the swept value", "", pivot]
-    reference = reference_method(runs)
+    reference = reference or reference_method(runs)
     sections += [
         f"## {reference} against the baselines",
         "",
-        stats_table(runs),
+        stats_table(runs, reference),
         "",
         f"## {reference} against the baselines over the budget",
         "",
@@ -428,7 +437,7 @@ def _report(experiment: str, parent: str | None, source: str, runs: list[TrialRe
         "that budget would end on). Not corrected over steps: a lone step under 0.05 among many is "
         "expected by chance; a budget is reached when it keeps holding after it.",
         "",
-        budget_table(runs),
+        budget_table(runs, reference=reference),
         "",
         "Mean return per fifth of the budget (each run's evaluations in the block, then over seeds):",
         "",
@@ -452,7 +461,7 @@ def _report(experiment: str, parent: str | None, source: str, runs: list[TrialRe
     figures = {
         "learning_curves.png": plots.learning_curves(runs),
         "returns.png": plots.returns_figure(runs),
-        "budget.png": plots.budget_figure(runs),
+        "budget.png": plots.budget_figure(runs, reference),
         "weights.png": plots.weights_figure(runs),
     }
     return Report(experiment, parent, "\n".join(sections), figures, runs)

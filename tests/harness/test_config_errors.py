@@ -48,6 +48,7 @@ PARSER_CASES = [
     (["ui", "--port", "99999"], "argument --port: a port is 1..65535"),
     (["ui", "--port", "-1"], "argument --port: a port is 1..65535"),
     (["report", "demo", "--run-id", "x' OR '1"], "argument --run-id: an MLflow run id is letters and digits"),
+    (["report", "demo", "--reference", "magic"], "argument --reference: invalid choice: 'magic'"),
 ]
 """Refused by the command line's parser, before any command runs."""
 

@@ -317,3 +317,27 @@ def test_a_moved_store_finds_its_artifacts(tmp_path, monkeypatch, capsys):
     got = Path(c.download_artifacts(run.info.run_id, "feasibility/weights.json", str(tmp_path)))
     assert got.read_text() == '{"rotated": 0.6}'
     assert tracking.relocate_artifacts() == 0  # nothing left to move
+
+
+def test_reference_picks_the_method_compared_with_every_other():
+    """``harness report --reference oracle`` on a sweep with ours: the oracle's comparisons (the
+    power rule's oracle against gail) instead of ours'; a method the trials lack is one error."""
+    from harness.report import stats_table
+
+    path = str(Path(__file__).resolve().parents[2] / "results" / "hopper-methods")
+    report = build_report(path, reference="oracle")
+    finals = {m: [r.final_return for r in report.runs if r.method == m] for m in ("oracle", "gail", "ours")}
+    p = stats.ttest_ind(finals["oracle"], finals["gail"], equal_var=False).pvalue
+    assert "## oracle against the baselines" in report.markdown
+    assert f"| hopper | default | gail | {p:.3g} |" in report.markdown
+    assert "| hopper | default | ours |" in stats_table(report.runs, "oracle")
+    assert "## ours against the baselines" in build_report(path).markdown  # the default
+    with pytest.raises(UsageError, match="--reference sail: the report's trials have no sail runs"):
+        build_report(path, reference="sail")
+
+
+def test_a_baseline_with_one_seed_has_no_p_value_in_the_table():
+    from harness.report import stats_table
+
+    runs = [run("ours", 0, 3.0), run("ours", 1, 4.0), run("gail", 0, 2.0)]
+    assert "| swimmer | default | gail | none (2 and 1 seeds) | - |" in stats_table(runs)
