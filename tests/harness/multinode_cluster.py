@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -87,6 +88,7 @@ def main() -> int:
         code = driver.wait()
     finally:
         cluster.shutdown()
+        shutil.rmtree(ray_tmp, ignore_errors=True)
     print(json.dumps({"driver_exit": code, "removed": removed, "address": address, "json": out.read_text()}))
     return 0
 
