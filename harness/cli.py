@@ -641,7 +641,11 @@ def _sweep_and_print(spec: Any, args: argparse.Namespace, **kwargs: Any) -> int:
         return 0
     _print_sweep(spec.experiment, table)
     if kwargs.get("write_results"):
-        print(f"Per-trial results: results/{spec.experiment}/trials.json")
+        print(
+            f"Per-trial results: results/{spec.experiment}/trials.json"
+            if outcomes
+            else f"No trial finished: results/{spec.experiment}/ is left as it was"
+        )
     return 0
 
 

@@ -212,9 +212,9 @@ def write_sweep_results(
     table: str,
     provenance: Mapping[str, Any],
 ) -> Path:
-    demonstrations: dict[str, dict[str, dict[str, Any]]] = dict(provenance.get("demonstrations") or {})
     """``finished``: (trial config, final result) of every finished trial; ``provenance``: the
     sweep's (harness.provenance: commit, demonstrations). Returns the file."""
+    demonstrations: dict[str, dict[str, dict[str, Any]]] = dict(provenance.get("demonstrations") or {})
     trials: list[dict[str, Any]] = []
     for trial, m in finished:
         r = TrialResult.from_metrics(m)

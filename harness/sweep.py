@@ -214,8 +214,13 @@ def sweep_dir(experiment: str) -> Path:
     return paths.tune_storage() / experiment
 
 
-def _start_or_resume(spec: SweepSpec, n_trials: int, resume: bool, provenance: dict[str, Any]) -> tuple[str, str]:
-    """(MLflow experiment id, parent run id): the interrupted sweep's on resume, else new ones."""
+def _start_or_resume(spec: SweepSpec, trials: list[Any], resume: bool, provenance: dict[str, Any]) -> tuple[str, str]:
+    """(MLflow experiment id, parent run id): the interrupted sweep's on resume, else new ones.
+
+    A new sweep's state holds its spec, its commit and (a grid) every trial config as this
+    version of the harness resolves it, so that a resume by another version can be refused
+    (_check_resumable) instead of training every trial again under new keys."""
+    n_trials = spec.n_trials()
     folder = sweep_dir(spec.experiment)
     state_file = folder / SWEEP_STATE
     spec_json = spec.model_dump(mode="json")
@@ -231,7 +236,11 @@ def _start_or_resume(spec: SweepSpec, n_trials: int, resume: bool, provenance: d
         shutil.rmtree(folder / stale, ignore_errors=True)
     folder.mkdir(parents=True, exist_ok=True)
     tmp = folder / f".{SWEEP_STATE}.tmp"
-    tmp.write_text(json.dumps({"spec": spec_json, "parent_run_id": parent, "experiment_id": experiment_id}))
+    state: dict[str, Any] = {"spec": spec_json, "parent_run_id": parent, "experiment_id": experiment_id}
+    state["git_commit"] = provenance.get("git_commit")
+    if spec.search is None:
+        state["trials"] = [t.model_dump(mode="json") for t in trials]
+    tmp.write_text(json.dumps(state))
     tmp.replace(state_file)
     return experiment_id, parent
 
@@ -260,7 +269,7 @@ def run_sweep(
     """
     trials = spec.trials()
     if resume:
-        _check_resumable(spec)
+        _check_resumable(spec, trials)
     if not ray.is_initialized() and (address or os.environ.get("RAY_ADDRESS")):
         check_reachable(address or os.environ["RAY_ADDRESS"])
     paths.check_tracking_store()
@@ -304,19 +313,65 @@ def _summaries(setting: str, draw: int) -> dict[str, Any]:
     return {d: dataset_summary(ds) for d, ds in demos.items()}
 
 
-def _check_resumable(spec: SweepSpec) -> None:
-    """A UsageError unless the experiment has an interrupted sweep of this very spec."""
+def _check_resumable(spec: SweepSpec, trials: list[Any]) -> None:
+    """A UsageError unless the experiment has an interrupted sweep of this very spec whose trials
+    this version of the harness resolves as the one that started it did (a new config field, a
+    changed default: every trial key would differ, and every finished trial would train again)."""
     folder = sweep_dir(spec.experiment)
     state_file = folder / SWEEP_STATE
     if not state_file.exists() or (spec.search is not None and not tune.Tuner.can_restore(str(folder))):
         raise UsageError(
             f"--resume: no interrupted sweep {spec.experiment!r} under {paths.tune_storage()} (run it without --resume)"
         )
-    if json.loads(state_file.read_text())["spec"] != spec.model_dump(mode="json"):
+    state = json.loads(state_file.read_text())
+    if state["spec"] != spec.model_dump(mode="json"):
         raise UsageError(
             f"--resume: the spec of {spec.experiment!r} changed since the interrupted run "
             "(run it without --resume to start over)"
         )
+    if spec.search is not None:
+        return
+    now = [t.model_dump(mode="json") for t in trials]
+    started = f" (commit {state['git_commit']})" if state.get("git_commit") else ""
+    advice = f"resume it with the version that started it{started}, or run without --resume to start over"
+    if "trials" in state:
+        if [trial_key(t) for t in state["trials"]] != [trial_key(t) for t in now]:
+            raise UsageError(
+                f"--resume: this version of the harness resolves the trials of {spec.experiment!r} differently "
+                f"from the one that started it ({config_difference(state['trials'], now)}); {advice}"
+            )
+        return
+    # A state written before it held the trials: finished trials whose done markers no key of
+    # this version names would all train again
+    done = folder / DONE_DIR
+    markers = {p.stem for p in done.glob("*.json")} if done.is_dir() else set()
+    if markers and not markers & {trial_key(t) for t in now}:
+        raise UsageError(
+            f"--resume: none of the {len(markers)} finished trials of {spec.experiment!r} has a trial config "
+            f"this version of the harness resolves (a config field was added or its default changed); {advice}"
+        )
+
+
+def config_difference(before: list[dict[str, Any]], after: list[dict[str, Any]]) -> str:
+    """The first fields in which two lists of trial configs (the same grid, in order) differ:
+    'gaifo.step_decay_of: absent then, 'bound' now'."""
+    if len(before) != len(after):
+        return f"{len(before)} trials then, {len(after)} now"
+    for b, a in zip(before, after):
+        fb, fa = flatten(b), flatten(a)
+        changed = sorted(k for k in fb.keys() | fa.keys() if fb.get(k, _ABSENT) != fa.get(k, _ABSENT))
+        if changed:
+            shown = [f"{k}: {_shown(fb.get(k, _ABSENT))} then, {_shown(fa.get(k, _ABSENT))} now" for k in changed[:3]]
+            more = f" and {len(changed) - 3} more" if len(changed) > 3 else ""
+            return "; ".join(shown) + more
+    return "the same fields, other values"
+
+
+_ABSENT = object()
+
+
+def _shown(value: Any) -> str:
+    return "absent" if value is _ABSENT else repr(value)
 
 
 def _run_sweep(
@@ -332,7 +387,7 @@ def _run_sweep(
     provenance = {"git_commit": git_commit(), "description": spec.description, "demonstrations": demonstrations}
     started = init_ray(address)  # an unreachable cluster stops the sweep before its MLflow runs exist
     try:
-        experiment_id, parent = _start_or_resume(spec, spec.n_trials(), resume, provenance)
+        experiment_id, parent = _start_or_resume(spec, trials, resume, provenance)
         try:
             return _sweep_under(
                 spec, trials, experiment_id, parent, provenance, verbose, use_cache, resume, write_results
@@ -436,6 +491,6 @@ def _sweep_under(
     log_feasibility_figures(experiment_id, parent, figures)
     log_final_checkpoints(experiment_id, parent, sweep_dir(spec.experiment) / DONE_DIR, figures)
     log_analysis(parent, metrics, table, summary_figure(outcomes) if outcomes else None, mean_curves(outcomes))
-    if write_results:
+    if write_results and finished:  # a sweep stopped before any trial finished leaves an earlier file alone
         write_sweep_results(spec.experiment, spec.description, finished, table, provenance)
     return outcomes, metrics, table

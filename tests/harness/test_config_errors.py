@@ -275,6 +275,62 @@ def test_resume_with_nothing_to_resume_writes_nothing(tmp_path, home, capsys):
     assert not home.exists()
 
 
+def _interrupted_state(home: Path, spec_file: Path, with_trials: bool) -> tuple[Path, list[dict]]:
+    """The sweep folder of an interrupted sweep of ``spec_file``, as the version that started it
+    left it: its state (with or without the trial configs) and an empty done-marker folder."""
+    import json
+
+    from harness.config import load_sweep_spec
+    from harness.sweep import DONE_DIR, SWEEP_STATE, sweep_dir
+
+    spec = load_sweep_spec(spec_file)
+    trials = [t.model_dump(mode="json") for t in spec.trials()]
+    folder = sweep_dir(spec.experiment)
+    (folder / DONE_DIR).mkdir(parents=True)
+    state = {"spec": spec.model_dump(mode="json"), "parent_run_id": "0" * 32, "git_commit": "abc1234"}
+    if with_trials:
+        state["trials"] = trials
+    (folder / SWEEP_STATE).write_text(json.dumps(state))
+    return folder, trials
+
+
+def test_resume_by_a_version_that_resolves_the_trials_otherwise_is_refused(tmp_path, home, capsys):
+    """A config field added since the sweep started changes every trial's key: resumed, every
+    finished trial would train again, so the resume is refused, naming the field."""
+    import json
+
+    from harness.sweep import SWEEP_STATE
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("experiment: upgraded\nbase: {setting: pointmass}\ngrid: {seed: [0, 1]}\n")
+    folder, trials = _interrupted_state(home, spec, with_trials=True)
+    state = json.loads((folder / SWEEP_STATE).read_text())
+    for t in state["trials"]:  # the older version had no such field
+        del t["gaifo"]["step_decay_of"]
+    (folder / SWEEP_STATE).write_text(json.dumps(state))
+    before = _tree(home)
+    err = _refused(["sweep", str(spec), "--resume"], capsys)
+    assert "resolves the trials of 'upgraded' differently" in err
+    assert "gaifo.step_decay_of: absent then, 'bound' now" in err and "(commit abc1234)" in err
+    assert _tree(home) == before
+
+
+def test_resume_of_a_state_without_trials_is_refused_when_no_done_marker_matches(tmp_path, home, capsys):
+    from harness.config import load_sweep_spec
+    from harness.sweep import DONE_DIR, _check_resumable
+    from harness.trial import trial_key
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("experiment: older\nbase: {setting: pointmass}\ngrid: {seed: [0, 1]}\n")
+    folder, trials = _interrupted_state(home, spec, with_trials=False)
+    (folder / DONE_DIR / "0123456789abcdef.json").write_text("{}")  # a trial key no trial has now
+    err = _refused(["sweep", str(spec), "--resume"], capsys)
+    assert "none of the 1 finished trials of 'older' has a trial config this version" in err
+    (folder / DONE_DIR / f"{trial_key(trials[1])}.json").write_text("{}")  # one this version resolves
+    loaded = load_sweep_spec(spec)
+    _check_resumable(loaded, loaded.trials())  # resumable: that trial replays, the other trains
+
+
 def test_a_second_sweep_of_one_experiment_is_refused_while_the_first_runs(tmp_path, home, capsys):
     """The first sweep holds the experiment's lock (here this test holds it, as a running sweep
     would): the second stops with one line before building or logging anything."""
