@@ -376,9 +376,14 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
     for s in settings:
         for d in s.demonstrators:
             if "route" not in d.expert and not (experts_dir() / d.variant.name / POLICY_FILE).is_file():
-                raise UsageError(
-                    f"no expert for {d.variant.name} in {experts_dir()} (run `harness experts train {s.name}`)"
+                committed = paths.CHECKOUT / "experts" / d.variant.name / POLICY_FILE
+                hint = (
+                    f"HARNESS_HOME is set, so the checkout's committed experts are not read: copy "
+                    f"{committed.parent.parent} into it, or run `harness experts train {s.name}`"
+                    if committed.is_file() and paths.CHECKOUT != paths.ROOT
+                    else f"run `harness experts train {s.name}`"
                 )
+                raise UsageError(f"no expert for {d.variant.name} in {experts_dir()} ({hint})")
     started = time.perf_counter()
     total = sum(len(s.demonstrators) for s in settings)
     with contextlib.redirect_stdout(sys.stderr) if args.json else contextlib.nullcontext():

@@ -5,8 +5,11 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-ROOT = Path(os.environ.get("HARNESS_HOME", Path(__file__).resolve().parents[1]))
-"""The project root (an editable install), or HARNESS_HOME."""
+CHECKOUT = Path(__file__).resolve().parents[1]
+"""The project's checkout (an editable install): its committed experts, sweeps and results."""
+ROOT = Path(os.environ.get("HARNESS_HOME", CHECKOUT))
+"""Where the harness reads and writes (experts, demonstrations, MLflow, Tune, results, logs):
+the checkout, or HARNESS_HOME."""
 
 
 def check_home() -> None:

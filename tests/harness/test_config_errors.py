@@ -275,6 +275,19 @@ def test_resume_with_nothing_to_resume_writes_nothing(tmp_path, home, capsys):
     assert not home.exists()
 
 
+def test_demos_build_under_another_home_says_where_the_committed_experts_are(home, capsys):
+    """HARNESS_HOME moves the experts too: the error names the checkout's committed ones."""
+    from harness import paths
+
+    err = _refused(["demos", "build", "hopper"], capsys)
+    assert f"no expert for Hopper-gravity15 in {home / 'experts'}" in err
+    assert (
+        f"HARNESS_HOME is set, so the checkout's committed experts are not read: copy {paths.CHECKOUT / 'experts'}"
+        in err
+    )
+    assert not home.exists()
+
+
 def _interrupted_state(home: Path, spec_file: Path, with_trials: bool) -> tuple[Path, list[dict]]:
     """The sweep folder of an interrupted sweep of ``spec_file``, as the version that started it
     left it: its state (with or without the trial configs) and an empty done-marker folder."""
