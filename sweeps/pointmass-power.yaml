@@ -16,3 +16,8 @@ profiles:
     grid:
       method: [oracle, gail, ours]
       seed: [0, 1, 2, 3, 4]
+  sail:
+    description: SAIL (uniform weights, as the paper uses it) on held-out seeds 100-104, the default budget; beside the main grid's gail, oracle and ours on the same seeds
+    grid:
+      method: [sail]
+      seed: [100, 101, 102, 103, 104]
