@@ -376,11 +376,11 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
     for s in settings:
         for d in s.demonstrators:
             if "route" not in d.expert and not (experts_dir() / d.variant.name / POLICY_FILE).is_file():
-                committed = paths.CHECKOUT / "experts" / d.variant.name / POLICY_FILE
+                committed = paths.CHECKOUT / "experts"
                 hint = (
                     f"HARNESS_HOME is set, so the checkout's committed experts are not read: copy "
-                    f"{committed.parent.parent} into it, or run `harness experts train {s.name}`"
-                    if committed.is_file() and paths.CHECKOUT != paths.ROOT
+                    f"{committed} into it, or run `harness experts train {s.name}`"
+                    if (committed / d.variant.name / POLICY_FILE).is_file() and paths.CHECKOUT != paths.ROOT
                     else f"run `harness experts train {s.name}`"
                 )
                 raise UsageError(f"no expert for {d.variant.name} in {experts_dir()} ({hint})")

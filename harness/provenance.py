@@ -11,16 +11,16 @@ import hashlib
 import json
 import subprocess
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 from algos.demonstrations import DemonstrationSet
+from harness import paths
 
 
 def git_commit() -> str | None:
     """The checkout's commit (with ``+dirty`` when it has uncommitted changes), or None."""
     try:
-        root = Path(__file__).resolve().parents[1]
+        root = paths.CHECKOUT
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True)
         dirty = subprocess.run(["git", "status", "--porcelain", "-uno"], cwd=root, capture_output=True, text=True)
         return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")

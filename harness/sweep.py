@@ -424,7 +424,7 @@ def _sweep_under(
     if spec.search is None:
         dumps = [t.model_dump(mode="json") for t in trials]
         labels = {trial_key(d): lab for d, lab in zip(dumps, config_labels([flatten(d) for d in dumps]))}
-        param_space["trial"] = tune.grid_search([t.model_dump(mode="json") for t in trials])
+        param_space["trial"] = tune.grid_search(dumps)
     else:  # Optuna samples the knobs; each trial is the base with them set (harness.config.resolve_trial)
         from ray.tune.search import ConcurrencyLimiter
         from ray.tune.search.optuna import OptunaSearch
