@@ -697,6 +697,8 @@ def cmd_report(args: argparse.Namespace) -> int:
         return 0
     print(report.markdown)
     logged = f"; also in MLflow run {report.parent_run_id} under report/" if report.parent_run_id else ""
+    if report.unfinished:
+        logged = "; not logged in MLflow, its sweep has not finished (report again when it has)"
     print(f"\nWrote {', '.join(str(p) for p in written)}{logged}")
     return 0
 

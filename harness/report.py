@@ -73,6 +73,10 @@ class Report:
     markdown: str
     figures: dict[str, Any] = field(default_factory=dict)
     runs: list[TrialRecord] = field(default_factory=list)
+    unfinished: list[str] = field(default_factory=list)
+    """The analysis runs the report read that have not finished ('EXPERIMENT (RUNNING)'): their
+    sweep is still going or was stopped, so the report covers the trials finished so far and is
+    not logged into MLflow, where it would stay beside the finished sweep's trials unmarked."""
 
 
 def _fmt(x: float, digits: int = 2) -> str:
@@ -381,11 +385,42 @@ def build_report(experiment: str | list[str], parent_run_id: str | None = None, 
             raise UsageError("--run-id names one analysis run: report one experiment with it")
         parent, runs = load_runs(experiment[0], parent_run_id) if len(experiment) == 1 else load_experiments(experiment)
         experiment = " + ".join(experiment)
-    return _report(experiment, parent, f"MLflow analysis run `{parent}`", runs, reference)
+    unfinished = _unfinished(names, parent_run_id)
+    report = _report(experiment, parent, f"MLflow analysis run `{parent}`", runs, reference, unfinished)
+    report.unfinished = unfinished
+    return report
+
+
+def _unfinished(experiments: list[str], parent_run_id: str | None) -> list[str]:
+    """'EXPERIMENT (STATUS)' for each experiment whose analysis run (``parent_run_id``, else its
+    latest) has not finished."""
+    c = client()
+    if parent_run_id is not None:
+        status = c.get_run(parent_run_id).info.status
+        return [] if status == "FINISHED" else [f"{experiments[0]} ({status})"]
+    found = []
+    for name in experiments:
+        exp = c.get_experiment_by_name(name)
+        if exp is None:  # read a moment ago; deleted since
+            continue
+        parents = c.search_runs(
+            [exp.experiment_id],
+            f"tags.{TAG_ROLE} = '{ROLE_ANALYSIS}'",
+            order_by=["attributes.start_time DESC"],
+            max_results=1,
+        )
+        if parents and parents[0].info.status != "FINISHED":
+            found.append(f"{name} ({parents[0].info.status})")
+    return found
 
 
 def _report(
-    experiment: str, parent: str | None, source: str, runs: list[TrialRecord], reference: str | None = None
+    experiment: str,
+    parent: str | None,
+    source: str,
+    runs: list[TrialRecord],
+    reference: str | None = None,
+    unfinished: list[str] | None = None,
 ) -> Report:
     if reference is not None and reference not in {r.method for r in runs}:
         methods = ", ".join(sorted({r.method for r in runs}))
@@ -399,6 +434,12 @@ def _report(
         "Holm-corrected over the comparisons within each setting and config.",
         "",
     ]
+    if unfinished:
+        sections += [
+            f"The sweep has not finished (analysis run of {', '.join(unfinished)}): this report covers "
+            "the trials finished so far.",
+            "",
+        ]
     partial = partially_logged(runs)
     if partial:
         sections += [
@@ -476,7 +517,7 @@ def write_report(report: Report, out_dir: Path) -> list[Path]:
         fig.savefig(out_dir / name, dpi=110)
         plots.close(fig)
         written.append(out_dir / name)
-    if report.parent_run_id is not None:
+    if report.parent_run_id is not None and not report.unfinished:
         c = client()
         for path in written:
             c.log_artifact(report.parent_run_id, str(path), "report")

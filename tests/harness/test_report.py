@@ -145,9 +145,14 @@ def test_block_means_average_each_run_over_its_block_then_the_seeds():
 
 
 def _log_sweep(
-    client: MlflowClient, experiment: str, returns: dict[str, list[float]], extra: dict[str, str] | None = None
-) -> None:
-    """An experiment as a sweep leaves it: an analysis parent run and one finished run per trial."""
+    client: MlflowClient,
+    experiment: str,
+    returns: dict[str, list[float]],
+    extra: dict[str, str] | None = None,
+    finished: bool = True,
+) -> str:
+    """An experiment as a sweep leaves it: an analysis parent run (still running where not
+    ``finished``) and one finished run per trial; the parent's id."""
     exp = client.create_experiment(experiment)
     parent = client.create_run(exp, tags={"role": "analysis"}, run_name=f"{experiment}-analysis")
     for method, xs in returns.items():
@@ -160,7 +165,9 @@ def _log_sweep(
             client.log_metric(r.info.run_id, "eval/return", x, step=100)
             client.log_metric(r.info.run_id, "eval/final_return", x)
             client.set_terminated(r.info.run_id)
-    client.set_terminated(parent.info.run_id)
+    if finished:
+        client.set_terminated(parent.info.run_id)
+    return str(parent.info.run_id)
 
 
 def test_report_pools_a_sweep_with_its_profile(harness_home):
@@ -191,6 +198,28 @@ def test_report_pools_a_sweep_with_its_profile(harness_home):
     assert {r.config for r in split.runs} == {"weights.sigma=5", "weights.sigma=adaptive"}
     with pytest.raises(UsageError, match="--run-id"):
         build_report(["toy-methods", "toy-methods-oracle"], parent_run_id="x")
+
+
+def test_a_running_sweeps_report_says_so_and_stays_out_of_its_analysis_run(harness_home, capsys):
+    """A report of a sweep still in progress covers the trials finished so far, says so, and is
+    not logged under the analysis run (where it would stay, unmarked, beside the finished sweep);
+    once the sweep has finished, it is."""
+    from harness import paths
+    from harness.cli import main
+
+    client = MlflowClient(paths.tracking_uri())
+    parent = _log_sweep(client, "toy-running", {"ours": [10.0, 12.0], "gail": [1.0, 3.0]}, finished=False)
+    assert main(["report", "toy-running", "--out", str(harness_home / "r")]) == 0
+    out = capsys.readouterr().out
+    assert "The sweep has not finished (analysis run of toy-running (RUNNING))" in out
+    assert "not logged in MLflow, its sweep has not finished" in out
+    assert (harness_home / "r" / "report.md").exists()
+    assert client.list_artifacts(parent) == []
+    client.set_terminated(parent)
+    assert main(["report", "toy-running", "--out", str(harness_home / "r")]) == 0
+    out = capsys.readouterr().out
+    assert "has not finished" not in out and f"also in MLflow run {parent} under report/" in out
+    assert [a.path for a in client.list_artifacts(parent)] == ["report"]
 
 
 def test_a_missing_or_foreign_results_file_is_one_usage_error(tmp_path):
