@@ -9,14 +9,19 @@ two mean returns and their ratio. A ratio near 1 says the expert's behaviour tra
 demonstrations are feasible for the imitator, whatever the label); a low one says this policy does
 not transfer unchanged (a lower bound only: an adapted policy might do better). Usage:
 
-    .venv/bin/python benchmarks/expert_transfer.py [--settings walker2d-first ...] [--episodes 10]
+    .venv/bin/python benchmarks/expert_transfer.py [--settings walker2d-first ...] [--episodes 10] \
+        [--out results/expert-transfer]
 
-Needs the committed experts only (no demonstrations).
+Needs the committed experts only (no demonstrations). ``--out`` also writes the table
+(``table.md``) and each row with the experts' content digests (``transfer.json``) there.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -41,7 +46,18 @@ def transfer(setting_name: str, episodes: int) -> list[dict[str, Any]]:
             env = variant.make()
             returns[where] = float(np.mean(episode_returns(env, expert, episodes, SEED)))
             env.close()
-        rows.append({"setting": setting_name, "demonstrator": d.name, "feasible": d.feasible, **returns})
+        digest = hashlib.sha256()
+        for f in sorted((experts_dir() / d.variant.name).iterdir()):
+            digest.update(f.name.encode() + f.read_bytes())
+        rows.append(
+            {
+                "setting": setting_name,
+                "demonstrator": d.name,
+                "feasible": d.feasible,
+                "expert_digest": digest.hexdigest()[:16],
+                **returns,
+            }
+        )
     return rows
 
 
@@ -49,18 +65,30 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--settings", nargs="+", default=[s.name for s in MUJOCO_SETTINGS])
     ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--out", type=Path, help="also write table.md and transfer.json into this folder")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    print("| setting | demonstrator | return in its own dynamics | in the imitator's | ratio |")
-    print("|---|---|---|---|---|")
+    lines = [
+        "| setting | demonstrator | return in its own dynamics | in the imitator's | ratio |",
+        "|---|---|---|---|---|",
+    ]
+    print("\n".join(lines), flush=True)
+    rows = []
     for name in args.settings:
         for r in transfer(name, args.episodes):
             star = "*" if r["feasible"] else ""
-            ratio = r["imitator"] / r["own"] if abs(r["own"]) > 1e-9 else float("nan")
-            print(
-                f"| {r['setting']} | {r['demonstrator']}{star} | {r['own']:.1f} | {r['imitator']:.1f} | {ratio:.2f} |",
-                flush=True,
+            r["ratio"] = r["imitator"] / r["own"] if abs(r["own"]) > 1e-9 else None
+            ratio = "nan" if r["ratio"] is None else f"{r['ratio']:.2f}"
+            lines.append(
+                f"| {r['setting']} | {r['demonstrator']}{star} | {r['own']:.1f} | {r['imitator']:.1f} | {ratio} |"
             )
+            print(lines[-1], flush=True)
+            rows.append(r)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "table.md").write_text("\n".join(lines) + "\n")
+        record = {"episodes": args.episodes, "reset_seed": SEED, "rows": rows}
+        (args.out / "transfer.json").write_text(json.dumps(record, indent=1) + "\n")
 
 
 if __name__ == "__main__":
