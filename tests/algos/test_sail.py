@@ -1,7 +1,7 @@
-"""The SAIL baseline on the point mass at tiny budgets: its models do what the paper says they do
-(the VAE predicts a held-out demonstration's next state, the inverse model recovers the
-imitator's own actions), the weights decide which demonstration states it aligns with, and it
-checkpoints and resumes exactly."""
+"""The SAIL baseline at tiny budgets, on the point mass and on Hopper (its committed gravity15
+expert's demonstrations): its models do what the paper says they do (the VAE predicts a held-out
+demonstration's next state, the inverse model recovers the imitator's own actions), the weights
+decide which demonstration states it aligns with, and it checkpoints and resumes exactly."""
 
 from __future__ import annotations
 
@@ -138,3 +138,61 @@ def test_the_sail_method_is_its_own_stage_2():
     assert (
         TrialConfig(setting="pointmass", method="ours", imitation="sail").imitation == "sail"
     )  # ours' weights in SAIL
+
+
+@pytest.fixture(scope="module")
+def hopper_demos():
+    """4 demonstrations of Hopper's gravity15 demonstrator by its committed expert (its feasible
+    one), cut to their first 200 steps."""
+    from algos.demonstrations import DemonstrationSet, Trajectory
+    from algos.experts import ExpertPolicy, expert_demonstrations
+    from harness import paths
+
+    s = get_setting("hopper")
+    d = s.demonstrator("gravity15")
+    full = expert_demonstrations(
+        d.variant.make, ExpertPolicy(paths.CHECKOUT / "experts" / d.variant.name), s.name, d.name, 4, seed=0
+    )
+    cut = tuple(
+        Trajectory(tr.observations[:201], tr.states[:201], tr.actions[:200], tr.rewards[:200])
+        for tr in full.trajectories
+    )
+    return DemonstrationSet(full.setting, full.demonstrator, full.gym_id, cut, full.seed)
+
+
+def test_on_hopper_the_vae_predicts_the_next_state_and_a_stopped_sail_resumes_exactly(hopper_demos, tmp_path):
+    """The same checks on a MuJoCo setting: the VAE, trained on 3 of the expert's demonstrations,
+    predicts the held-out one's next state far better than a constant; stopped after pretraining
+    and resumed from its checkpoint, SAIL gives the curve of a run without the stop."""
+    hopper = get_setting("hopper")
+    torch.manual_seed(0)
+    cfg = TINY.model_copy(
+        update={"pretrain_epochs": 200, "lr_halving_every": 1000, "warmup_steps": 0, "model_batch": 64}
+    )
+    sail = Sail(hopper.imitator.make, [hopper_demos.select([0, 1, 2])], [np.ones(3)], cfg, seed=0)
+    sail.pretrain()
+    held = hopper_demos.trajectories[3].observations
+    s, s_next = sail._tensor(held[:-1]), sail._tensor(held[1:])
+    with torch.no_grad():
+        vae_err = float(torch.mean((sail.vae.predict(s) - s_next) ** 2))
+    constant = float(torch.mean((s_next - sail.exp_next.mean(0)) ** 2))
+    assert vae_err < 0.2 * constant, (vae_err, constant)
+
+    sets, weights = [hopper_demos], [np.ones(4)]
+    ck = tmp_path / "ck"
+    first = Sail(hopper.imitator.make, sets, weights, TINY, seed=4, checkpoint_dir=ck)
+    evaluations = []
+
+    def stop_after_pretraining(steps, ret, success):
+        evaluations.append(steps)
+        if len(evaluations) == 3:
+            raise Stop
+
+    with pytest.raises(Stop):
+        first.learn(on_eval=stop_after_pretraining)
+    assert has_checkpoint(ck) and first.pretrained
+    resumed = Sail(hopper.imitator.make, sets, weights, TINY, seed=4, checkpoint_dir=ck)
+    assert (resumed.iteration, resumed.steps) == (first.iteration, first.steps)
+    result = resumed.learn()
+    assert result.curve == Sail(hopper.imitator.make, sets, weights, TINY, seed=4).learn().curve
+    assert result.curve[-1][0] >= TINY.steps
