@@ -203,7 +203,7 @@ def excursions_for(
     return {n: excursions(setting.imitator.make, demos[n], fmdp) for n in demos}
 
 
-BASELINES = ("gail", "oracle", "id_feas", "ral")
+BASELINES = ("gail", "oracle", "infeasible", "id_feas", "ral")
 
 
 def baseline_weights(
@@ -214,11 +214,15 @@ def baseline_weights(
     seed: int = 0,
 ) -> dict[str, np.ndarray]:
     """Weights of the methods without an f-MDP: gail (uniform), oracle (the setting's labels),
-    id_feas (inverse-dynamics feasibility) and ral (id_feas times optimality)."""
+    infeasible (the labels' complement), id_feas (inverse-dynamics feasibility) and ral (id_feas
+    times optimality)."""
     if method == "gail":
         return {n: np.ones(len(ds)) for n, ds in demos.items()}
-    if method == "oracle":
-        return {n: np.full(len(ds), 1.0 if setting.demonstrator(n).feasible else 0.0) for n, ds in demos.items()}
+    if method in ("oracle", "infeasible"):
+        keep = method == "oracle"
+        return {
+            n: np.full(len(ds), 1.0 if setting.demonstrator(n).feasible == keep else 0.0) for n, ds in demos.items()
+        }
     if method in ("id_feas", "ral"):
         w, _ = id_feas_weights(setting.imitator.make, demos, id_feas or IdFeasConfig(), seed, method == "ral")
         return w

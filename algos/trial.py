@@ -85,6 +85,12 @@ METHODS: dict[str, Method] = {
         ),
         Method("gail", "uniform weights", baseline=_baseline("gail"), estimates_feasibility=False),
         Method("oracle", "the setting's feasibility labels", baseline=_baseline("oracle"), estimates_feasibility=False),
+        Method(
+            "infeasible",
+            "only the demonstrators the setting labels infeasible (a diagnostic of how far they mislead: uses the labels)",
+            baseline=_baseline("infeasible"),
+            estimates_feasibility=False,
+        ),
         Method("id_feas", "inverse-dynamics feasibility", baseline=_baseline("id_feas"), uses_id_feas=True),
         Method("ral", "id_feas times optimality", baseline=_baseline("ral"), uses_id_feas=True),
         Method(

@@ -293,7 +293,10 @@ def _summarise_group(records: Sequence[TrialRecord], group: str, reference: str)
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     lines += ["", budget_line(records)]
     if any(feasible.get(d) for d in demonstrators):
-        lines.append("* the demonstrators the setting labels feasible (no method but the oracle reads the labels).")
+        lines.append(
+            "* the demonstrators the setting labels feasible (no method but the oracle and its complement, "
+            "infeasible, reads the labels)."
+        )
     if not with_iqm:
         lines.append(
             f"IQM and its bootstrap CI are left out under {MIN_SEEDS_FOR_IQM} seeds a method (they are the mean there)."

@@ -21,3 +21,8 @@ profiles:
     grid:
       method: [sail]
       seed: [100, 101, 102, 103, 104]
+  infeasible:
+    description: the diagnostic method infeasible (only the demonstrators labelled infeasible) on the held-out seeds 100-109, beside the main grid's oracle and gail; where imitating them alone ends level with the oracle they do not mislead (10 trials)
+    grid:
+      method: [infeasible]
+      seed: [100, 101, 102, 103, 104, 105, 106, 107, 108, 109]

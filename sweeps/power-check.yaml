@@ -81,3 +81,10 @@ profiles:
       setting: [halfcheetah-first]
       seed: [0, 1, 2, 3, 4]
       method: [oracle, gail]
+  swimmer-decay-length-infeasible:
+    description: beside swimmer-decay-length, whose oracle ends at 73% of the ceiling without beating gail; the diagnostic method infeasible (only the demonstrators labelled infeasible) on the same backbone and seeds, to measure whether those demonstrators mislead this imitator at all (5 trials, about 20 min on 2 cores)
+    base: {gaifo: {backbone: paper, step_decay: 0.5, step_decay_of: length}}
+    grid:
+      setting: [swimmer]
+      seed: [0, 1, 2, 3, 4]
+      method: [infeasible]

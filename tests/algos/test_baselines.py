@@ -107,12 +107,15 @@ def test_ral_is_id_feas_times_its_optimality(demos):
     assert {n: float(w.mean()) for n, w in idf.items()}["fast"] < 0.5
 
 
-def test_gail_is_uniform_and_oracle_follows_the_labels(demos):
+def test_gail_is_uniform_and_oracle_and_its_complement_follow_the_labels(demos):
     gail = baseline_weights("gail", SETTING, demos)
     oracle = baseline_weights("oracle", SETTING, demos)
+    infeasible = baseline_weights("infeasible", SETTING, demos)
     assert all(np.all(w == 1.0) for w in gail.values())
     assert {n: float(w.mean()) for n, w in oracle.items()} == {"rotated": 1.0, "weak": 1.0, "fast": 0.0, "ghost": 0.0}
-    with pytest.raises(ValueError, match="baselines: gail, oracle, id_feas, ral"):
+    for n, w in infeasible.items():
+        assert np.array_equal(w, 1.0 - oracle[n]) and w.shape == (len(demos[n]),), n
+    with pytest.raises(ValueError, match="baselines: gail, oracle, infeasible, id_feas, ral"):
         baseline_weights("ours", SETTING, demos)
 
 

@@ -127,7 +127,7 @@ def test_ours_keeps_the_papers_stage1_options_and_only_ours_tuned_gets_the_label
             "halfcheetah-first": ({"velocities": "ignore"}, WeightConfig(sigma="adaptive")),
             "walker2d-first": ({"conditioning": "time"}, WeightConfig(sigma="adaptive", distance="relative")),
         }.get(setting.name, ({}, WeightConfig()))
-        for method in ("ours", "ours-paper", "gail", "oracle", "id_feas", "ral"):
+        for method in ("ours", "ours-paper", "gail", "oracle", "infeasible", "id_feas", "ral"):
             cfg = make_trial_config({"setting": setting.name, "method": method})
             fmdp, weights = rule_chose if method == "ours" else ({}, WeightConfig())
             expected = {**paper_fmdp, **fmdp}
