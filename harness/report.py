@@ -74,9 +74,10 @@ class Report:
     figures: dict[str, Any] = field(default_factory=dict)
     runs: list[TrialRecord] = field(default_factory=list)
     unfinished: list[str] = field(default_factory=list)
-    """The analysis runs the report read that have not finished ('EXPERIMENT (RUNNING)'): their
-    sweep is still going or was stopped, so the report covers the trials finished so far and is
-    not logged into MLflow, where it would stay beside the finished sweep's trials unmarked."""
+    """The analysis runs the report read that have not finished ("EXPERIMENT's analysis run is
+    RUNNING"): their sweep is still going or was stopped, so the report covers the trials
+    finished so far and is not logged into MLflow, where it would stay beside the finished
+    sweep's trials unmarked."""
 
 
 def _fmt(x: float, digits: int = 2) -> str:
@@ -392,12 +393,12 @@ def build_report(experiment: str | list[str], parent_run_id: str | None = None, 
 
 
 def _unfinished(experiments: list[str], parent_run_id: str | None) -> list[str]:
-    """'EXPERIMENT (STATUS)' for each experiment whose analysis run (``parent_run_id``, else its
+    """ "EXPERIMENT's analysis run is STATUS" for each experiment whose analysis run (``parent_run_id``, else its
     latest) has not finished."""
     c = client()
     if parent_run_id is not None:
         status = c.get_run(parent_run_id).info.status
-        return [] if status == "FINISHED" else [f"{experiments[0]} ({status})"]
+        return [] if status == "FINISHED" else [f"{experiments[0]}'s analysis run is {status}"]
     found = []
     for name in experiments:
         exp = c.get_experiment_by_name(name)
@@ -410,7 +411,7 @@ def _unfinished(experiments: list[str], parent_run_id: str | None) -> list[str]:
             max_results=1,
         )
         if parents and parents[0].info.status != "FINISHED":
-            found.append(f"{name} ({parents[0].info.status})")
+            found.append(f"{name}'s analysis run is {parents[0].info.status}")
     return found
 
 
@@ -436,8 +437,7 @@ def _report(
     ]
     if unfinished:
         sections += [
-            f"The sweep has not finished (analysis run of {', '.join(unfinished)}): this report covers "
-            "the trials finished so far.",
+            f"The sweep has not finished ({'; '.join(unfinished)}): this report covers the trials finished so far.",
             "",
         ]
     partial = partially_logged(runs)

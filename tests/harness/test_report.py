@@ -211,7 +211,7 @@ def test_a_running_sweeps_report_says_so_and_stays_out_of_its_analysis_run(harne
     parent = _log_sweep(client, "toy-running", {"ours": [10.0, 12.0], "gail": [1.0, 3.0]}, finished=False)
     assert main(["report", "toy-running", "--out", str(harness_home / "r")]) == 0
     out = capsys.readouterr().out
-    assert "The sweep has not finished (analysis run of toy-running (RUNNING))" in out
+    assert "The sweep has not finished (toy-running's analysis run is RUNNING)" in out
     assert "not logged in MLflow, its sweep has not finished" in out
     assert (harness_home / "r" / "report.md").exists()
     assert client.list_artifacts(parent) == []
