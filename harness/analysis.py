@@ -294,8 +294,8 @@ def _summarise_group(records: Sequence[TrialRecord], group: str, reference: str)
     lines += ["", budget_line(records)]
     if any(feasible.get(d) for d in demonstrators):
         lines.append(
-            "* the demonstrators the setting labels feasible (no method but the oracle and its complement, "
-            "infeasible, reads the labels)."
+            "* the demonstrators the setting labels feasible (only the oracle and its complement, "
+            "infeasible, read the labels)."
         )
     if not with_iqm:
         lines.append(

@@ -136,6 +136,14 @@ def _trial_params(run: Any) -> dict[str, str]:
     return param_strings(json.loads(tagged))
 
 
+def _latest_analysis_run(c: Any, experiment_id: str) -> Any:
+    """The experiment's latest sweep analysis run, None where it has none."""
+    parents = c.search_runs(
+        [experiment_id], f"tags.{TAG_ROLE} = '{ROLE_ANALYSIS}'", order_by=["attributes.start_time DESC"], max_results=1
+    )
+    return parents[0] if parents else None
+
+
 def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, list[TrialRecord]]:
     paths.check_tracking_store(reading=True)
     if not paths.has_store():
@@ -145,15 +153,10 @@ def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, l
     if exp is None:
         raise UsageError(f"no MLflow experiment {experiment!r} in {paths.redacted(c.tracking_uri)}")
     if parent_run_id is None:
-        parents = c.search_runs(
-            [exp.experiment_id],
-            f"tags.{TAG_ROLE} = '{ROLE_ANALYSIS}'",
-            order_by=["attributes.start_time DESC"],
-            max_results=1,
-        )
-        if not parents:
+        latest = _latest_analysis_run(c, exp.experiment_id)
+        if latest is None:
             raise UsageError(f"experiment {experiment!r} has no sweep analysis run")
-        parent_run_id = parents[0].info.run_id
+        parent_run_id = latest.info.run_id
     children = c.search_runs([exp.experiment_id], f"tags.mlflow.parentRunId = '{parent_run_id}'", max_results=10000)
     runs = []
     for r in children:
@@ -387,14 +390,12 @@ def build_report(experiment: str | list[str], parent_run_id: str | None = None, 
         parent, runs = load_runs(experiment[0], parent_run_id) if len(experiment) == 1 else load_experiments(experiment)
         experiment = " + ".join(experiment)
     unfinished = _unfinished(names, parent_run_id)
-    report = _report(experiment, parent, f"MLflow analysis run `{parent}`", runs, reference, unfinished)
-    report.unfinished = unfinished
-    return report
+    return _report(experiment, parent, f"MLflow analysis run `{parent}`", runs, reference, unfinished)
 
 
 def _unfinished(experiments: list[str], parent_run_id: str | None) -> list[str]:
-    """ "EXPERIMENT's analysis run is STATUS" for each experiment whose analysis run (``parent_run_id``, else its
-    latest) has not finished."""
+    """For each experiment whose analysis run (``parent_run_id``, else its latest) has not
+    finished, "EXPERIMENT's analysis run is STATUS"."""
     c = client()
     if parent_run_id is not None:
         status = c.get_run(parent_run_id).info.status
@@ -402,16 +403,9 @@ def _unfinished(experiments: list[str], parent_run_id: str | None) -> list[str]:
     found = []
     for name in experiments:
         exp = c.get_experiment_by_name(name)
-        if exp is None:  # read a moment ago; deleted since
-            continue
-        parents = c.search_runs(
-            [exp.experiment_id],
-            f"tags.{TAG_ROLE} = '{ROLE_ANALYSIS}'",
-            order_by=["attributes.start_time DESC"],
-            max_results=1,
-        )
-        if parents and parents[0].info.status != "FINISHED":
-            found.append(f"{name}'s analysis run is {parents[0].info.status}")
+        latest = None if exp is None else _latest_analysis_run(c, exp.experiment_id)
+        if latest is not None and latest.info.status != "FINISHED":
+            found.append(f"{name}'s analysis run is {latest.info.status}")
     return found
 
 
@@ -505,7 +499,7 @@ def _report(
         "budget.png": plots.budget_figure(runs, reference),
         "weights.png": plots.weights_figure(runs),
     }
-    return Report(experiment, parent, "\n".join(sections), figures, runs)
+    return Report(experiment, parent, "\n".join(sections), figures, runs, unfinished or [])
 
 
 def write_report(report: Report, out_dir: Path) -> list[Path]:
