@@ -74,6 +74,13 @@ profiles:
       setting: [walker2d-first]
       seed: [0, 1, 2, 3, 4]
       method: [oracle, gail]
+  walker2d-first-decay-rest:
+    description: seeds 2-4 of walker2d-first-decay (the same trials), for when seeds 0 and 1 have run; report the two results folders together (6 trials, about 1.5 h on 2 cores)
+    base: {gaifo: {backbone: paper-decay}}
+    grid:
+      setting: [walker2d-first]
+      seed: [2, 3, 4]
+      method: [oracle, gail]
   halfcheetah-first-decay:
     description: HalfCheetah first alone with the paper-decay backbone (as walker2d-first-decay); seed by seed (10 trials, about an hour on 2 cores)
     base: {gaifo: {backbone: paper-decay}}
