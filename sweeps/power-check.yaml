@@ -68,7 +68,7 @@ profiles:
       seed: [0, 1, 2, 3, 4]
       method: [oracle, gail]
   walker2d-first-decay:
-    description: Walker2d first alone with the paper-decay backbone (the KL bound falling linearly over the second half, as hopper-decay; set before the run, not tuned), so that paper-decay is measured on all four settings; seed by seed (10 trials, about an hour on 2 cores)
+    description: Walker2d first alone with the paper-decay backbone (the KL bound falling linearly over the second half, as hopper-decay; set before the run, not tuned), so that paper-decay is measured on all four settings; seed by seed (10 trials, about 2.5 h on 2 cores)
     base: {gaifo: {backbone: paper-decay}}
     grid:
       setting: [walker2d-first]
@@ -82,7 +82,7 @@ profiles:
       seed: [2, 3, 4]
       method: [oracle, gail]
   halfcheetah-first-decay:
-    description: HalfCheetah first alone with the paper-decay backbone (as walker2d-first-decay); seed by seed (10 trials, about an hour on 2 cores)
+    description: HalfCheetah first alone with the paper-decay backbone (as walker2d-first-decay); seed by seed (10 trials, about 2.5 h on 2 cores)
     base: {gaifo: {backbone: paper-decay}}
     grid:
       setting: [halfcheetah-first]
