@@ -29,3 +29,8 @@ profiles:
     grid:
       method: [dcc]
       seed: [0, 1, 2, 3, 4]
+  dcc-seed4:
+    description: seed 4 of the dcc profile (the same trial), for when seeds 0-3 have run; report the two results folders together
+    grid:
+      method: [dcc]
+      seed: [4]
