@@ -95,3 +95,10 @@ profiles:
       setting: [swimmer]
       seed: [0, 1, 2, 3, 4]
       method: [infeasible]
+  swimmer-decay-length-infeasible-rest:
+    description: seeds 2-4 of swimmer-decay-length-infeasible (the same trials), for when seeds 0 and 1 have run; report the results folders together (3 trials, about 45 min on 2 cores)
+    base: {gaifo: {backbone: paper, step_decay: 0.5, step_decay_of: length}}
+    grid:
+      setting: [swimmer]
+      seed: [2, 3, 4]
+      method: [infeasible]
