@@ -102,3 +102,10 @@ profiles:
       setting: [swimmer]
       seed: [2, 3, 4]
       method: [infeasible]
+  swimmer-decay-length-infeasible-seed4:
+    description: seed 4 of swimmer-decay-length-infeasible, for when seeds 0-3 have run (the same trial)
+    base: {gaifo: {backbone: paper, step_decay: 0.5, step_decay_of: length}}
+    grid:
+      setting: [swimmer]
+      seed: [4]
+      method: [infeasible]
