@@ -90,8 +90,8 @@ def load_runs(experiment: str, parent_run_id: str | None = None) -> tuple[str, l
     return parent_run_id, _labelled(runs)
 
 
-def load_experiments(experiments: list[str]) -> tuple[str, list[TrialRecord]]:
-    """The trial runs of each experiment's latest analysis run, pooled; the first one's parent run."""
+def load_experiments(experiments: list[str]) -> tuple[list[str], list[TrialRecord]]:
+    """The trial runs of each experiment's latest analysis run, pooled; those parent runs."""
     if not experiments:
         raise UsageError("name at least one experiment")
     parents, runs = [], []
@@ -99,7 +99,7 @@ def load_experiments(experiments: list[str]) -> tuple[str, list[TrialRecord]]:
         parent, rs = _load_experiment(name, None)
         parents.append(parent)
         runs += rs
-    return parents[0], _labelled(runs)
+    return parents, _labelled(runs)
 
 
 def is_results_path(name: str) -> bool:
@@ -136,14 +136,6 @@ def _trial_params(run: Any) -> dict[str, str]:
     return param_strings(json.loads(tagged))
 
 
-def _latest_analysis_run(c: Any, experiment_id: str) -> Any:
-    """The experiment's latest sweep analysis run, None where it has none."""
-    parents = c.search_runs(
-        [experiment_id], f"tags.{TAG_ROLE} = '{ROLE_ANALYSIS}'", order_by=["attributes.start_time DESC"], max_results=1
-    )
-    return parents[0] if parents else None
-
-
 def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, list[TrialRecord]]:
     paths.check_tracking_store(reading=True)
     if not paths.has_store():
@@ -153,10 +145,15 @@ def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, l
     if exp is None:
         raise UsageError(f"no MLflow experiment {experiment!r} in {paths.redacted(c.tracking_uri)}")
     if parent_run_id is None:
-        latest = _latest_analysis_run(c, exp.experiment_id)
-        if latest is None:
+        parents = c.search_runs(
+            [exp.experiment_id],
+            f"tags.{TAG_ROLE} = '{ROLE_ANALYSIS}'",
+            order_by=["attributes.start_time DESC"],
+            max_results=1,
+        )
+        if not parents:
             raise UsageError(f"experiment {experiment!r} has no sweep analysis run")
-        parent_run_id = latest.info.run_id
+        parent_run_id = parents[0].info.run_id
     children = c.search_runs([exp.experiment_id], f"tags.mlflow.parentRunId = '{parent_run_id}'", max_results=10000)
     runs = []
     for r in children:
@@ -382,31 +379,24 @@ def build_report(experiment: str | list[str], parent_run_id: str | None = None, 
         return _report(" + ".join(h["experiment"] for h, _ in loaded), None, f"Results file {sources}", runs, reference)
     if any(is_results_path(n) for n in names):
         raise UsageError("report either experiments from MLflow or results files, not both")
-    if isinstance(experiment, str):
-        parent, runs = load_runs(experiment, parent_run_id)
+    if parent_run_id is not None and len(names) > 1:
+        raise UsageError("--run-id names one analysis run: report one experiment with it")
+    if len(names) == 1:
+        parent, runs = load_runs(names[0], parent_run_id)
+        parents = [parent]
     else:
-        if parent_run_id is not None and len(experiment) > 1:
-            raise UsageError("--run-id names one analysis run: report one experiment with it")
-        parent, runs = load_runs(experiment[0], parent_run_id) if len(experiment) == 1 else load_experiments(experiment)
-        experiment = " + ".join(experiment)
-    unfinished = _unfinished(names, parent_run_id)
-    return _report(experiment, parent, f"MLflow analysis run `{parent}`", runs, reference, unfinished)
+        parents, runs = load_experiments(names)
+        parent = parents[0]
+    unfinished = _unfinished(names, parents)
+    return _report(" + ".join(names), parent, f"MLflow analysis run `{parent}`", runs, reference, unfinished)
 
 
-def _unfinished(experiments: list[str], parent_run_id: str | None) -> list[str]:
-    """For each experiment whose analysis run (``parent_run_id``, else its latest) has not
-    finished, "EXPERIMENT's analysis run is STATUS"."""
+def _unfinished(experiments: list[str], parents: list[str]) -> list[str]:
+    """For each experiment whose analysis run (``parents``, in order) has not finished,
+    "EXPERIMENT's analysis run is STATUS"."""
     c = client()
-    if parent_run_id is not None:
-        status = c.get_run(parent_run_id).info.status
-        return [] if status == "FINISHED" else [f"{experiments[0]}'s analysis run is {status}"]
-    found = []
-    for name in experiments:
-        exp = c.get_experiment_by_name(name)
-        latest = None if exp is None else _latest_analysis_run(c, exp.experiment_id)
-        if latest is not None and latest.info.status != "FINISHED":
-            found.append(f"{name}'s analysis run is {latest.info.status}")
-    return found
+    statuses = [c.get_run(p).info.status for p in parents]
+    return [f"{n}'s analysis run is {st}" for n, st in zip(experiments, statuses) if st != "FINISHED"]
 
 
 def _report(

@@ -101,19 +101,25 @@ def test_the_weights_decide_which_demonstration_states_it_aligns_with(demos):
     assert abs(float((rewards * both.p).sum())) < 1e-4
 
 
+def _stop_after_pretraining():
+    """An on_eval that stops the run at its third evaluation: step 0, after pretraining, after the
+    first ``eval_every`` iterations."""
+    evaluations = []
+
+    def on_eval(steps, ret, success):
+        evaluations.append(steps)
+        if len(evaluations) == 3:
+            raise Stop
+
+    return on_eval
+
+
 def test_a_stopped_sail_resumes_from_its_checkpoint_exactly(demos, tmp_path):
     sets, weights = [demos["rotated"], demos["ghost"]], [np.ones(4), np.ones(4)]
     ck = tmp_path / "ck"
     first = Sail(SETTING.imitator.make, sets, weights, TINY, seed=4, checkpoint_dir=ck)
-    evaluations = []
-
-    def stop_after_pretraining(steps, ret, success):
-        evaluations.append(steps)
-        if len(evaluations) == 3:  # step 0, after pretraining, after the first eval_every iterations
-            raise Stop
-
     with pytest.raises(Stop):
-        first.learn(on_eval=stop_after_pretraining)
+        first.learn(on_eval=_stop_after_pretraining())
     assert has_checkpoint(ck) and first.pretrained
     saved = {k: v.clone() for k, v in first.policy.state_dict().items()}
     resumed = Sail(SETTING.imitator.make, sets, weights, TINY, seed=4, checkpoint_dir=ck)
@@ -181,15 +187,8 @@ def test_on_hopper_the_vae_predicts_the_next_state_and_a_stopped_sail_resumes_ex
     sets, weights = [hopper_demos], [np.ones(4)]
     ck = tmp_path / "ck"
     first = Sail(hopper.imitator.make, sets, weights, TINY, seed=4, checkpoint_dir=ck)
-    evaluations = []
-
-    def stop_after_pretraining(steps, ret, success):
-        evaluations.append(steps)
-        if len(evaluations) == 3:
-            raise Stop
-
     with pytest.raises(Stop):
-        first.learn(on_eval=stop_after_pretraining)
+        first.learn(on_eval=_stop_after_pretraining())
     assert has_checkpoint(ck) and first.pretrained
     resumed = Sail(hopper.imitator.make, sets, weights, TINY, seed=4, checkpoint_dir=ck)
     assert (resumed.iteration, resumed.steps) == (first.iteration, first.steps)
