@@ -109,3 +109,10 @@ profiles:
       setting: [swimmer]
       seed: [4]
       method: [infeasible]
+  sac-probe:
+    description: the oracle alone with the sac backbone on the two settings where no variant of the paper's backbone passes 40% of the ceiling (Walker2d first, HalfCheetah first), seed 0; whether the off-policy generator can reach the 70% bar at 1e6 steps at all, before the full sac profile (40 trials, about 40 core-hours) is worth its cost (2 trials, about an hour on 2 cores)
+    base: {gaifo: {backbone: sac}}
+    grid:
+      setting: [walker2d-first, halfcheetah-first]
+      seed: [0]
+      method: [oracle]
