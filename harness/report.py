@@ -60,6 +60,7 @@ from harness.results import (
     TAG_SETTING,
     TAG_TRIAL_CONFIG,
     TrialRecord,
+    ceilings_of,
     load_results,
     mean_weights,
 )
@@ -180,15 +181,60 @@ def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, l
     return parent_run_id, runs
 
 
-def returns_table(runs: list[TrialRecord]) -> str:
+def ceilings_for(settings: list[str], recorded: list[dict[str, float]]) -> tuple[dict[str, float], str]:
+    """Each setting's ceiling, the best return its imitator is known to reach: the one its sweep
+    recorded (the first of ``recorded``, one mapping per sweep, that has it), else the imitator's
+    expert as committed now (algos.experts.imitator_ceiling); and the sentence that says which
+    is which, and names a setting that has neither."""
+    from algos.experts import imitator_ceiling
+    from envs.settings import get_setting
+    from harness.expert_training import experts_dir
+
+    values: dict[str, float] = {}
+    parts, now, missing = [], [], []
+    for setting in settings:
+        seen = [r[setting] for r in recorded if setting in r]
+        if seen:
+            values[setting] = seen[0]
+            others = sorted({_fmt(x) for x in seen} - {_fmt(seen[0])})
+            differ = f", the pooled sweeps also recorded {', '.join(others)}" if others else ""
+            parts.append(f"{setting} {_fmt(seen[0])} (recorded by its sweep{differ})")
+            continue
+        try:
+            ceiling = imitator_ceiling(get_setting(setting), experts_dir())
+        except KeyError:  # a setting this version does not know
+            ceiling = None
+        if ceiling is None:
+            missing.append(setting)
+        else:
+            values[setting] = ceiling
+            now.append(f"{setting} {_fmt(ceiling)}")
+    if now:
+        parts.append(f"{', '.join(now)} (the imitator's expert as it is now: the sweep recorded none)")
+    sentence = (
+        "Ceiling, the best return the imitator is known to reach (its own expert; the point mass: its planner): "
+        + "; ".join(parts)
+        + "."
+        if parts
+        else ""
+    )
+    if missing:
+        sentence += f"{' ' if sentence else ''}No ceiling for {', '.join(missing)}: no imitator's expert here."
+    return values, sentence
+
+
+def returns_table(runs: list[TrialRecord], ceilings: dict[str, float] | None = None) -> str:
     """Final return per setting, config and method: mean +- std over seeds, the IQM with its 95%
-    bootstrap CI where every method has ``MIN_SEEDS_FOR_IQM`` seeds or more, the best evaluation."""
+    bootstrap CI where every method has ``MIN_SEEDS_FOR_IQM`` seeds or more, the mean final
+    return's share of the setting's ceiling where ``ceilings`` has it, the best evaluation."""
     by_key = groups(runs)
+    ceilings = ceilings or {}
     with_iqm = bool(by_key) and min(len(rs) for rs in by_key.values()) >= MIN_SEEDS_FOR_IQM
     iqm_head, iqm_rule = (" IQM [95% CI] |", "---|") if with_iqm else ("", "")
+    share_head, share_rule = (" share of the ceiling |", "---|") if ceilings else ("", "")
     lines = [
-        f"| setting | config | method | seeds | final return (mean +- std) |{iqm_head} best return (mean) |",
-        f"|---|---|---|---|---|{iqm_rule}---|",
+        f"| setting | config | method | seeds | final return (mean +- std) |{iqm_head}{share_head} best return (mean) |",
+        f"|---|---|---|---|---|{iqm_rule}{share_rule}---|",
     ]
     for (setting, config, method), rs in by_key.items():
         s = describe([r.final_return for r in rs])
@@ -197,8 +243,12 @@ def returns_table(runs: list[TrialRecord]) -> str:
         else:
             ret, ci = f"{_fmt(s.mean)} (one seed)", ""
         iqm_cell = f" {_fmt(s.iqm)}{ci} |" if with_iqm else ""
+        share_cell = ""
+        if ceilings:
+            c = ceilings.get(setting)
+            share_cell = f" {100 * s.mean / c:.0f}% |" if c else " - |"
         lines.append(
-            f"| {setting} | {config} | {method} | {s.n} | {ret} |{iqm_cell} "
+            f"| {setting} | {config} | {method} | {s.n} | {ret} |{iqm_cell}{share_cell} "
             f"{_fmt(float(np.mean([r.best_return for r in rs])))} |"
         )
     if not with_iqm:
@@ -376,7 +426,9 @@ def build_report(experiment: str | list[str], parent_run_id: str | None = None, 
             f"`{n}` (experiment {h['experiment']}, commit {h['git_commit'] or 'unknown'})"
             for n, (h, _) in zip(names, loaded)
         )
-        return _report(" + ".join(h["experiment"] for h, _ in loaded), None, f"Results file {sources}", runs, reference)
+        experiments = " + ".join(h["experiment"] for h, _ in loaded)
+        recorded = [h["ceilings"] for h, _ in loaded]
+        return _report(experiments, None, f"Results file {sources}", runs, reference, recorded=recorded)
     if any(is_results_path(n) for n in names):
         raise UsageError("report either experiments from MLflow or results files, not both")
     if parent_run_id is not None and len(names) > 1:
@@ -387,16 +439,14 @@ def build_report(experiment: str | list[str], parent_run_id: str | None = None, 
     else:
         parents, runs = load_experiments(names)
         parent = parents[0]
-    unfinished = _unfinished(names, parents)
-    return _report(" + ".join(names), parent, f"MLflow analysis run `{parent}`", runs, reference, unfinished)
-
-
-def _unfinished(experiments: list[str], parents: list[str]) -> list[str]:
-    """For each experiment whose analysis run (``parents``, in order) has not finished,
-    "EXPERIMENT's analysis run is STATUS"."""
     c = client()
-    statuses = [c.get_run(p).info.status for p in parents]
-    return [f"{n}'s analysis run is {st}" for n, st in zip(experiments, statuses) if st != "FINISHED"]
+    analysis = [c.get_run(p) for p in parents]
+    unfinished = [
+        f"{n}'s analysis run is {a.info.status}" for n, a in zip(names, analysis) if a.info.status != "FINISHED"
+    ]
+    recorded = [ceilings_of(a.data.metrics) for a in analysis]
+    source = f"MLflow analysis run `{parent}`"
+    return _report(" + ".join(names), parent, source, runs, reference, unfinished, recorded)
 
 
 def _report(
@@ -406,7 +456,10 @@ def _report(
     runs: list[TrialRecord],
     reference: str | None = None,
     unfinished: list[str] | None = None,
+    recorded: list[dict[str, float]] | None = None,
 ) -> Report:
+    """``unfinished``: the analysis runs read that have not finished (Report.unfinished);
+    ``recorded``: the ceilings each sweep recorded (ceilings_for)."""
     if reference is not None and reference not in {r.method for r in runs}:
         methods = ", ".join(sorted({r.method for r in runs}))
         raise UsageError(f"--reference {reference}: the report's trials have no {reference} runs (they have {methods})")
@@ -431,12 +484,10 @@ def _report(
             f"existed), so not used to group: {', '.join(partial)}.",
             "",
         ]
-    sections += [
-        "## Returns",
-        "",
-        returns_table(runs),
-        "",
-    ]
+    ceilings, ceiling_sentence = ceilings_for(sorted({r.setting for r in runs}), recorded or [])
+    sections += ["## Returns", "", returns_table(runs, ceilings), ""]
+    if ceiling_sentence:
+        sections += [ceiling_sentence, ""]
     success = success_table(runs, reference)
     if success:
         sections += [

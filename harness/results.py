@@ -8,14 +8,15 @@ all read them through the names and functions here, so a metric is spelled in on
 ``results/<experiment>/trials.json`` is written when a sweep ends: per finished trial its config,
 final and best return (and success rate, where the imitator defines success), learning curve and
 mean weight per demonstrator, with the git commit and
-the content hash of every demonstrator's demonstrations the sweep ran on, and the analysis table.
-No policies and no demonstrations.
+the content hash of every demonstrator's demonstrations the sweep ran on, each setting's ceiling
+when it ran, and the analysis table. No policies and no demonstrations.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -67,6 +68,32 @@ TAG_CONFIG = "config"
 TAG_RESUMED_AT = "resumed_at_step"
 TAG_TRIAL_CONFIG = "trial_config"
 """The trial's whole config as compact JSON (its params hold only the fields its method reads)."""
+
+
+def ceiling_key(setting: str) -> str:
+    """The analysis run's metric of a setting's ceiling (algos.experts.imitator_ceiling) when the
+    sweep ran."""
+    return f"summary/{setting}/imitator_expert_return"
+
+
+def ceilings_of(metrics: Mapping[str, float]) -> dict[str, float]:
+    """The ceilings an analysis run's metrics record, by setting."""
+    head, tail = ceiling_key("|").split("|")
+    return {k[len(head) : -len(tail)]: float(v) for k, v in metrics.items() if k.startswith(head) and k.endswith(tail)}
+
+
+def ceiling_sentence(setting: str, ceiling: float) -> str:
+    """The analysis table's line of a setting's ceiling (parsed back by ``ceilings_in_table``)."""
+    return f"Ceiling on {setting}: the imitator's own expert (the point mass: its planner) returns {ceiling:.2f}."
+
+
+_CEILING_LINE = re.compile(r"^Ceiling on (\S+): .* returns (-?[0-9.]+)\.$", re.MULTILINE)
+
+
+def ceilings_in_table(table: str) -> dict[str, float]:
+    """The ceilings an analysis table's ``ceiling_sentence`` lines record (results files written
+    before they were kept as a field), by setting."""
+    return {m.group(1): float(m.group(2)) for m in _CEILING_LINE.finditer(table)}
 
 
 def mean_weight_key(demonstrator: str) -> str:
@@ -211,9 +238,11 @@ def write_sweep_results(
     finished: Sequence[tuple[Mapping[str, Any], Mapping[str, Any]]],
     table: str,
     provenance: Mapping[str, Any],
+    ceilings: Mapping[str, float] | None = None,
 ) -> Path:
     """``finished``: (trial config, final result) of every finished trial; ``provenance``: the
-    sweep's (harness.provenance: commit, demonstrations). Returns the file."""
+    sweep's (harness.provenance: commit, demonstrations); ``ceilings``: each setting's ceiling
+    where it has one. Returns the file."""
     demonstrations: dict[str, dict[str, dict[str, Any]]] = dict(provenance.get("demonstrations") or {})
     trials: list[dict[str, Any]] = []
     for trial, m in finished:
@@ -237,6 +266,7 @@ def write_sweep_results(
         "demonstrations": {
             name: {d: summary["sha256"] for d, summary in demos.items()} for name, demos in demonstrations.items()
         },
+        "ceilings": dict(ceilings or {}),
         "trials": sorted(trials, key=lambda t: (t["trial"]["method"], t["trial"]["seed"])),
         "table": table,
     }
@@ -247,7 +277,8 @@ def write_sweep_results(
 
 
 def load_results(path: str | Path) -> tuple[dict[str, Any], list[TrialRecord]]:
-    """The header (experiment, description, git commit, demonstration hashes) and the trials of a
+    """The header (experiment, description, git commit, demonstration hashes, ceilings: from the
+    analysis table in a file written before they were a field) and the trials of a
     ``results/<experiment>/trials.json``, or of the folder holding it, as records with the params
     the MLflow runs carry (the flattened config, as strings). UsageError if it is not one."""
     from harness.errors import UsageError
@@ -259,6 +290,8 @@ def load_results(path: str | Path) -> tuple[dict[str, Any], list[TrialRecord]]:
     try:
         body = json.loads(file.read_text())
         header = {k: body[k] for k in ("experiment", "description", "git_commit", "demonstrations")}
+        ceilings = body["ceilings"] if "ceilings" in body else ceilings_in_table(body.get("table") or "")
+        header["ceilings"] = {str(k): float(v) for k, v in ceilings.items()}
         records = []
         for t in body["trials"]:
             cfg = t["trial"]

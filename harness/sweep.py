@@ -28,6 +28,8 @@ from harness.results import (
     EVAL_RETURN,
     FINAL_RETURN,
     TrialRecord,
+    ceiling_key,
+    ceiling_sentence,
     is_final,
     record_from_result,
     write_sweep_results,
@@ -485,12 +487,13 @@ def _sweep_under(
     metrics, table = summarise(outcomes)
     metrics["summary/trials_failed"] = float(len(grid) - len(outcomes) - stopped)
     metrics["summary/trials_stopped_early"] = float(stopped)
-    for name, ret in imitator_expert_returns(sorted({t.setting for t in trials})).items():
-        metrics[f"summary/{name}/imitator_expert_return"] = ret
-        table += f"\n\nCeiling on {name}: the imitator's own expert (the point mass: its planner) returns {ret:.2f}."
+    ceilings = imitator_expert_returns(sorted({t.setting for t in trials}))
+    for name, ret in ceilings.items():
+        metrics[ceiling_key(name)] = ret
+        table += f"\n\n{ceiling_sentence(name, ret)}"
     log_feasibility_figures(experiment_id, parent, figures)
     log_final_checkpoints(experiment_id, parent, sweep_dir(spec.experiment) / DONE_DIR, figures)
     log_analysis(parent, metrics, table, summary_figure(outcomes) if outcomes else None, mean_curves(outcomes))
     if write_results and finished:  # a sweep stopped before any trial finished leaves an earlier file alone
-        write_sweep_results(spec.experiment, spec.description, finished, table, provenance)
+        write_sweep_results(spec.experiment, spec.description, finished, table, provenance, ceilings)
     return outcomes, metrics, table

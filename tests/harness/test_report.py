@@ -3,6 +3,7 @@ over the budget, on hand-made runs; pooling a sweep with its profile, on real ML
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -127,6 +128,49 @@ def test_the_returns_table_gives_the_iqm_only_with_ten_seeds_a_method():
     ten = [run(m, s, float(s + k)) for k, m in enumerate(("ours", "gail")) for s in range(10)]
     head, _, first = returns_table(ten).splitlines()[:3]
     assert "IQM [95% CI]" in head and len(first.split("|")) == len(head.split("|"))
+
+
+def test_the_returns_table_gives_each_methods_share_of_the_ceiling_its_sweep_recorded(harness_home):
+    """The share of the ceiling (the power check's 70% bar) beside each mean: the ceiling the
+    sweep recorded, the first of pooled sweeps that differ (and the sentence says so), the
+    imitator's expert as it is now where none was recorded (the point mass: its planner), and a
+    setting with neither is named, not silently left out."""
+    from algos.experts import imitator_ceiling
+    from envs.settings import get_setting
+    from harness.report import ceilings_for, returns_table
+
+    runs = [run(m, s, x) for m, xs in (("oracle", [30.0, 50.0]), ("gail", [10.0, 20.0])) for s, x in enumerate(xs)]
+    values, sentence = ceilings_for(["swimmer"], [{"swimmer": 50.0}, {"swimmer": 40.0}])
+    assert values == {"swimmer": 50.0}
+    assert "swimmer 50.00 (recorded by its sweep, the pooled sweeps also recorded 40.00)" in sentence
+    table = returns_table(runs, values).splitlines()
+    assert "share of the ceiling" in table[0] and len(table[2].split("|")) == len(table[0].split("|"))
+    rows = {line.split(" | ")[2]: line for line in table[2:4]}
+    assert " 80% |" in rows["oracle"] and " 30% |" in rows["gail"]  # 40 / 50 and 15 / 50
+    assert "share of the ceiling" not in returns_table(runs).splitlines()[0]
+    # nothing recorded, and this home has no experts: the point mass's planner, Swimmer's none
+    values, sentence = ceilings_for(["pointmass", "swimmer"], [])
+    assert values == {"pointmass": imitator_ceiling(get_setting("pointmass"))}
+    assert (
+        f"pointmass {values['pointmass']:.2f} (the imitator's expert as it is now: the sweep recorded none)" in sentence
+    )
+    assert sentence.endswith("No ceiling for swimmer: no imitator's expert here.")
+
+
+def test_a_results_file_keeps_the_ceilings_and_an_older_one_gives_them_from_its_table(harness_home):
+    from harness.results import ceiling_sentence, load_results, write_sweep_results
+
+    trial = {"setting": "swimmer", "method": "oracle", "seed": 0}
+    final = {"eval/final_return": 40.0, "eval/best_return": 45.0, "env_steps": 100, "weights_json": "{}"}
+    file = write_sweep_results("toy", "a toy", [(trial, final)], "the table", {"git_commit": "abc"}, {"swimmer": 58.27})
+    header, records = load_results(file)
+    assert header["ceilings"] == {"swimmer": 58.27} and records[0].final_return == 40.0
+    body = json.loads(file.read_text())
+    del body["ceilings"]  # as a file written before the field existed
+    body["table"] = f"| oracle | 40 |\n\n{ceiling_sentence('swimmer', 58.27)}\n\n{ceiling_sentence('hopper', 3515.78)}"
+    file.write_text(json.dumps(body))
+    assert load_results(file)[0]["ceilings"] == {"swimmer": 58.27, "hopper": 3515.78}
+    assert "| swimmer | default | oracle | 1 | 40.00 (one seed) | 69% |" in build_report(str(file)).markdown
 
 
 def test_block_means_average_each_run_over_its_block_then_the_seeds():

@@ -109,6 +109,9 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
     tables = from_mlflow.markdown.split("## Returns", 1)[1]
     assert tables == from_file.markdown.split("## Returns", 1)[1]
     assert "| pointmass | default | ours | 1 |" in tables
+    # the ceiling the sweep recorded, the same from the analysis run and from the file
+    assert body["ceilings"] == {"pointmass": analysis["summary/pointmass/imitator_expert_return"]}
+    assert "share of the ceiling" in tables and "pointmass 4.2" in tables and "(recorded by its sweep)" in tables
     assert [r.curve for r in from_mlflow.runs] == [r.curve for r in from_file.runs]
     import matplotlib.pyplot as plt
 
