@@ -104,8 +104,9 @@ class ProgressCallback(tune.Callback):
     pickles its run config (callbacks too) for ``--resume``: the terminal stream is therefore
     looked up when the first event comes, never stored."""
 
-    def __init__(self, labels: dict[str, str], every: float, level: int) -> None:
-        self.labels, self.every, self.level = labels, every, level
+    def __init__(self, labels: dict[str, str], every: float, level: int, with_setting: bool = False) -> None:
+        """``with_setting``: the grid spans several settings, so each label names its trial's."""
+        self.labels, self.every, self.level, self.with_setting = labels, every, level, with_setting
         self._progress: console.SweepProgress | None = None
         self._budgets: dict[str, int] = {}
 
@@ -122,7 +123,8 @@ class ProgressCallback(tune.Callback):
     def _label(self, config: dict[str, Any]) -> str:
         t = resolve_trial(config)
         extra = self.labels.get(trial_key(t), "default")
-        return f"{t['method']} seed {t['seed']}" + ("" if extra == "default" else f" ({extra})")
+        setting = f"{t['setting']} " if getattr(self, "with_setting", False) else ""  # absent in older pickles
+        return f"{setting}{t['method']} seed {t['seed']}" + ("" if extra == "default" else f" ({extra})")
 
     def _waiting(self, config: dict[str, Any]) -> str:
         """Before a trial's first report: stage 1 where its method has an f-MDP; else the
@@ -461,7 +463,7 @@ def _sweep_under(
                 storage_path=str(paths.tune_storage()),
                 callbacks=[
                     MlflowTrialLogger(experiment_id, parent, labels, provenance),
-                    ProgressCallback(labels, PROGRESS_EVERY, verbose),
+                    ProgressCallback(labels, PROGRESS_EVERY, verbose, len({t.setting for t in trials}) > 1),
                 ],
                 failure_config=tune.FailureConfig(max_failures=spec.resources.max_failures),
                 checkpoint_config=tune.CheckpointConfig(num_to_keep=2),

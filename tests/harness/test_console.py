@@ -115,6 +115,17 @@ def test_a_trial_before_its_first_report_shows_what_it_is_doing():
     assert waiting(trial(method="gail")) == waiting(trial(method="oracle")) == "starting"
 
 
+def test_a_trials_label_names_its_setting_where_the_grid_spans_several():
+    from harness.config import make_trial_config
+    from harness.sweep import ProgressCallback
+
+    config = {
+        "trial": make_trial_config({"setting": "pointmass", "method": "oracle", "seed": 3}).model_dump(mode="json")
+    }
+    assert ProgressCallback({}, 10.0, console.NORMAL)._label(config) == "oracle seed 3"
+    assert ProgressCallback({}, 10.0, console.NORMAL, with_setting=True)._label(config) == "pointmass oracle seed 3"
+
+
 def test_library_output_goes_to_the_log_file_and_is_put_back(harness_home, capsys):
     ray_logger = logging.getLogger("ray")
     before = (list(ray_logger.handlers), ray_logger.propagate)
