@@ -690,6 +690,7 @@ def cmd_report(args: argparse.Namespace) -> int:
                     "parent_run_id": report.parent_run_id,
                     "trials": trials,
                     "summary": summary,
+                    "ceilings": report.ceilings,
                     "written": files,
                 }
             )

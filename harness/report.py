@@ -74,6 +74,8 @@ class Report:
     markdown: str
     figures: dict[str, Any] = field(default_factory=dict)
     runs: list[TrialRecord] = field(default_factory=list)
+    ceilings: dict[str, float] = field(default_factory=dict)
+    """Each setting's ceiling as the Returns table shares it (ceilings_for)."""
     unfinished: list[str] = field(default_factory=list)
     """The analysis runs the report read that have not finished ("EXPERIMENT's analysis run is
     RUNNING"): their sweep is still going or was stopped, so the report covers the trials
@@ -540,7 +542,7 @@ def _report(
         "budget.png": plots.budget_figure(runs, reference),
         "weights.png": plots.weights_figure(runs),
     }
-    return Report(experiment, parent, "\n".join(sections), figures, runs, unfinished or [])
+    return Report(experiment, parent, "\n".join(sections), figures, runs, ceilings, unfinished or [])
 
 
 def write_report(report: Report, out_dir: Path) -> list[Path]:

@@ -292,7 +292,7 @@ def test_the_success_table_compares_the_success_rates_where_the_imitator_defines
 
 def test_report_json_gives_the_trials_the_summary_and_the_files(harness_home, capsys):
     """``harness report RESULTS --json`` on a committed results file: the trials as the tables
-    count them, the analysis's metrics, the files written."""
+    count them, the analysis's metrics, the ceilings, the files written."""
     import json
 
     from harness.cli import main
@@ -303,6 +303,7 @@ def test_report_json_gives_the_trials_the_summary_and_the_files(harness_home, ca
     assert len(out["trials"]) == 30 and {t["method"] for t in out["trials"]} == {"ours", "gail", "oracle"}
     ours = [t["final_return"] for t in out["trials"] if t["method"] == "ours"]
     assert out["summary"]["summary/ours/return_mean"] == pytest.approx(np.mean(ours))
+    assert out["ceilings"] == {"pointmass": 4.25}  # what its sweep recorded
     assert str(harness_home / "r" / "report.md") in out["written"]
 
 
