@@ -177,7 +177,11 @@ OPTIONS: dict[str, SettingOptions] = {
         label_free=_rule_chose(_TIME_RELATIVE, "walker2d-first"),
         tuned=_TIME_RELATIVE,
     ),
-    "walker2d-second": SettingOptions(_MUJOCO_BUDGET, tuned=_ALONG_THE_GAIT),
+    "walker2d-second": SettingOptions(
+        _MUJOCO_BUDGET,
+        label_free=_rule_chose(_ALONG_THE_GAIT, "walker2d-second"),
+        tuned=_ALONG_THE_GAIT,
+    ),
     "halfcheetah-first": SettingOptions(
         _MUJOCO_BUDGET,
         label_free=_rule_chose(_POSITIONS_ONLY, "halfcheetah-first"),
