@@ -121,6 +121,26 @@ def partially_logged(runs: list[TrialRecord]) -> list[str]:
     )
 
 
+def partially_logged_sentence(runs: list[TrialRecord]) -> str:
+    """``partially_logged`` for a reader: a config section that every run lacking it lacks whole
+    (a baseline's section older runs never had) is named once, not field by field."""
+    partial = partially_logged(runs)
+    if not partial:
+        return ""
+    keys = {k for r in runs for k in r.params}
+    whole = {}
+    for section in sorted({k.split(".", 1)[0] for k in partial if "." in k}):
+        fields = {k for k in keys if k.startswith(section + ".")}
+        if fields <= set(partial):
+            whole[section] = len(fields)
+    named = [f"{section} (all {n} fields)" for section, n in whole.items()]
+    named += [k for k in partial if k.split(".", 1)[0] not in whole or "." not in k]
+    return (
+        "Logged by only some runs, with one value where logged (runs from before the option existed), "
+        f"so not used to group: {', '.join(named)}."
+    )
+
+
 def _labelled(runs: list[TrialRecord]) -> list[TrialRecord]:
     """Each run's config label (what varies besides method and seed), sorted for the tables."""
     skip = set(partially_logged(runs))
@@ -479,13 +499,9 @@ def _report(
             f"The sweep has not finished ({'; '.join(unfinished)}): this report covers the trials finished so far.",
             "",
         ]
-    partial = partially_logged(runs)
+    partial = partially_logged_sentence(runs)
     if partial:
-        sections += [
-            f"Logged by only some runs, with one value where logged (runs from before the option "
-            f"existed), so not used to group: {', '.join(partial)}.",
-            "",
-        ]
+        sections += [partial, ""]
     ceilings, ceiling_sentence = ceilings_for(sorted({r.setting for r in runs}), recorded or [])
     sections += ["## Returns", "", returns_table(runs, ceilings), ""]
     if ceiling_sentence:

@@ -14,7 +14,7 @@ from scipy import stats
 
 from harness.analysis import budget_comparisons
 from harness.errors import UsageError
-from harness.report import block_means_table, budget_table, build_report, pivot_table
+from harness.report import block_means_table, budget_table, build_report, partially_logged_sentence, pivot_table
 from harness.results import TrialRecord
 
 
@@ -415,3 +415,15 @@ def test_a_baseline_with_one_seed_has_no_p_value_in_the_table():
 
     runs = [run("ours", 0, 3.0), run("ours", 1, 4.0), run("gail", 0, 2.0)]
     assert "| swimmer | default | gail | none (2 and 1 seeds) | - |" in stats_table(runs)
+
+
+def test_options_older_runs_lacked_are_named_by_section_where_they_lacked_the_whole_section():
+    old = [run("gail", s, 1.0, **{"gaifo.steps": "100"}) for s in (0, 1)]
+    new = [
+        run("sail", s, 2.0, **{"gaifo.steps": "100", "gaifo.step_decay": "0", "sail.lr": "1e-4", "sail.epochs": "5"})
+        for s in (0, 1)
+    ]
+    sentence = partially_logged_sentence(old + new)
+    assert "sail (all 2 fields)" in sentence and "gaifo.step_decay" in sentence
+    assert "sail.lr" not in sentence and "gaifo.steps" not in sentence
+    assert partially_logged_sentence(new) == ""
