@@ -196,13 +196,22 @@ def make_scheduler(spec: SweepSpec, trials: list[Any]) -> Any:
     )
 
 
-def imitator_expert_returns(settings: list[str]) -> dict[str, float]:
-    """Each setting's ceiling (``algos.experts.imitator_ceiling``), where it has one."""
+def imitator_expert_returns(settings: list[str]) -> tuple[dict[str, float], str]:
+    """Each setting's ceiling (``algos.experts.imitator_ceiling``), where it has one, and the
+    analysis table's lines for them: one per ceiling, and one naming the settings without."""
     from algos.experts import imitator_ceiling
     from harness.expert_training import experts_dir
 
-    ceilings = {name: imitator_ceiling(get_setting(name), experts_dir()) for name in settings}
-    return {name: c for name, c in ceilings.items() if c is not None}
+    found = {name: imitator_ceiling(get_setting(name), experts_dir()) for name in settings}
+    ceilings = {name: c for name, c in found.items() if c is not None}
+    lines = [ceiling_sentence(name, ret) for name, ret in ceilings.items()]
+    missing = [name for name in settings if name not in ceilings]
+    if missing:
+        lines.append(
+            f"No ceiling for {', '.join(missing)}: the experts folder holds no imitator's expert for it "
+            "(HARNESS_HOME moves that folder too)."
+        )
+    return ceilings, "\n\n".join(lines)
 
 
 SWEEP_STATE = "harness-sweep.json"
@@ -489,10 +498,11 @@ def _sweep_under(
     metrics, table = summarise(outcomes)
     metrics["summary/trials_failed"] = float(len(grid) - len(outcomes) - stopped)
     metrics["summary/trials_stopped_early"] = float(stopped)
-    ceilings = imitator_expert_returns(sorted({t.setting for t in trials}))
+    ceilings, ceiling_lines = imitator_expert_returns(sorted({t.setting for t in trials}))
     for name, ret in ceilings.items():
         metrics[ceiling_key(name)] = ret
-        table += f"\n\n{ceiling_sentence(name, ret)}"
+    if ceiling_lines:
+        table += f"\n\n{ceiling_lines}"
     log_feasibility_figures(experiment_id, parent, figures)
     log_final_checkpoints(experiment_id, parent, sweep_dir(spec.experiment) / DONE_DIR, figures)
     log_analysis(parent, metrics, table, summary_figure(outcomes) if outcomes else None, mean_curves(outcomes))

@@ -11,7 +11,7 @@ from mlflow.tracking import MlflowClient
 from algos.imitation import read_state
 from harness import paths
 from harness.config import flatten, sweep_spec_from_dict
-from harness.sweep import run_sweep
+from harness.sweep import imitator_expert_returns, run_sweep
 from harness.tracking import EXPERIMENT_KIND, MODEL_TRAINING
 
 TINY = {
@@ -163,3 +163,12 @@ def test_a_sweep_that_fails_closes_its_analysis_run_as_failed(ray_local, harness
     client = MlflowClient(paths.tracking_uri())
     runs = client.search_runs([client.get_experiment_by_name("broken").experiment_id])
     assert [r.info.status for r in runs if r.data.tags.get("role") == "analysis"] == ["FAILED"]
+
+
+def test_a_setting_whose_imitator_has_no_expert_is_named_in_the_analysis_table(monkeypatch, tmp_path):
+    monkeypatch.setattr(paths, "ROOT", tmp_path)  # a harness home with no experts folder
+    ceilings, lines = imitator_expert_returns(["hopper", "pointmass"])
+    assert set(ceilings) == {"pointmass"}  # the point mass's ceiling is its planner's, not an expert's
+    assert "Ceiling on pointmass:" in lines and "No ceiling for hopper: the experts folder" in lines
+    ceilings, lines = imitator_expert_returns(["pointmass"])
+    assert "No ceiling" not in lines
