@@ -187,7 +187,11 @@ OPTIONS: dict[str, SettingOptions] = {
         label_free=_rule_chose(_POSITIONS_ONLY, "halfcheetah-first"),
         tuned=_POSITIONS_ONLY,
     ),
-    "halfcheetah-second": SettingOptions(_MUJOCO_BUDGET, tuned=_POSITIONS_ONLY),
+    "halfcheetah-second": SettingOptions(
+        _MUJOCO_BUDGET,
+        label_free=_rule_chose(_POSITIONS_ONLY, "halfcheetah-second"),
+        tuned=_POSITIONS_ONLY,
+    ),
     "hopper": SettingOptions(
         Fragment(
             **{
