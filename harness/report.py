@@ -134,7 +134,7 @@ def partially_logged_sentence(runs: list[TrialRecord]) -> str:
         if fields <= set(partial):
             whole[section] = len(fields)
     named = [f"{section} (all {n} fields)" for section, n in whole.items()]
-    named += [k for k in partial if k.split(".", 1)[0] not in whole or "." not in k]
+    named += [k for k in partial if "." not in k or k.split(".", 1)[0] not in whole]
     return (
         "Logged by only some runs, with one value where logged (runs from before the option existed), "
         f"so not used to group: {', '.join(named)}."

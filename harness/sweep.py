@@ -208,8 +208,8 @@ def imitator_expert_returns(settings: list[str]) -> tuple[dict[str, float], str]
     missing = [name for name in settings if name not in ceilings]
     if missing:
         lines.append(
-            f"No ceiling for {', '.join(missing)}: the experts folder holds no imitator's expert for it "
-            "(HARNESS_HOME moves that folder too)."
+            f"No ceiling for {', '.join(missing)}: the experts folder holds no imitator's expert for "
+            f"{'it' if len(missing) == 1 else 'them'} (HARNESS_HOME moves that folder too)."
         )
     return ceilings, "\n\n".join(lines)
 
