@@ -112,7 +112,7 @@ def test_imitator_put_onto_a_stored_demonstration_state_observes_the_stored_obse
         assert np.allclose(obs, stored.observations[t], atol=1e-12), t
 
 
-def test_ours_keeps_the_papers_stage1_options_and_only_ours_tuned_gets_the_label_chosen_ones():
+def test_ours_gets_what_the_label_free_rule_chose_and_only_ours_tuned_the_label_chosen_options():
     from algos.config import FmdpConfig, WeightConfig
     from harness.config import make_trial_config
 
@@ -120,12 +120,15 @@ def test_ours_keeps_the_papers_stage1_options_and_only_ours_tuned_gets_the_label
     positions_only = {"swimmer", "halfcheetah-first", "halfcheetah-second", "hopper"}
     assert positions_only < {s.name for s in MUJOCO}
     for setting in MUJOCO:
-        # ours gets what the label-free rule chose (Hopper: positions only, adaptive sigma; Walker2d
-        # first: t/T conditioning, D / E, adaptive sigma), no more
+        # ours gets what the label-free rule chose (Hopper and both HalfCheetahs: positions only,
+        # adaptive sigma; Walker2d first: t/T conditioning, D / E, adaptive sigma; Walker2d second:
+        # 8 windows; Swimmer: the paper's options), no more
         rule_chose = {
             "hopper": ({"velocities": "ignore"}, WeightConfig(sigma="adaptive")),
             "halfcheetah-first": ({"velocities": "ignore"}, WeightConfig(sigma="adaptive")),
+            "halfcheetah-second": ({"velocities": "ignore"}, WeightConfig(sigma="adaptive")),
             "walker2d-first": ({"conditioning": "time"}, WeightConfig(sigma="adaptive", distance="relative")),
+            "walker2d-second": ({"windows": 8}, WeightConfig()),
         }.get(setting.name, ({}, WeightConfig()))
         for method in ("ours", "ours-paper", "gail", "oracle", "infeasible", "id_feas", "ral"):
             cfg = make_trial_config({"setting": setting.name, "method": method})
