@@ -122,8 +122,9 @@ def partially_logged(runs: list[TrialRecord]) -> list[str]:
 
 
 def partially_logged_sentence(runs: list[TrialRecord]) -> str:
-    """``partially_logged`` for a reader: a config section that every run lacking it lacks whole
-    (a baseline's section older runs never had) is named once, not field by field."""
+    """``partially_logged`` for a reader: a config section of several fields that every run
+    lacking it lacks whole (a baseline's section older runs never had) is named once, not field by
+    field."""
     partial = partially_logged(runs)
     if not partial:
         return ""
@@ -131,7 +132,7 @@ def partially_logged_sentence(runs: list[TrialRecord]) -> str:
     whole = {}
     for section in sorted({k.split(".", 1)[0] for k in partial if "." in k}):
         fields = {k for k in keys if k.startswith(section + ".")}
-        if fields <= set(partial):
+        if len(fields) > 1 and fields <= set(partial):
             whole[section] = len(fields)
     named = [f"{section} (all {n} fields)" for section, n in whole.items()]
     named += [k for k in partial if "." not in k or k.split(".", 1)[0] not in whole]
