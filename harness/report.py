@@ -128,11 +128,11 @@ def partially_logged_sentence(runs: list[TrialRecord]) -> str:
     partial = partially_logged(runs)
     if not partial:
         return ""
-    keys = {k for r in runs for k in r.params}
+    keys, lacking = {k for r in runs for k in r.params}, set(partial)
     whole = {}
     for section in sorted({k.split(".", 1)[0] for k in partial if "." in k}):
         fields = {k for k in keys if k.startswith(section + ".")}
-        if len(fields) > 1 and fields <= set(partial):
+        if len(fields) > 1 and fields <= lacking:
             whole[section] = len(fields)
     named = [f"{section} (all {n} fields)" for section, n in whole.items()]
     named += [k for k in partial if "." not in k or k.split(".", 1)[0] not in whole]
