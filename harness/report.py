@@ -63,6 +63,7 @@ from harness.results import (
     ceilings_of,
     load_results,
     mean_weights,
+    no_ceiling_sentence,
 )
 from harness.tracking import client
 
@@ -242,7 +243,7 @@ def ceilings_for(settings: list[str], recorded: list[dict[str, float]]) -> tuple
         else ""
     )
     if missing:
-        sentence += f"{' ' if sentence else ''}No ceiling for {', '.join(missing)}: no imitator's expert here."
+        sentence += f"{' ' if sentence else ''}{no_ceiling_sentence(missing)}"
     return values, sentence
 
 

@@ -87,6 +87,14 @@ def ceiling_sentence(setting: str, ceiling: float) -> str:
     return f"Ceiling on {setting}: the imitator's own expert (the point mass: its planner) returns {ceiling:.2f}."
 
 
+def no_ceiling_sentence(settings: list[str]) -> str:
+    """The line naming the settings without a ceiling (no imitator's expert in the experts folder)."""
+    return (
+        f"No ceiling for {', '.join(settings)}: the experts folder holds no imitator's expert for "
+        f"{'it' if len(settings) == 1 else 'them'} (HARNESS_HOME moves that folder too)."
+    )
+
+
 _CEILING_LINE = re.compile(r"^Ceiling on (\S+): .* returns (-?[0-9.]+)\.$", re.MULTILINE)
 
 

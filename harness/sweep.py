@@ -31,6 +31,7 @@ from harness.results import (
     ceiling_key,
     ceiling_sentence,
     is_final,
+    no_ceiling_sentence,
     record_from_result,
     write_sweep_results,
 )
@@ -207,10 +208,7 @@ def imitator_expert_returns(settings: list[str]) -> tuple[dict[str, float], str]
     lines = [ceiling_sentence(name, ret) for name, ret in ceilings.items()]
     missing = [name for name in settings if name not in ceilings]
     if missing:
-        lines.append(
-            f"No ceiling for {', '.join(missing)}: the experts folder holds no imitator's expert for "
-            f"{'it' if len(missing) == 1 else 'them'} (HARNESS_HOME moves that folder too)."
-        )
+        lines.append(no_ceiling_sentence(missing))
     return ceilings, "\n\n".join(lines)
 
 

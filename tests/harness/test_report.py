@@ -154,7 +154,9 @@ def test_the_returns_table_gives_each_methods_share_of_the_ceiling_its_sweep_rec
     assert (
         f"pointmass {values['pointmass']:.2f} (the imitator's expert as it is now: the sweep recorded none)" in sentence
     )
-    assert sentence.endswith("No ceiling for swimmer: no imitator's expert here.")
+    assert sentence.endswith(
+        "No ceiling for swimmer: the experts folder holds no imitator's expert for it (HARNESS_HOME moves that folder too)."
+    )
 
 
 def test_a_results_file_keeps_the_ceilings_and_an_older_one_gives_them_from_its_table(harness_home):
