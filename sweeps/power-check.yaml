@@ -3,7 +3,7 @@
 # choosing set: the backbone that passes here becomes the default). Pass: the imitator ends at 70%
 # or more of its ceiling (the analysis table gives it) on at least 3 of the 4 settings and the
 # oracle above gail with Welch p < 0.05 on at least 2. One profile per backbone; the base is the
-# paper's. 40 trials each; on 2 cores the paper's TRPO takes about 10 min a trial, SAC hours.
+# paper's. 40 trials each; on 2 cores the paper's TRPO takes about 10 min a trial, SAC about 2.5 h.
 experiment: power-check
 description: oracle vs gail at 1e6 steps on Swimmer, Walker2d first, HalfCheetah first and Hopper, 5 seeds
 base:
@@ -20,6 +20,13 @@ profiles:
   sac:
     description: the same with the sac backbone
     base: {gaifo: {backbone: sac}}
+  sac-probe-4e5:
+    description: sac-probe at 4e5 steps, what 2 cores hold in about an hour (sac runs about 110 steps/s a trial in a sweep, 30% of it in the evaluation episodes, so 1e6 steps take about 2.5 h); an oracle at 70% of the ceiling here meets the bar within the budget, one below it leaves the 1e6 question open
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [walker2d-first, halfcheetah-first]
+      seed: [0]
+      method: [oracle]
   hopper:
     description: Hopper alone with the paper's backbone (10 trials, about 45 min on 2 cores)
     grid:
