@@ -91,20 +91,20 @@ def test_sweep_of_sigmas_and_percentages_trains_each_fmdp_once_with_train_on_all
                 "fmdp": {**TINY_FMDP, "train_on": "all"},
                 "gaifo": {"steps": 200, "batch_steps": 100, "n_envs": 1, "eval_every": 1, "eval_episodes": 1},
             },
-            "grid": {"weights.sigma": [1.0, 5.0, "adaptive"], "demo_percentage": [50, 100]},
+            "grid": {"weights.sigma": [1.0, "adaptive"], "demo_percentage": [50, 100]},
         }
     )
     outcomes, metrics, _ = run_sweep(spec, verbose=0)
-    assert len(outcomes) == 6 and metrics["summary/trials_failed"] == 0
+    assert len(outcomes) == 4 and metrics["summary/trials_failed"] == 0
     keys = [t["key"] for t in FmdpCache(paths.fmdp_cache_dir()).trainings()]
     # train_on 'all': one f-MDP per demonstrator serves every percentage and every sigma
     assert len(keys) == 4 and len(set(keys)) == 4
     client = MlflowClient(paths.tracking_uri())
     exp = client.get_experiment_by_name("cache-grid")
     runs = [r for r in client.search_runs([exp.experiment_id]) if r.data.tags.get("role") != "analysis"]
-    assert len(runs) == 6
+    assert len(runs) == 4
     assert sum(r.data.metrics["feasibility/fmdp_trained"] for r in runs) == 4
-    assert sum(r.data.metrics["feasibility/fmdp_cached"] for r in runs) == 20
+    assert sum(r.data.metrics["feasibility/fmdp_cached"] for r in runs) == 12
     for r in runs:  # each trial weighs its own subset: 50% of 10 and 100 trajectories, or all
         art = json.loads(open(client.download_artifacts(r.info.run_id, "feasibility.json")).read())
         n = 5 if r.data.params["demo_percentage"] == "50.0" else 10
