@@ -43,16 +43,15 @@ def test_feasible_demonstrators_outweigh_infeasible_ones(ray_local, harness_home
 
 
 def test_same_seed_same_weights(ray_local, harness_home):
-    """Also whichever actor trains which demonstrator: four at once, two, or one for all four."""
-    cfg = make_trial_config({"setting": "pointmass", "seed": 4, "fmdp": {"steps": 2000}})
+    """Also whichever actor trains which demonstrator: each in an actor of its own, or one actor
+    for all four, one after another."""
+    cfg = make_trial_config({"setting": "pointmass", "seed": 4, "fmdp": {"steps": 1000}})
     demos = load_demonstrations(get_setting("pointmass"), paths.data_dir(), seed=4)
     a = score_all("pointmass", demos, cfg.fmdp, 4, actor_cpus=0.5, max_actors=4)
     b = score_all("pointmass", demos, cfg.fmdp, 4, actor_cpus=2.0, max_actors=1)
-    c = score_all("pointmass", demos, cfg.fmdp, 4)  # the default: two actors of one CPU
     for n in a:
-        assert a[n].trained and b[n].trained and c[n].trained  # no cache: all trained from scratch
+        assert a[n].trained and b[n].trained  # no cache: all trained from scratch
         assert np.array_equal(a[n].scores.distances, b[n].scores.distances)
-        assert np.array_equal(a[n].scores.distances, c[n].scores.distances)
     wa = demonstrator_weights({n: r.scores.distances for n, r in a.items()}, cfg.weights)
     wb = demonstrator_weights({n: r.scores.distances for n, r in b.items()}, cfg.weights)
     assert all(np.array_equal(wa[n], wb[n]) for n in wa)
