@@ -21,7 +21,7 @@ profiles:
     description: the same with the sac backbone
     base: {gaifo: {backbone: sac}}
   sac-probe-4e5:
-    description: sac-probe at 4e5 steps, what 2 cores hold in about an hour (sac runs about 110 steps/s a trial in a sweep, 30% of it in the evaluation episodes, so 1e6 steps take about 2.5 h); an oracle at 70% of the ceiling here meets the bar within the budget, one below it leaves the 1e6 question open
+    description: sac-probe at 4e5 steps, what 2 cores hold in about an hour (sac runs about 110 steps/s a trial in a sweep, about 30% of it in the evaluation episodes, so 1e6 steps take about 2.5 h); an oracle at 70% of the ceiling here meets the bar within the budget, one below it leaves the 1e6 question open
     base: {gaifo: {backbone: sac, steps: 400000}}
     grid:
       setting: [walker2d-first, halfcheetah-first]
