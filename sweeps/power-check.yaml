@@ -27,6 +27,20 @@ profiles:
       setting: [walker2d-first, halfcheetah-first]
       seed: [0]
       method: [oracle]
+  halfcheetah-first-sac:
+    description: HalfCheetah first alone with the sac backbone at 4e5 steps, where the sac probe's oracle reached 99% of the ceiling; whether the oracle beats gail there (10 trials, about 6.5 h on 2 cores; the oracle of seed 0 is the sac-probe-4e5 trial, report the results folders together)
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [halfcheetah-first]
+      seed: [0, 1, 2, 3, 4]
+      method: [oracle, gail]
+  halfcheetah-first-sac-gail01:
+    description: gail of seeds 0 and 1 of halfcheetah-first-sac (the same trials), what 2 cores hold in about 1.5 h; with the sac-probe-4e5 folder it completes the pair of seed 0
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [halfcheetah-first]
+      seed: [0, 1]
+      method: [gail]
   hopper:
     description: Hopper alone with the paper's backbone (10 trials, about 45 min on 2 cores)
     grid:
