@@ -36,34 +36,51 @@ def deterministic_act(policy: Any) -> Callable[[np.ndarray], np.ndarray]:
     """``policy.predict(obs, deterministic=True)[0]``, bit for bit, for the action(s) of one
     observation (obs_dim,) or a batch (n, obs_dim), without ``predict``'s per-call overhead (its
     conversions, mode switch and distribution object: nearly half of an evaluation step's time
-    on Swimmer, benchmarks/eval_throughput.py). Where that is exact, an SB3 actor-critic policy (PPO's, TRPO's, the experts')
-    with a diagonal Gaussian over a Box action space and no squashing, the actor's own layers run
-    directly: the features, the actor's MLP, the mean action, clipped to the action bounds as
-    ``predict`` clips it. Any other policy (SAC's) keeps ``predict``."""
+    on Swimmer, benchmarks/eval_throughput.py). Where that is exact, the actor's own layers run
+    directly and their output is mapped to an action as ``predict`` maps it:
+    - an SB3 actor-critic policy (PPO's, TRPO's, the experts') with a diagonal Gaussian and no
+      squashing: the features, the actor's MLP, the mean action, clipped to the action bounds;
+    - SAC's policy without gSDE: the features, the actor's MLP, tanh of the mean (the squashed
+      Gaussian's mode), rescaled from [-1, 1] to the action bounds.
+    Both need Box observation and action spaces. Any other policy keeps ``predict``."""
     from gymnasium import spaces
-    from stable_baselines3.common.distributions import DiagGaussianDistribution
+    from stable_baselines3.common.distributions import DiagGaussianDistribution, SquashedDiagGaussianDistribution
     from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.sac.policies import SACPolicy
 
-    exact = (
-        isinstance(policy, ActorCriticPolicy)
+    boxes = isinstance(policy.action_space, spaces.Box) and isinstance(policy.observation_space, spaces.Box)
+    actor_critic = (
+        boxes
+        and isinstance(policy, ActorCriticPolicy)
         and isinstance(policy.action_dist, DiagGaussianDistribution)
-        and isinstance(policy.action_space, spaces.Box)
-        and isinstance(policy.observation_space, spaces.Box)
         and not policy.squash_output
     )
-    if not exact:
+    sac = (
+        boxes
+        and isinstance(policy, SACPolicy)
+        and not policy.actor.use_sde
+        and isinstance(policy.actor.action_dist, SquashedDiagGaussianDistribution)
+        and policy.squash_output
+    )
+    if not (actor_critic or sac):
         return lambda obs: policy.predict(obs, deterministic=True)[0]
     policy.set_training_mode(False)
     obs_shape, act_shape = policy.observation_space.shape, policy.action_space.shape
     low, high = policy.action_space.low, policy.action_space.high
 
+    def mean_action(x: torch.Tensor) -> torch.Tensor:
+        if sac:
+            actor = policy.actor
+            return torch.tanh(actor.mu(actor.latent_pi(actor.extract_features(x, actor.features_extractor))))
+        features = policy.extract_features(x, policy.pi_features_extractor)
+        return policy.action_net(policy.mlp_extractor.forward_actor(features))
+
     def act(obs: np.ndarray) -> np.ndarray:
         single = np.ndim(obs) == len(obs_shape)
         with torch.no_grad():
-            x = torch.as_tensor(np.asarray(obs)).reshape((-1, *obs_shape))
-            features = policy.extract_features(x, policy.pi_features_extractor)
-            mean = policy.action_net(policy.mlp_extractor.forward_actor(features))
-        actions = np.clip(mean.cpu().numpy().reshape((-1, *act_shape)), low, high)
+            mean = mean_action(torch.as_tensor(np.asarray(obs)).reshape((-1, *obs_shape)))
+        actions = mean.cpu().numpy().reshape((-1, *act_shape))
+        actions = policy.unscale_action(actions) if sac else np.clip(actions, low, high)
         return actions[0] if single else actions
 
     return act

@@ -7,8 +7,8 @@ the setting's imitator, the same policy (the setting's GAIfO generator, its weig
 that it moves), the same episode seeds, alternating within each repeat, one torch thread; the
 returns must be equal to the last bit. Usage:
 
-    .venv/bin/python benchmarks/eval_throughput.py [--setting swimmer] [--episodes 10] [--repeats 3]
-        [--json-out FILE]
+    .venv/bin/python benchmarks/eval_throughput.py [--setting swimmer] [--backbone NAME]
+        [--episodes 10] [--repeats 3] [--json-out FILE]
 """
 
 from __future__ import annotations
@@ -45,13 +45,17 @@ def timed(env: Any, act: Any, episodes: int) -> tuple[list[float], int, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--setting", default="swimmer")
+    ap.add_argument("--backbone", help="a stage-2 backbone preset (default: the setting's)")
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json-out")
     args = ap.parse_args()
     torch.set_num_threads(1)
     setting = get_setting(args.setting)
-    cfg = make_trial_config({"setting": args.setting, "method": "gail"}).gaifo
+    spec: dict[str, Any] = {"setting": args.setting, "method": "gail"}
+    if args.backbone:
+        spec["gaifo"] = {"backbone": args.backbone}
+    cfg = make_trial_config(spec).gaifo
     model = make_algorithm(cfg.generator, make_vec_env(setting.imitator.make, n_envs=1), cfg, seed=0)
     torch.manual_seed(0)
     with torch.no_grad():
@@ -72,7 +76,8 @@ def main() -> None:
             rows.append({"repeat": repeat, "way": name, "steps": steps, "seconds": seconds, "rate": steps / seconds})
         assert got["predict"] == got["deterministic_act"], "the two ways acted differently"
     print(
-        f"| repeat | way | steps | seconds | steps/s |  ({args.setting}, {args.episodes} episodes, hidden {cfg.hidden})"
+        f"| repeat | way | steps | seconds | steps/s |  ({args.setting}, {cfg.generator}, {args.episodes} episodes,"
+        f" hidden {cfg.hidden})"
     )
     print("|---|---|---|---|---|")
     for r in rows:
@@ -83,7 +88,11 @@ def main() -> None:
     print("returns equal to the last bit in every repeat")
     if args.json_out:
         with open(args.json_out, "w") as f:
-            json.dump({"setting": args.setting, "episodes": args.episodes, "rows": rows}, f, indent=1)
+            json.dump(
+                {"setting": args.setting, "generator": cfg.generator, "episodes": args.episodes, "rows": rows},
+                f,
+                indent=1,
+            )
 
 
 if __name__ == "__main__":

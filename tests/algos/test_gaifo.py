@@ -371,14 +371,10 @@ def test_the_evaluation_acts_exactly_as_predict_does(name):
     expected = np.stack([model.predict(o, deterministic=True)[0] for o in obs])
     assert single.dtype == expected.dtype and np.array_equal(single, expected)
     assert np.array_equal(act(obs), model.predict(obs, deterministic=True)[0])
-    model.policy.predict = None
-    if name == "sac":  # no exact shortcut for SAC's squashed actor: it goes through predict
-        with pytest.raises(TypeError):
-            act(obs[0])
-    else:
-        assert np.any(np.abs(expected) == 1.0)  # some actions were clipped to the bounds
-        # the actor-critic path runs the layers, not predict
-        assert np.array_equal(np.stack([act(o) for o in obs]), expected)
+    # TRPO's and PPO's actions were clipped to the bounds; SAC's tanh saturates towards them
+    assert np.any(np.abs(expected) == 1.0) if name != "sac" else np.any(np.abs(expected) > 0.999)
+    model.policy.predict = None  # every path runs the actor's layers, not predict
+    assert np.array_equal(np.stack([act(o) for o in obs]), expected)
 
 
 @pytest.mark.parametrize("backbone", ["paper", "ppo", "sac"])
