@@ -41,6 +41,13 @@ profiles:
       setting: [halfcheetah-first]
       seed: [0, 1]
       method: [gail]
+  halfcheetah-first-sac-oracle12:
+    description: the oracle of seeds 1 and 2 of halfcheetah-first-sac (the same trials), about 1.5 h on 2 cores; report it with the sac-probe-4e5 and halfcheetah-first-sac-gail01 folders
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [halfcheetah-first]
+      seed: [1, 2]
+      method: [oracle]
   hopper:
     description: Hopper alone with the paper's backbone (10 trials, about 45 min on 2 cores)
     grid:
