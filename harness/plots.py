@@ -45,9 +45,15 @@ def budget_figure(runs: Sequence[TrialRecord], reference: str | None = None) -> 
     return fig
 
 
+MIN_SEEDS_FOR_BAND = 3
+"""Under 3 seeds the t band is too wide to read (with 2, 12.7 standard errors either side): the
+seeds' own curves are drawn instead."""
+
+
 def learning_curves(runs: Sequence[TrialRecord]) -> Figure:
     """Expected return against environment steps per setting: the mean over seeds of each method
-    and config, with a 95% t confidence band (seeds' curves interpolated onto common steps)."""
+    and config, each seed's curve faint behind it, and with 3 or more seeds a 95% t confidence band
+    (seeds' curves interpolated onto common steps)."""
     settings = sorted({r.setting for r in runs})
     fig, axes = plt.subplots(1, len(settings), figsize=(6 * len(settings), 4), constrained_layout=True, squeeze=False)
     for ax, setting in zip(axes[0], settings):
@@ -59,9 +65,12 @@ def learning_curves(runs: Sequence[TrialRecord]) -> Figure:
             mean = ys.mean(axis=0)
             (line,) = ax.plot(steps, mean, label=f"{_label(config, method)}, n={len(ys)}")
             if len(ys) > 1:
+                for y in ys:
+                    ax.plot(steps, y, color=line.get_color(), alpha=0.3, linewidth=0.7)
+            if len(ys) >= MIN_SEEDS_FOR_BAND:
                 half = stats.t.ppf(0.975, len(ys) - 1) * ys.std(axis=0, ddof=1) / np.sqrt(len(ys))
                 ax.fill_between(steps, mean - half, mean + half, color=line.get_color(), alpha=0.2)
-        ax.set_title(f"{setting}: learning curves (band: 95% CI over seeds)")
+        ax.set_title(f"{setting}: learning curves\n(faint: each seed; band: 95% CI over 3+ seeds)", fontsize=10)
         ax.set_xlabel("environment steps")
         ax.set_ylabel("expected return (deterministic episodes)")
         ax.legend(fontsize=8)
