@@ -3,7 +3,9 @@ be read (3 or more seeds; with 2 it spans 12.7 standard errors either side)."""
 
 from __future__ import annotations
 
+import numpy as np
 from matplotlib.collections import PolyCollection
+from scipy import stats
 
 from harness.plots import close, learning_curves
 from harness.results import TrialRecord
@@ -22,8 +24,10 @@ def test_each_seed_is_drawn_and_the_band_needs_three_seeds():
     (ax,) = fig.axes
     bands = [c for c in ax.collections if isinstance(c, PolyCollection)]
     assert len(bands) == 1  # the oracle's; gail's 2 seeds get none
-    # the oracle's band spans its 3 seeds' mean +- the t interval, inside the axis' limits
-    assert bands[0].get_paths()[0].vertices[:, 1].min() < 5.0 < bands[0].get_paths()[0].vertices[:, 1].max()
+    # the oracle's band: its 3 seeds' mean (6 at the start, 7 at the end) +- t(0.975, 2) s.e. (s.e. 1 / sqrt 3)
+    half = stats.t.ppf(0.975, 2) / np.sqrt(3)
+    ys = bands[0].get_paths()[0].vertices[:, 1]
+    assert np.isclose(ys.min(), 6.0 - half) and np.isclose(ys.max(), 7.0 + half)
     lines = {(tuple(line.get_ydata()), line.get_alpha()) for line in ax.get_lines()}
     for level, seeds in ((1.0, 2), (5.0, 3)):
         for seed in range(seeds):  # every seed's own curve, faint
