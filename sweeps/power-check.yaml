@@ -48,6 +48,13 @@ profiles:
       setting: [halfcheetah-first]
       seed: [1, 2]
       method: [oracle]
+  halfcheetah-first-sac-infeasible01:
+    description: beside halfcheetah-first-sac, where gail ends level with the oracle in seed 0 and collapses late in seed 1; the diagnostic method infeasible (only the back-weak demonstrators) on the same backbone, budget and seeds 0 and 1, to measure whether those demonstrators alone also take the imitator to the ceiling (2 trials, about 1.5 h on 2 cores)
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [halfcheetah-first]
+      seed: [0, 1]
+      method: [infeasible]
   hopper:
     description: Hopper alone with the paper's backbone (10 trials, about 45 min on 2 cores)
     grid:
