@@ -31,6 +31,7 @@ from algos.pipeline import baseline_weights, load_demonstrations
 from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
+from harness.provenance import write_benchmark_result
 
 
 class _Deadline(BaseCallback):
@@ -150,8 +151,7 @@ def main() -> None:
             f"| {r['vs_simulator']:.3f} | {r['return']:.1f} |"
         )
     if args.json_out:
-        with open(args.json_out, "w") as f:
-            json.dump(rows, f, indent=1)
+        write_benchmark_result(args.json_out, rows)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,6 @@ returns must be equal to the last bit. Usage:
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from typing import Any
 
@@ -26,6 +25,7 @@ from algos.demonstrations import episode_outcomes
 from algos.rl import deterministic_act, make_algorithm
 from envs import get_setting
 from harness.config import make_trial_config
+from harness.provenance import write_benchmark_result
 
 
 def timed(env: Any, act: Any, episodes: int) -> tuple[list[float], int, float]:
@@ -87,12 +87,10 @@ def main() -> None:
         print(f"repeat {repeat}: deterministic_act / predict = {rate['deterministic_act'] / rate['predict']:.2f}x")
     print("returns equal to the last bit in every repeat")
     if args.json_out:
-        with open(args.json_out, "w") as f:
-            json.dump(
-                {"setting": args.setting, "generator": cfg.generator, "episodes": args.episodes, "rows": rows},
-                f,
-                indent=1,
-            )
+        write_benchmark_result(
+            args.json_out,
+            {"setting": args.setting, "generator": cfg.generator, "episodes": args.episodes, "rows": rows},
+        )
 
 
 if __name__ == "__main__":

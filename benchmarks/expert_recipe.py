@@ -25,6 +25,8 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from harness.provenance import write_benchmark_result
+
 
 def parse_recipe(text: str) -> tuple[str, dict[str, Any]]:
     """'committed' -> ('committed', {}); 'LABEL={...}' -> ('LABEL', {...})."""
@@ -97,8 +99,7 @@ def main() -> None:
             f"| {r['variant']} | {r['recipe']} | {r['seed']} | {r['steps']:,} | {r['seconds']:.0f} | {r['return_mean']:.1f} +- {r['return_std']:.1f} |"
         )
     if args.json_out:
-        Path(args.json_out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json_out).write_text(json.dumps(rows, indent=2) + "\n")
+        write_benchmark_result(args.json_out, rows)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import json
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +30,7 @@ from algos.demonstrations import episode_returns
 from algos.experts import ExpertPolicy
 from envs import MUJOCO_SETTINGS, get_setting
 from harness.expert_training import experts_dir
+from harness.provenance import write_benchmark_result
 
 SEED = 500_000
 """Reset seeds of the episodes (not those of the built demonstrations)."""
@@ -88,7 +88,7 @@ def main() -> None:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "table.md").write_text("\n".join(lines) + "\n")
         record = {"episodes": args.episodes, "reset_seed": SEED, "rows": rows}
-        (args.out / "transfer.json").write_text(json.dumps(record, indent=1) + "\n")
+        write_benchmark_result(args.out / "transfer.json", record)
 
 
 if __name__ == "__main__":

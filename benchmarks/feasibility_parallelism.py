@@ -7,7 +7,7 @@ demonstrations and options, so the ratio is meaningful on a shared, noisy machin
 alternates from one repeat to the next. Usage:
 
     .venv/bin/python benchmarks/feasibility_parallelism.py [--setting hopper] [--steps 100000]
-        [--repeats 2] [--also-actors 4] [--set FIELD=VALUE ...]
+        [--repeats 2] [--also-actors 4] [--set FIELD=VALUE ...] [--json-out FILE]
 
 MuJoCo settings need ``harness demos build SETTING`` first. No cache is used: both runs train.
 
@@ -35,6 +35,7 @@ from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
 from harness.localray import init_local
+from harness.provenance import write_benchmark_result
 from harness.stage1 import score_all
 
 
@@ -73,6 +74,7 @@ def main() -> None:
     )
     ap.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="other f-MDP options (YAML values)")
     ap.add_argument("--plain", metavar="DEMONSTRATOR", help="time 1, 2, 4 plain processes (no Ray) instead")
+    ap.add_argument("--json-out", help="also write the repeats and the pooled ratios to this file")
     args = ap.parse_args()
     torch.set_num_threads(1)
     fmdp = {"steps": args.steps}
@@ -138,9 +140,22 @@ def main() -> None:
         f"{min(ratios):.2f}-{max(ratios):.2f}, pooled {pooled:.2f} (2 CPUs, an actor of 1 CPU each); "
         f"options {fmdp}"
     )
+    pooled_also = {}
     for n in args.also_actors:
-        pooled = sum(r[f"parallel_{n}_actors_s"] for r in rows) / sum(r["sequential_s"] for r in rows)
-        print(f"  {n} actors of {2 / n:g} CPU: pooled {pooled:.2f}")
+        pooled_also[n] = sum(r[f"parallel_{n}_actors_s"] for r in rows) / sum(r["sequential_s"] for r in rows)
+        print(f"  {n} actors of {2 / n:g} CPU: pooled {pooled_also[n]:.2f}")
+    if args.json_out:
+        write_benchmark_result(
+            args.json_out,
+            {
+                "setting": args.setting,
+                "fmdp": fmdp,
+                "demonstrators": list(demos),
+                "pooled_ratio": pooled,
+                "pooled_ratio_also_actors": pooled_also,
+                "rows": rows,
+            },
+        )
 
 
 if __name__ == "__main__":

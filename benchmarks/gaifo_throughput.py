@@ -6,6 +6,7 @@ for the ratio (they are not training steps); the discriminator's reward, the pai
 the discriminator updates are all counted. Usage:
 
     .venv/bin/python benchmarks/gaifo_throughput.py [--setting hopper] [--steps 50000] [--repeats 3]
+        [--json-out FILE]
 
 Needs ``harness demos build SETTING`` first (the expert pairs).
 """
@@ -26,6 +27,7 @@ from algos.rl import make_algorithm
 from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
+from harness.provenance import write_benchmark_result
 
 
 def main() -> None:
@@ -34,6 +36,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=50_000)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--generator", choices=["trpo", "ppo"])
+    ap.add_argument("--json-out", help="also write the repeats to this file")
     args = ap.parse_args()
     torch.set_num_threads(1)
     setting = get_setting(args.setting)
@@ -63,6 +66,18 @@ def main() -> None:
         f"SB3 {np.median([r['sb3_steps_per_s'] for r in rows]):.0f} steps/s, GAIfO "
         f"{np.median([r['gaifo_steps_per_s'] for r in rows]):.0f} steps/s, ratio {min(ratios):.2f}-{max(ratios):.2f}"
     )
+    if args.json_out:
+        write_benchmark_result(
+            args.json_out,
+            {
+                "setting": args.setting,
+                "generator": cfg.generator,
+                "batch_steps": cfg.batch_steps,
+                "n_envs": cfg.n_envs,
+                "steps": cfg.steps,
+                "rows": rows,
+            },
+        )
 
 
 def _callback(trainer: WeightedGaifo):

@@ -14,7 +14,6 @@ trial nothing to imitate. Usage:
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from typing import Any
 
@@ -26,6 +25,7 @@ from algos.config import IdFeasConfig
 from algos.pipeline import load_demonstrations
 from envs import SETTINGS, get_setting
 from harness import paths
+from harness.provenance import write_benchmark_result
 
 
 def _horizon(text: str) -> int | str:
@@ -81,8 +81,7 @@ def main() -> None:
                 )
                 print(f"| {setting} | {seed} | {horizon} | {w} | {share} | {ref} | {r['seconds']} |", flush=True)
     if args.json_out:
-        with open(args.json_out, "w") as f:
-            json.dump({"command": "benchmarks/id_feas_horizon.py", "rows": rows}, f, indent=1)
+        write_benchmark_result(args.json_out, rows)
 
 
 if __name__ == "__main__":

@@ -33,6 +33,7 @@ from algos.trial import METHODS
 from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
+from harness.provenance import write_benchmark_result
 
 
 def time_dcc(setting: Any, demos: dict, weights: dict, config: DccConfig, seed: int, epochs: int) -> dict:
@@ -125,8 +126,7 @@ def main() -> None:
             x["against_gail_per_1e5"] = round(x[key] / summary["gaifo_seconds_per_1e5"], 2)
     print(json.dumps(summary, indent=1))
     if args.json_out:
-        with open(args.json_out, "w") as f:
-            json.dump(summary, f, indent=1)
+        write_benchmark_result(args.json_out, summary)
 
 
 if __name__ == "__main__":

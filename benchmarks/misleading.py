@@ -25,6 +25,7 @@ from algos.pipeline import imitate, load_demonstrations
 from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
+from harness.provenance import write_benchmark_result
 
 WEIGHTINGS = ("oracle", "infeasible-only", "gail")
 
@@ -73,9 +74,8 @@ def main() -> None:
             f"| {kind} | {cells} | {np.mean(rets):.1f} +- {np.std(rets, ddof=1) if len(rets) > 1 else 0:.1f} | {rate} |"
         )
     if args.json_out:
-        args.json_out.parent.mkdir(parents=True, exist_ok=True)
         body = {"setting": args.setting, "imitation": args.imitation, "over": json.loads(args.over), "rows": rows}
-        args.json_out.write_text(json.dumps(body, indent=1))
+        write_benchmark_result(args.json_out, body)
 
 
 if __name__ == "__main__":

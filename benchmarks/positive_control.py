@@ -38,6 +38,7 @@ from harness import paths
 from harness.cache import FmdpCache
 from harness.config import make_trial_config
 from harness.expert_training import experts_dir
+from harness.provenance import write_benchmark_result
 from harness.stage1 import score_all
 from harness.sweep import init_ray
 
@@ -120,8 +121,9 @@ def main() -> None:
     print(f"\n{args.setting}, control: {count} trajectories of the imitator's own expert\n")
     print(table(rows, chosen))
     if args.json_out:
-        with open(args.json_out, "w") as f:
-            json.dump({"setting": args.setting, "control_count": count, "chosen": chosen, "rows": rows}, f, indent=1)
+        write_benchmark_result(
+            args.json_out, {"setting": args.setting, "control_count": count, "chosen": chosen, "rows": rows}
+        )
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ sizes. Scoring cost does not depend on how trained the policy is, so the policy 
 Usage:
 
     .venv/bin/python benchmarks/scoring_throughput.py [--setting hopper] [--demonstrator gravity2]
-        [--batches 1 16 64 256] [--repeats 3] [--count 200]
+        [--batches 1 16 64 256] [--repeats 3] [--count 200] [--json-out FILE]
 
 Needs ``harness demos build SETTING`` first.
 """
@@ -28,6 +28,7 @@ from algos.rl import make_algorithm
 from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
+from harness.provenance import write_benchmark_result
 
 
 def raw_rate(make_env, steps: int, seed: int) -> float:
@@ -56,6 +57,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--count", type=int, default=200, help="demonstrations scored (the first this many)")
     ap.add_argument("--raw-steps", type=int, default=20_000)
+    ap.add_argument("--json-out", help="also write the repeats to this file")
     args = ap.parse_args()
     torch.set_num_threads(1)
     setting = get_setting(args.setting)
@@ -85,6 +87,17 @@ def main() -> None:
         ratios = [r[f"score_batch_{b}_ratio"] for r in rows]
         rates = [r[f"score_batch_{b}_steps_per_s"] for r in rows]
         print(f"  score_batch {b:>4}: {np.median(rates):8.0f} steps/s, {min(ratios):.2f}-{max(ratios):.2f} x raw")
+    if args.json_out:
+        write_benchmark_result(
+            args.json_out,
+            {
+                "setting": args.setting,
+                "demonstrator": args.demonstrator,
+                "demonstrations": len(ds),
+                "horizon": cfg.horizon_steps(1000),
+                "rows": rows,
+            },
+        )
 
 
 if __name__ == "__main__":

@@ -14,7 +14,6 @@ The labels enter only the reported share, never the weights.
 from __future__ import annotations
 
 import argparse
-import json
 from typing import Any
 
 import numpy as np
@@ -28,6 +27,7 @@ from envs import SETTINGS, get_setting
 from harness import paths
 from harness.cache import FmdpCache, fmdp_key, key_inputs
 from harness.config import make_trial_config
+from harness.provenance import write_benchmark_result
 
 
 def feasible_share(weights: dict[str, np.ndarray], demos: dict[str, Any], feasible: set[str]) -> float:
@@ -104,8 +104,7 @@ def main() -> None:
     if missing:
         print("\nMissing: " + "; ".join(missing))
     if args.json_out:
-        with open(args.json_out, "w") as f:
-            json.dump({"rows": rows, "missing": missing}, f, indent=1)
+        write_benchmark_result(args.json_out, {"rows": rows, "missing": missing})
 
 
 if __name__ == "__main__":

@@ -2,15 +2,20 @@
 
 A sweep computes it once (``run_sweep``) and every place that records a result uses it: each
 MLflow trial run and the analysis run get it as tags and the demonstrations as dataset inputs
-(harness.tracking), and a results file carries it (harness.results).
+(harness.tracking), and a results file carries it (harness.results); a benchmark script's
+results file carries the commit and its own command line (``write_benchmark_result``).
 """
 
 from __future__ import annotations
 
+import datetime
 import hashlib
 import json
+import shlex
 import subprocess
-from collections.abc import Mapping
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 from algos.demonstrations import DemonstrationSet
@@ -60,3 +65,28 @@ def provenance_tags(provenance: Mapping[str, Any], setting: str | None = None) -
             key = "demonstrations_sha256" if setting is not None else f"demonstrations_sha256/{name}"
             tags[key] = demonstrations_digest(demos[name])
     return tags
+
+
+def benchmark_command(argv: Sequence[str] | None = None) -> str:
+    """The command line that ran a benchmark script, its path relative to the checkout (as
+    BENCHMARKS.md gives it), so that a results file says how to remake itself."""
+    argv = list(sys.argv if argv is None else argv)
+    script = Path(argv[0]).resolve()
+    if script.is_relative_to(paths.CHECKOUT):
+        argv[0] = str(script.relative_to(paths.CHECKOUT))
+    return shlex.join(argv)
+
+
+def write_benchmark_result(path: str | Path, body: Mapping[str, Any] | Sequence[Any]) -> Path:
+    """Write a benchmark's results file: ``body`` (a mapping, or its rows) with the command that
+    made it, the checkout's commit and the UTC time, creating the folder."""
+    record: dict[str, Any] = {
+        "command": benchmark_command(),
+        "git_commit": git_commit(),
+        "written_utc": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+    }
+    record.update(body if isinstance(body, Mapping) else {"rows": list(body)})
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(record, indent=1) + "\n")
+    return out

@@ -1,0 +1,38 @@
+"""A benchmark's results file says how to remake it: its command, the commit, its rows."""
+
+from __future__ import annotations
+
+import json
+import shlex
+import subprocess
+import sys
+
+from harness import paths
+from harness.provenance import benchmark_command, git_commit, write_benchmark_result
+from tests.conftest import cli_env
+
+
+def test_a_benchmark_script_writes_its_command_and_commit_beside_its_rows(tmp_path):
+    out = tmp_path / "results" / "scoring.json"
+    args = ["--setting", "pointmass", "--demonstrator", "rotated", "--repeats", "1", "--count", "4"]
+    args += ["--raw-steps", "200", "--batches", "4", "--json-out", str(out)]
+    script = paths.CHECKOUT / "benchmarks" / "scoring_throughput.py"
+    done = subprocess.run(
+        [sys.executable, str(script), *args], capture_output=True, text=True, env=cli_env(tmp_path), timeout=300
+    )
+    assert done.returncode == 0, done.stderr
+    body = json.loads(out.read_text())
+    # the command as BENCHMARKS.md gives it: the script relative to the checkout, then its arguments
+    assert shlex.split(body["command"]) == ["benchmarks/scoring_throughput.py", *args]
+    assert body["git_commit"] == git_commit() and body["written_utc"].endswith("+00:00")
+    (row,) = body["rows"]
+    assert body["demonstrations"] == 4 and row["repeat"] == 0
+    assert row["score_batch_4_ratio"] == row["score_batch_4_steps_per_s"] / row["raw_steps_per_s"]
+
+
+def test_rows_alone_are_kept_under_rows_and_a_script_outside_the_checkout_keeps_its_path(tmp_path, monkeypatch):
+    monkeypatch.setattr(sys, "argv", ["/elsewhere/probe.py", "--x", "a b"])
+    assert benchmark_command() == "/elsewhere/probe.py --x 'a b'"
+    path = write_benchmark_result(tmp_path / "a" / "b.json", [{"k": 1}, {"k": 2}])
+    body = json.loads(path.read_text())
+    assert body["rows"] == [{"k": 1}, {"k": 2}] and body["command"].startswith("/elsewhere/probe.py")
