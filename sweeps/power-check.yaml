@@ -48,6 +48,27 @@ profiles:
       setting: [halfcheetah-first]
       seed: [1, 2]
       method: [oracle]
+  halfcheetah-first-sac-gail23:
+    description: gail of seeds 2 and 3 of halfcheetah-first-sac (the same trials), about 1.5 h on 2 cores; report it with the sac-probe-4e5, halfcheetah-first-sac-gail01 and halfcheetah-first-sac-oracle12 folders
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [halfcheetah-first]
+      seed: [2, 3]
+      method: [gail]
+  halfcheetah-first-sac-oracle34:
+    description: the oracle of seeds 3 and 4 of halfcheetah-first-sac (the same trials), about 1.5 h on 2 cores; with the gail of seed 4 (halfcheetah-first-sac-gail4) it completes the 10
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [halfcheetah-first]
+      seed: [3, 4]
+      method: [oracle]
+  halfcheetah-first-sac-gail4:
+    description: gail of seed 4 of halfcheetah-first-sac (the same trial), about 1 h on one core
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [halfcheetah-first]
+      seed: [4]
+      method: [gail]
   halfcheetah-first-sac-infeasible01:
     description: beside halfcheetah-first-sac, where gail ends level with the oracle in seed 0 and collapses late in seed 1; the diagnostic method infeasible (only the back-weak demonstrators) on the same backbone, budget and seeds 0 and 1, to measure whether those demonstrators alone also take the imitator to the ceiling (2 trials, about 1.5 h on 2 cores)
     base: {gaifo: {backbone: sac, steps: 400000}}
