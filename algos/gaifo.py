@@ -168,15 +168,19 @@ class Discriminator(nn.Module):
         self.eval()
         policy_logit = self(self.inputs(s, s_next))
         self.train(was_training)
-        if form == "gail":
-            r = -nn.functional.logsigmoid(policy_logit)
-        elif form == "log_d":
-            r = nn.functional.logsigmoid(-policy_logit)
-        elif form == "airl":
-            r = -policy_logit
-        else:
-            raise ValueError(f"unknown reward form {form!r} (known: gail, log_d, airl)")
-        return r.numpy().astype(np.float32)
+        return reward_from_logit(policy_logit, form).numpy().astype(np.float32)
+
+
+def reward_from_logit(policy_logit: torch.Tensor, form: str) -> torch.Tensor:
+    """The generator's reward for pairs whose discriminator logit is ``policy_logit`` (the forms of
+    ``Discriminator.reward``)."""
+    if form == "gail":
+        return -nn.functional.logsigmoid(policy_logit)
+    if form == "log_d":
+        return nn.functional.logsigmoid(-policy_logit)
+    if form == "airl":
+        return -policy_logit
+    raise ValueError(f"unknown reward form {form!r} (known: gail, log_d, airl)")
 
 
 def gradient_penalty(disc: Discriminator, gen: torch.Tensor, exp: torch.Tensor) -> torch.Tensor:
@@ -376,6 +380,8 @@ class WeightedGaifo:
         self.config = config
         self.seed = seed
         self.off_policy = config.generator in OFF_POLICY
+        self._diagnostic_sums: dict[str, float] = {}
+        self._diagnostic_count = 0
         self.rng = np.random.default_rng(seed)
         torch.manual_seed(seed)
         obs_dim = expert.s.shape[1]
@@ -533,7 +539,37 @@ class WeightedGaifo:
             self.disc_opt.step()
             loss_value = float(loss.item())
         d.eval()
+        self._add_diagnostics(loss_value, gen_logit.detach(), exp_logit.detach())
         return loss_value
+
+    def _add_diagnostics(self, loss: float, gen_logit: torch.Tensor, exp_logit: torch.Tensor) -> None:
+        """Add one iteration's discriminator statistics, from its last step's batches (before that
+        step's update), to the means ``training_diagnostics`` gives; computed from logits already
+        there, so training draws no other random numbers and runs as without them."""
+        values = {
+            "disc_loss": loss,
+            # P(generator) the discriminator gives the generator's pairs and the expert pairs
+            "disc_p_generator_on_generator": float(torch.sigmoid(gen_logit).mean()),
+            "disc_p_generator_on_expert": float(torch.sigmoid(exp_logit).mean()),
+            "disc_accuracy": 0.5 * float((gen_logit > 0).float().mean() + (exp_logit < 0).float().mean()),
+            "reward_generator": float(reward_from_logit(gen_logit, self.config.reward).mean()),
+            "reward_expert": float(reward_from_logit(exp_logit, self.config.reward).mean()),
+        }
+        for name, value in values.items():
+            self._diagnostic_sums[name] = self._diagnostic_sums.get(name, 0.0) + value
+        self._diagnostic_count += 1
+
+    def training_diagnostics(self) -> dict[str, float]:
+        """The discriminator's statistics averaged over the iterations since the last call (and
+        reset): its loss, the mean P(generator) it gives the generator's pairs and the expert pairs
+        (``disc_p_generator_on_*``: near 1 and 0 when it tells them apart at will, both near 0.5
+        when it cannot), its accuracy at threshold 0.5, and the mean reward of each under the
+        configured form. A generator that collapses shows its reward falling while the
+        discriminator's accuracy climbs. Empty before the first iteration."""
+        n = self._diagnostic_count
+        out = {name: total / n for name, total in self._diagnostic_sums.items()} if n else {}
+        self._diagnostic_sums, self._diagnostic_count = {}, 0
+        return out
 
     def record_eval(self, steps: int, on_eval: OnEval | None = None) -> float:
         """Evaluate the generator (``GaifoConfig.eval_episodes`` deterministic episodes, frozen
@@ -541,6 +577,7 @@ class WeightedGaifo:
         prep = self._normalize if self.vecnorm is not None else (lambda obs: obs)
         policy_act = deterministic_act(self.model.policy)  # = the model's deterministic predict
         ck = self.checkpoint_dir
+        training = self.training_diagnostics()
         return evaluate_into(
             self.result,
             steps,
@@ -550,6 +587,7 @@ class WeightedGaifo:
             EVAL_SEED_OFFSET + self.seed,
             (lambda: self.save(ck)) if ck else None,
             on_eval,
+            training,
         )
 
     def learn(self, steps: int | None = None, on_eval: OnEval | None = None) -> ImitationResult:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import pickle
 import shutil
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,8 +24,11 @@ CHECKPOINT_STATE = "discriminator.pt"
 """The checkpoint folder's torch file of the learner's state, its curve included (the name is
 GAIfO's, whose state is its discriminator's; the goal VAE keeps its model there)."""
 
-OnEval = Callable[[int, float, float | None], None]
-"""Called after each evaluation with (steps, expected return, success rate or None)."""
+OnEval = Callable[[int, float, float | None, Mapping[str, float]], None]
+"""Called after each evaluation with (steps, expected return, success rate or None, training
+diagnostics): the diagnostics are the learner's means over its iterations since the previous
+evaluation, by name (GAIfO's discriminator: ``WeightedGaifo.training_diagnostics``), empty where
+the learner keeps none."""
 
 
 @dataclass
@@ -75,9 +78,11 @@ def evaluate_into(
     seed: int,
     save: Callable[[], None] | None,
     on_eval: OnEval | None,
+    training: Mapping[str, float] | None = None,
 ) -> float:
     """One evaluation of a learner (``evaluate_act``) at ``steps``: recorded in ``result``, then the
-    learner's checkpoint written (``save``), then ``on_eval`` told; returns the expected return."""
+    learner's checkpoint written (``save``), then ``on_eval`` told (with ``training``, the
+    learner's diagnostics since its previous evaluation); returns the expected return."""
     ret, success = evaluate_act(act, make_env, episodes, seed)
     result.curve.append((int(steps), float(ret)))
     if success is not None:
@@ -85,7 +90,7 @@ def evaluate_into(
     if save is not None:
         save()
     if on_eval:
-        on_eval(int(steps), ret, success)
+        on_eval(int(steps), ret, success, dict(training or {}))
     return ret
 
 

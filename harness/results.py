@@ -40,7 +40,11 @@ ENV_STEPS = "env_steps"
 step of every metric, the scheduler's time."""
 FMDP_TRAINED = "feasibility/fmdp_trained"
 FMDP_CACHED = "feasibility/fmdp_cached"
-METRIC_PREFIXES = ("eval/", "feasibility/")
+TRAIN_PREFIX = "train/"
+"""Stage 2's training diagnostics at each evaluation, averaged since the previous one: GAIfO's
+discriminator (``train/disc_loss``, ``train/disc_accuracy``, ``train/reward_generator``, ...;
+algos.gaifo.WeightedGaifo.training_diagnostics)."""
+METRIC_PREFIXES = ("eval/", "feasibility/", TRAIN_PREFIX)
 """Keys of a result that are logged as MLflow metrics; the others are the fields below."""
 
 # Fields of a result that are not metrics.

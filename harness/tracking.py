@@ -2,8 +2,8 @@
 
 A Tune callback creates each trial's run when it starts, logs the config fields its method reads
 as params (the whole config as the ``trial_config`` tag),
-``eval/return`` and ``feasibility/<demonstrator>/mean_weight`` as metrics against environment
-steps, the per-trajectory weights and the learning curve as artifacts, and closes the run with the
+``eval/return``, ``feasibility/<demonstrator>/mean_weight`` and stage 2's training diagnostics
+(``train/...``) as metrics against environment steps, the per-trajectory weights and the learning curve as artifacts, and closes the run with the
 trial's status. Each run is tagged with the checkout's commit (``git_commit``), the spec's
 ``description`` and the digest of its setting's demonstrations (``demonstrations_sha256``), and
 has every demonstrator's demonstrations as an MLflow dataset input (name ``setting/demonstrator``,

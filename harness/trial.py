@@ -36,6 +36,7 @@ from harness.results import (
     FMDP_TRAINED,
     REPLAYED,
     RESUMED_CURVE,
+    TRAIN_PREFIX,
     acquired_key,
     mean_weight_key,
 )
@@ -111,12 +112,16 @@ def run_trial(
     # may have died before it logged the last of them (MlflowTrialLogger fills that gap)
     restored = checkpoint_curve(checkpoint_dir) if checkpoint_dir is not None else []
 
-    def on_eval(steps: int, ret: float, success: float | None) -> None:
+    last_training: dict[str, float] = {}
+
+    def on_eval(steps: int, ret: float, success: float | None, training: Mapping[str, float]) -> None:
+        last_training.clear()
+        last_training.update({TRAIN_PREFIX + name: value for name, value in training.items()})
         if steps < cfg.stage2_steps:  # the last evaluation is reported with the final result below, as one
             resumed = {RESUMED_CURVE: json.dumps(restored)} if restored else {}
             restored.clear()
             rate = {} if success is None else {EVAL_SUCCESS: success}
-            report({EVAL_RETURN: ret, ENV_STEPS: steps, **rate, **feas, **resumed})
+            report({EVAL_RETURN: ret, ENV_STEPS: steps, **rate, **feas, **last_training, **resumed})
 
     tw, result = run_algos_trial(cfg, full, scorer, on_eval, checkpoint_dir, on_weights)
     success = result.final_success
@@ -127,6 +132,7 @@ def run_trial(
         **({} if success is None else {EVAL_SUCCESS: success, FINAL_SUCCESS: success}),
         ENV_STEPS: result.curve[-1][0],
         **feas,
+        **last_training,
         DETAIL: json.dumps(
             {
                 "weights": {n: w.tolist() for n, w in tw.weights.items()},

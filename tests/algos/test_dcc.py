@@ -104,7 +104,7 @@ def test_the_pool_passes_a_batch_until_full_then_swaps_about_half():
 def _stop_after(evaluations: int):
     seen = []
 
-    def on_eval(steps, ret, success):
+    def on_eval(steps, ret, success, training):
         seen.append(steps)
         if len(seen) == evaluations:
             raise Stop

@@ -67,6 +67,36 @@ def test_discriminator_update_separates_policy_from_expert_pairs():
     g.update_discriminator()
     d: Discriminator = g.discriminator
     assert d.reward(pairs.s, pairs.s_next).mean() > 2 * d.reward(ps, pn).mean()
+    # its diagnostics (the last of the 200 steps, before that step's update) say so
+    diag = g.training_diagnostics()
+    assert diag["disc_accuracy"] > 0.95, diag
+    assert diag["disc_p_generator_on_generator"] > 0.9 > 0.1 > diag["disc_p_generator_on_expert"], diag
+    assert diag["reward_expert"] > diag["reward_generator"] > 0, diag  # the gail form is -log(1 - P(expert))
+    assert g.training_diagnostics() == {}  # each call gives the iterations since the previous one
+
+
+def test_each_evaluation_gets_the_discriminators_means_since_the_previous_one():
+    s = sets()
+    pairs = ExpertPairs.from_demonstrations(s, [np.ones(2), np.ones(2)])
+    cfg = GaifoConfig(steps=800, batch_steps=200, n_envs=2, eval_every=2, eval_episodes=1, reward="airl")
+    g = WeightedGaifo(SETTING.imitator.make, pairs, cfg, seed=0)
+    seen = []
+    g.learn(on_eval=lambda steps, ret, success, training: seen.append((steps, dict(training))))
+    assert [steps for steps, _ in seen] == [0, 400, 800]
+    assert seen[0][1] == {}  # nothing trained before the first evaluation
+    for k, (_, diag) in enumerate(seen[1:]):
+        assert set(diag) == {
+            "disc_loss",
+            "disc_p_generator_on_generator",
+            "disc_p_generator_on_expert",
+            "disc_accuracy",
+            "reward_generator",
+            "reward_expert",
+        }
+        assert diag["disc_loss"] == pytest.approx(np.mean(g.result.disc_loss[2 * k : 2 * k + 2]))
+        assert 0 <= diag["disc_accuracy"] <= 1
+        assert 0 < diag["disc_p_generator_on_generator"] < 1 and 0 < diag["disc_p_generator_on_expert"] < 1
+        assert np.isfinite(diag["reward_generator"]) and np.isfinite(diag["reward_expert"])
 
 
 class _Stop(Exception):
@@ -86,7 +116,7 @@ def test_a_stopped_run_continues_from_its_checkpoint(tmp_path, monkeypatch):
     cfg = GaifoConfig(steps=1200, batch_steps=200, n_envs=2, eval_every=2, eval_episodes=1)
     ck = tmp_path / "ckpt"
 
-    def stop_after_first_checkpoint(steps, ret, success):
+    def stop_after_first_checkpoint(steps, ret, success, training):
         if steps > 0:
             raise _Stop
 
@@ -111,7 +141,7 @@ def test_a_stopped_run_continues_from_its_checkpoint(tmp_path, monkeypatch):
     for k, v in resumed.discriminator.state_dict().items():
         assert torch.equal(v, saved_disc[k])
     seen = []
-    result = resumed.learn(on_eval=lambda steps, ret, success: seen.append(steps))
+    result = resumed.learn(on_eval=lambda steps, ret, success, training: seen.append(steps))
     assert seen and seen[0] == 800  # continues: the next evaluation, not step 0 again
     assert result.curve[: len(saved_curve)] == saved_curve
     assert result.curve[-1][0] == resumed.model.num_timesteps == 1200
@@ -127,7 +157,7 @@ def test_a_kill_between_the_checkpoint_renames_resumes_from_the_previous_one(tmp
     ck = tmp_path / "ckpt"
     first = WeightedGaifo(SETTING.imitator.make, pairs, cfg, seed=3, checkpoint_dir=ck)
 
-    def stop_at_400(steps, ret, success):
+    def stop_at_400(steps, ret, success, training):
         if steps == 400:
             raise _Stop
 
@@ -259,7 +289,7 @@ def test_every_backbone_trains_checkpoints_and_resumes(tmp_path, name):
     pairs = pairs_of([np.ones(2), np.ones(2)], absorbing=cfg.absorbing)
     ck = tmp_path / "ckpt"
 
-    def stop_at_first(steps, ret, success):
+    def stop_at_first(steps, ret, success, training):
         if steps > 0:
             raise _Stop
 

@@ -71,7 +71,7 @@ def test_a_stopped_vae_resumes_from_its_checkpoint_exactly(demos, tmp_path):
     sets, weights = [demos["rotated"], demos["ghost"]], [np.ones(4), np.ones(4)]
     ck = tmp_path / "ck"
 
-    def stop_at_2(steps, ret, success):
+    def stop_at_2(steps, ret, success, training):
         if steps == 2:
             raise Stop
 
@@ -85,7 +85,7 @@ def test_a_stopped_vae_resumes_from_its_checkpoint_exactly(demos, tmp_path):
     for k, v in resumed.net.state_dict().items():
         assert torch.equal(v, saved[k]), k
     seen = []
-    result = resumed.learn(on_eval=lambda steps, ret, success: seen.append(steps))
+    result = resumed.learn(on_eval=lambda steps, ret, success, training: seen.append(steps))
     assert seen == [4, 6]  # continues at the next evaluation
     uninterrupted = WeightedGoalVae(SETTING.imitator.make, sets, weights, TINY, seed=3).learn()
     assert result.curve == uninterrupted.curve  # the same run as one without the stop

@@ -106,7 +106,7 @@ def _stop_after_pretraining():
     first ``eval_every`` iterations."""
     evaluations = []
 
-    def on_eval(steps, ret, success):
+    def on_eval(steps, ret, success, training):
         evaluations.append(steps)
         if len(evaluations) == 3:
             raise Stop

@@ -62,6 +62,10 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
         assert params["gaifo.steps"] == "400"
         history = client.get_metric_history(run.info.run_id, "eval/return")
         assert len(history) >= 2 and history[-1].step == 400
+        # the discriminator's diagnostics beside every evaluation after the first, the last included
+        accuracy = client.get_metric_history(run.info.run_id, "train/disc_accuracy")
+        assert [m.step for m in accuracy] == [m.step for m in history][1:]
+        assert all(0 <= m.value <= 1 for m in accuracy)
         # the trained policy, its observation statistics and discriminator: the run's last checkpoint
         saved = {a.path for a in client.list_artifacts(run.info.run_id, "checkpoint")}
         assert saved == {"checkpoint/generator.zip", "checkpoint/discriminator.pt"}
