@@ -544,8 +544,10 @@ class WeightedGaifo:
 
     def _add_diagnostics(self, loss: float, gen_logit: torch.Tensor, exp_logit: torch.Tensor) -> None:
         """Add one iteration's discriminator statistics, from its last step's batches (before that
-        step's update), to the means ``training_diagnostics`` gives; computed from logits already
-        there, so training draws no other random numbers and runs as without them."""
+        step's update, in training mode: with dropout where it has any), to the means
+        ``training_diagnostics`` gives. The generator's batch is the iteration's rollout on-policy
+        and pairs from the replay buffer off-policy. Computed from logits already there, so
+        training draws no other random numbers and runs as without them."""
         values = {
             "disc_loss": loss,
             # P(generator) the discriminator gives the generator's pairs and the expert pairs
