@@ -79,7 +79,8 @@ def benchmark_command(argv: Sequence[str] | None = None) -> str:
 
 def write_benchmark_result(path: str | Path, body: Mapping[str, Any] | Sequence[Any]) -> Path:
     """Write a benchmark's results file: ``body`` (a mapping, or its rows) with the command that
-    made it, the checkout's commit and the UTC time, creating the folder."""
+    made it, the checkout's commit and the UTC time as it is written, creating the folder (commit
+    the code before a long benchmark, so that the commit is the one it ran)."""
     record: dict[str, Any] = {
         "command": benchmark_command(),
         "git_commit": git_commit(),
