@@ -271,6 +271,17 @@ class DiscriminatorReplayBuffer(ReplayBuffer):
             self.next_observations[idx, env_idx].astype(np.float64),
         )
 
+    def latest_pairs(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The raw (s, s') pairs of the last ``n`` steps of every environment the buffer received,
+        oldest first, fewer if it holds fewer: the current policy's own recent pairs, picked
+        without random numbers. (m * n_envs, obs_dim) each."""
+        filled = self.buffer_size if self.full else self.pos
+        idx = (self.pos - np.arange(min(n, filled), 0, -1)) % self.buffer_size
+        return (
+            self.observations[idx].reshape(-1, self.obs_shape[0]).astype(np.float64),
+            self.next_observations[idx].reshape(-1, self.obs_shape[0]).astype(np.float64),
+        )
+
     _ARRAYS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
 
     def save_arrays(self, path: Path) -> None:
@@ -539,15 +550,22 @@ class WeightedGaifo:
             self.disc_opt.step()
             loss_value = float(loss.item())
         d.eval()
-        self._add_diagnostics(loss_value, gen_logit.detach(), exp_logit.detach())
+        recent_logit = None
+        if self.off_policy:  # the iteration's own pairs, which the buffer's sample mostly misses
+            with torch.no_grad():
+                recent_logit = d(d.inputs(*_replay(self.model).latest_pairs(c.batch_steps // c.n_envs)))
+        self._add_diagnostics(loss_value, gen_logit.detach(), exp_logit.detach(), recent_logit)
         return loss_value
 
-    def _add_diagnostics(self, loss: float, gen_logit: torch.Tensor, exp_logit: torch.Tensor) -> None:
+    def _add_diagnostics(
+        self, loss: float, gen_logit: torch.Tensor, exp_logit: torch.Tensor, recent_logit: torch.Tensor | None
+    ) -> None:
         """Add one iteration's discriminator statistics, from its last step's batches (before that
         step's update, in training mode: with dropout where it has any), to the means
         ``training_diagnostics`` gives. The generator's batch is the iteration's rollout on-policy
-        and pairs from the replay buffer off-policy. Computed from logits already there, so
-        training draws no other random numbers and runs as without them."""
+        and pairs from the replay buffer off-policy; off-policy ``recent_logit`` are the updated
+        discriminator's logits (evaluation mode) on the iteration's own ``batch_steps`` pairs, the
+        newest in the buffer. Computed without random numbers, so training runs as without them."""
         values = {
             "disc_loss": loss,
             # P(generator) the discriminator gives the generator's pairs and the expert pairs
@@ -557,6 +575,9 @@ class WeightedGaifo:
             "reward_generator": float(reward_from_logit(gen_logit, self.config.reward).mean()),
             "reward_expert": float(reward_from_logit(exp_logit, self.config.reward).mean()),
         }
+        if recent_logit is not None:
+            values["disc_p_generator_on_recent"] = float(torch.sigmoid(recent_logit).mean())
+            values["reward_recent"] = float(reward_from_logit(recent_logit, self.config.reward).mean())
         for name, value in values.items():
             self._diagnostic_sums[name] = self._diagnostic_sums.get(name, 0.0) + value
         self._diagnostic_count += 1
@@ -566,7 +587,9 @@ class WeightedGaifo:
         reset): its loss, the mean P(generator) it gives the generator's pairs and the expert pairs
         (``disc_p_generator_on_*``: near 1 and 0 when it tells them apart at will, both near 0.5
         when it cannot), its accuracy at threshold 0.5, and the mean reward of each under the
-        configured form. A generator that collapses shows its reward falling while the
+        configured form. Off-policy also ``disc_p_generator_on_recent`` and ``reward_recent``: the
+        same on each iteration's own pairs (the current policy's), where the buffer's sample is
+        mostly older policies'. A generator that collapses shows its reward falling while the
         discriminator's accuracy climbs. Empty before the first iteration."""
         n = self._diagnostic_count
         out = {name: total / n for name, total in self._diagnostic_sums.items()} if n else {}

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import tempfile
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch
 
 from algos.config import GaifoConfig
 from algos.experts import scripted_demonstrations
-from algos.gaifo import Discriminator, ExpertPairs, WeightedGaifo
+from algos.gaifo import Discriminator, DiscriminatorReplayBuffer, ExpertPairs, WeightedGaifo
 from algos.imitation import has_checkpoint
 from envs import get_setting
 
@@ -97,6 +98,32 @@ def test_each_evaluation_gets_the_discriminators_means_since_the_previous_one():
         assert 0 <= diag["disc_accuracy"] <= 1
         assert 0 < diag["disc_p_generator_on_generator"] < 1 and 0 < diag["disc_p_generator_on_expert"] < 1
         assert np.isfinite(diag["reward_generator"]) and np.isfinite(diag["reward_expert"])
+
+
+def test_latest_pairs_are_the_newest_steps_of_every_environment_in_order():
+    space = gym.spaces.Box(-np.inf, np.inf, (2,))
+    buf = DiscriminatorReplayBuffer(10, space, gym.spaces.Box(-1, 1, (1,)), n_envs=2)  # 5 steps of 2
+    assert buf.latest_pairs(3)[0].shape == (0, 2)  # empty: none
+    for t in range(7):  # wraps around: steps 2..6 are held
+        obs = np.array([[t, 0.0], [t, 1.0]])
+        buf.add(obs, obs + 0.5, np.zeros((2, 1)), np.zeros(2), np.zeros(2), [{}, {}])
+    s, s_next = buf.latest_pairs(3)
+    assert s.tolist() == [[4, 0], [4, 1], [5, 0], [5, 1], [6, 0], [6, 1]] and np.array_equal(s_next, s + 0.5)
+    assert [x[0] for x in buf.latest_pairs(10)[0][::2]] == [2, 3, 4, 5, 6]  # at most what it holds
+
+
+def test_off_policy_diagnostics_also_score_each_iterations_own_pairs():
+    """SAC's discriminator steps sample the whole buffer; the diagnostics add the current policy's
+    own pairs of each iteration, and only off-policy."""
+    for backbone in ("sac", "paper"):
+        cfg = tiny(backbone, eval_every=3)
+        g = WeightedGaifo(SETTING.imitator.make, pairs_of([np.ones(2), np.ones(2)], cfg.absorbing), cfg, seed=0)
+        seen = []
+        g.learn(on_eval=lambda steps, ret, success, training, seen=seen: seen.append(dict(training)))
+        recent = {"disc_p_generator_on_recent", "reward_recent"}
+        assert recent <= set(seen[-1]) if backbone == "sac" else not recent & set(seen[-1]), (backbone, seen)
+        if backbone == "sac":
+            assert 0 < seen[-1]["disc_p_generator_on_recent"] < 1 and np.isfinite(seen[-1]["reward_recent"])
 
 
 class _Stop(Exception):
