@@ -471,6 +471,7 @@ class WeightedGaifo:
                 "iteration": self.iteration,
                 "curve": self.result.curve,
                 "success": self.result.success,
+                "training": self.result.training,
                 "disc_loss": self.result.disc_loss,
                 "num_timesteps": self.model.num_timesteps,
             },
@@ -503,6 +504,7 @@ class WeightedGaifo:
             [tuple(c) for c in state["curve"]],
             list(state["disc_loss"]),
             [tuple(c) for c in state.get("success", [])],
+            [(int(steps), dict(values)) for steps, values in state.get("training", [])],
         )
         self.model.num_timesteps = int(state["num_timesteps"])
 

@@ -41,6 +41,9 @@ class ImitationResult:
     success: list[tuple[int, float]] = field(default_factory=list)
     """(steps, success rate) at each evaluation, where the imitator reports success (the robot
     arm); empty elsewhere."""
+    training: list[tuple[int, dict[str, float]]] = field(default_factory=list)
+    """(steps, the learner's training diagnostics since the previous evaluation) at each
+    evaluation that had any (GAIfO's discriminator statistics); empty for other learners."""
 
     @property
     def final_return(self) -> float:
@@ -87,6 +90,8 @@ def evaluate_into(
     result.curve.append((int(steps), float(ret)))
     if success is not None:
         result.success.append((int(steps), float(success)))
+    if training:
+        result.training.append((int(steps), {k: float(v) for k, v in training.items()}))
     if save is not None:
         save()
     if on_eval:

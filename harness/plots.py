@@ -77,6 +77,45 @@ def learning_curves(runs: Sequence[TrialRecord]) -> Figure:
     return fig
 
 
+def discriminator_figure(runs: Sequence[TrialRecord]) -> Figure | None:
+    """Stage 2's discriminator beside the return, per setting (a row) and trial (a colour), for
+    the trials that logged its diagnostics: the return; the accuracy; P(generator) on the
+    generator's batches (solid: the rollout on-policy, the replay buffer's sample off-policy), on
+    the iteration's own pairs (dotted, off-policy) and on the expert pairs (dashed); the reward of
+    each the same way. A generator that falls while the discriminator's statistics stay put shows
+    a discriminator that no longer sees it. None when no trial logged any."""
+    traced = [r for r in runs if r.training]
+    if not traced:
+        return None
+    settings = sorted({r.setting for r in traced})
+    fig, axes = plt.subplots(
+        len(settings), 4, figsize=(20, 3.6 * len(settings)), constrained_layout=True, squeeze=False
+    )
+    styles = (("", "-"), ("_recent", ":"), ("_expert", "--"))
+    for row, setting in zip(axes, settings):
+        for k, r in enumerate(t for t in traced if t.setting == setting):
+            color = f"C{k % 10}"
+            label = f"{_label(r.config, r.method)} seed {r.seed}"
+            row[0].plot([p[0] for p in r.curve], [p[1] for p in r.curve], color=color, label=label)
+            if "disc_accuracy" in r.training:
+                acc = r.training["disc_accuracy"]
+                row[1].plot([p[0] for p in acc], [p[1] for p in acc], color=color)
+            for suffix, style in styles:
+                p_name = "disc_p_generator_on_" + ("generator" if not suffix else suffix[1:])
+                for ax, name in ((row[2], p_name), (row[3], "reward" + (suffix or "_generator"))):
+                    series = r.training.get(name)
+                    if series:
+                        ax.plot([p[0] for p in series], [p[1] for p in series], color=color, linestyle=style)
+        key = "\n(solid: generator's batch, dotted: own recent pairs, dashed: experts')"
+        titles = ("expected return", "discriminator accuracy", "P(generator)" + key, "reward" + key)
+        for ax, title in zip(row, titles):
+            ax.set_title(f"{setting}: {title}", fontsize=9)
+            ax.set_xlabel("environment steps")
+            ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
+        row[0].legend(fontsize=7)
+    return fig
+
+
 def _label(config: str, method: str) -> str:
     return method if config == "default" else f"{method} ({config})"
 

@@ -59,6 +59,7 @@ from harness.results import (
     TAG_ROLE,
     TAG_SETTING,
     TAG_TRIAL_CONFIG,
+    TRAIN_PREFIX,
     TrialRecord,
     ceilings_of,
     load_results,
@@ -186,6 +187,13 @@ def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, l
         if r.info.status != "FINISHED" or FINAL_RETURN not in m:
             continue
         curve = [(h.step, h.value) for h in c.get_metric_history(r.info.run_id, EVAL_RETURN)]
+        training = {
+            name.removeprefix(TRAIN_PREFIX): sorted(
+                (h.step, h.value) for h in c.get_metric_history(r.info.run_id, name)
+            )
+            for name in m
+            if name.startswith(TRAIN_PREFIX)
+        }
         runs.append(
             TrialRecord(
                 setting=r.data.params.get("setting", r.data.tags.get(TAG_SETTING, "?")),
@@ -198,6 +206,7 @@ def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, l
                 params=_trial_params(r),
                 run_id=r.info.run_id,
                 final_success=float(m[FINAL_SUCCESS]) if FINAL_SUCCESS in m else None,
+                training=training,
             )
         )
     if not runs:
@@ -560,6 +569,19 @@ def _report(
         "budget.png": plots.budget_figure(runs, reference),
         "weights.png": plots.weights_figure(runs),
     }
+    discriminator = plots.discriminator_figure(runs)
+    if discriminator is not None:
+        traced = sum(bool(r.training) for r in runs)
+        sections += [
+            "## The discriminator",
+            "",
+            f"Stage 2's discriminator beside the return, for the {traced} of {len(runs)} trials that logged it "
+            "(each evaluation: the means since the previous one).",
+            "",
+            "![the discriminator](discriminator.png)",
+            "",
+        ]
+        figures["discriminator.png"] = discriminator
     return Report(experiment, parent, "\n".join(sections), figures, runs, ceilings, unfinished or [])
 
 

@@ -6,8 +6,9 @@ logger, the sweep's analysis, ``harness train --json``, the results files and ``
 all read them through the names and functions here, so a metric is spelled in one place.
 
 ``results/<experiment>/trials.json`` is written when a sweep ends: per finished trial its config,
-final and best return (and success rate, where the imitator defines success), learning curve and
-mean weight per demonstrator, with the git commit and
+final and best return (and success rate, where the imitator defines success), learning curve,
+stage 2's training diagnostics over steps where it logged any, and mean weight per demonstrator,
+with the git commit and
 the content hash of every demonstrator's demonstrations the sweep ran on, each setting's ceiling
 when it ran, and the analysis table. No policies and no demonstrations.
 """
@@ -144,6 +145,11 @@ class TrialResult:
     def curve(self) -> list[list[float]]:
         return list(self.detail.get("curve") or [])
 
+    @property
+    def training(self) -> dict[str, list[list[float]]]:
+        """Stage 2's diagnostics over training: name (without TRAIN_PREFIX) -> [[step, value]]."""
+        return dict(self.detail.get("training") or {})
+
     @classmethod
     def from_metrics(cls, m: Mapping[str, Any]) -> TrialResult:
         return cls(
@@ -154,6 +160,16 @@ class TrialResult:
             json.loads(m.get(DETAIL) or "{}"),
             float(m[FINAL_SUCCESS]) if m.get(FINAL_SUCCESS) is not None else None,
         )
+
+
+def training_columns(history: Sequence[tuple[int, Mapping[str, float]]]) -> dict[str, list[list[float]]]:
+    """(step, diagnostics) at each evaluation as one [[step, value]] series per diagnostic, the
+    form of MLflow's metric histories, the trial's detail and the results files."""
+    out: dict[str, list[list[float]]] = {}
+    for steps, values in history:
+        for name, value in values.items():
+            out.setdefault(name, []).append([int(steps), float(value)])
+    return out
 
 
 def is_final(m: Mapping[str, Any] | None) -> bool:
@@ -181,6 +197,9 @@ class TrialRecord:
     run_id: str = ""
     final_success: float | None = None
     """The last evaluation's success rate, where the imitator defines success."""
+    training: dict[str, list[tuple[int, float]]] = field(default_factory=dict)
+    """Stage 2's diagnostics against its steps, by name without TRAIN_PREFIX (GAIfO's
+    discriminator: ``disc_accuracy``, ...); empty where the trial logged none."""
 
 
 def record_summary(r: TrialRecord) -> dict[str, Any]:
@@ -210,7 +229,16 @@ def finite(metrics: Mapping[str, float]) -> dict[str, float]:
 def record_from_result(trial: Mapping[str, Any], m: Mapping[str, Any], config: str = "default") -> TrialRecord:
     """The record of a trial (its config dict) from its final result."""
     r = TrialResult.from_metrics(m)
-    return _record(trial, r.final_return, r.best_return, r.mean_weights, r.curve, config, final_success=r.final_success)
+    return _record(
+        trial,
+        r.final_return,
+        r.best_return,
+        r.mean_weights,
+        r.curve,
+        config,
+        final_success=r.final_success,
+        training=r.training,
+    )
 
 
 def _record(
@@ -222,6 +250,7 @@ def _record(
     config: str = "default",
     run_id: str = "",
     final_success: float | None = None,
+    training: Mapping[str, Sequence[Sequence[float]]] | None = None,
 ) -> TrialRecord:
     from harness.config import param_strings
 
@@ -237,6 +266,7 @@ def _record(
         param_strings(dict(trial)),
         run_id,
         None if final_success is None else float(final_success),
+        {name: sorted((int(s), float(x)) for s, x in series) for name, series in (training or {}).items()},
     )
 
 
@@ -267,6 +297,7 @@ def write_sweep_results(
                 "mean_weights": r.mean_weights,
                 "curve": r.detail.get("curve"),
                 **({} if r.final_success is None else {"final_success": r.final_success}),
+                **({"training": r.training} if r.training else {}),
             }
         )
     out = results_dir(experiment) / "trials.json"
@@ -317,6 +348,7 @@ def load_results(path: str | Path) -> tuple[dict[str, Any], list[TrialRecord]]:
                     t.get("curve") or [],
                     run_id=run_id,
                     final_success=t.get("final_success"),
+                    training=t.get("training"),
                 )
             )
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:

@@ -39,6 +39,7 @@ from harness.results import (
     TRAIN_PREFIX,
     acquired_key,
     mean_weight_key,
+    training_columns,
 )
 from harness.stage1 import ray_scorer
 
@@ -143,6 +144,7 @@ def run_trial(
                 "acquisition": acquisition,
                 "curve": result.curve,
                 "success_curve": result.success,
+                "training": training_columns(result.training),
             }
         ),
         DONE: True,

@@ -98,6 +98,7 @@ def test_each_evaluation_gets_the_discriminators_means_since_the_previous_one():
         assert 0 <= diag["disc_accuracy"] <= 1
         assert 0 < diag["disc_p_generator_on_generator"] < 1 and 0 < diag["disc_p_generator_on_expert"] < 1
         assert np.isfinite(diag["reward_generator"]) and np.isfinite(diag["reward_expert"])
+    assert g.result.training == [(steps, diag) for steps, diag in seen[1:]]  # the history the trial records
 
 
 def test_latest_pairs_are_the_newest_steps_of_every_environment_in_order():
@@ -331,6 +332,7 @@ def test_every_backbone_trains_checkpoints_and_resumes(tmp_path, name):
         assert torch.equal(v, saved_policy[k]), k
     for k, v in resumed.discriminator.state_dict().items():
         assert torch.equal(v, saved_disc[k]), k
+    assert resumed.result.training == first.result.training != []  # the diagnostics' history too
     if cfg.normalize:
         assert np.array_equal(resumed.vecnorm.obs_rms.mean, first.vecnorm.obs_rms.mean)
         assert resumed.vecnorm.obs_rms.count == first.vecnorm.obs_rms.count > 1

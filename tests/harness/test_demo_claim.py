@@ -47,11 +47,10 @@ def test_demo_sweep_ours_beats_gail(ray_local, harness_home):
     p = stats.ttest_ind(returns["ours"], returns["gail"], equal_var=False).pvalue
     assert f"| pointmass | default | gail | {p:.3g} | {p:.3g} |" in md  # one comparison: Holm = raw
     assert "| pointmass | default | gail | " in md.split("over the budget")[1]  # the budget section
-    for name in ("learning_curves.png", "returns.png", "weights.png", "budget.png"):
+    figures = ("learning_curves.png", "returns.png", "weights.png", "budget.png", "discriminator.png")
+    for name in figures:
         image = plt.imread(out / name)
         assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100
         assert f"]({name})" in md
     logged = {a.path for a in client.list_artifacts(parent.info.run_id, "report")}
-    assert logged == {
-        f"report/{n}" for n in ("report.md", "learning_curves.png", "returns.png", "weights.png", "budget.png")
-    }
+    assert logged == {f"report/{n}" for n in ("report.md", *figures)}

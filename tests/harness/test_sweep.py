@@ -117,6 +117,11 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
     assert body["ceilings"] == {"pointmass": analysis["summary/pointmass/imitator_expert_return"]}
     assert "share of the ceiling" in tables and "pointmass 4.2" in tables and "(recorded by its sweep)" in tables
     assert [r.curve for r in from_mlflow.runs] == [r.curve for r in from_file.runs]
+    # the discriminator's diagnostics over training, the same from the store and from the file
+    assert [r.training for r in from_mlflow.runs] == [r.training for r in from_file.runs]
+    for r in from_file.runs:
+        assert [s for s, _ in r.training["disc_accuracy"]] == [s for s, _ in r.curve][1:]
+    assert "discriminator.png" in from_file.figures and "## The discriminator" in tables
     import matplotlib.pyplot as plt
 
     plt.close("all")  # the two reports' figures, never written
