@@ -91,7 +91,11 @@ def discriminator_figure(runs: Sequence[TrialRecord]) -> Figure | None:
     fig, axes = plt.subplots(
         len(settings), 4, figsize=(20, 3.6 * len(settings)), constrained_layout=True, squeeze=False
     )
-    styles = (("", "-"), ("_recent", ":"), ("_expert", "--"))
+    sides = (  # P(generator) and reward on each side, and its line style
+        ("disc_p_generator_on_generator", "reward_generator", "-"),
+        ("disc_p_generator_on_recent", "reward_recent", ":"),
+        ("disc_p_generator_on_expert", "reward_expert", "--"),
+    )
     for row, setting in zip(axes, settings):
         for k, r in enumerate(t for t in traced if t.setting == setting):
             color = f"C{k % 10}"
@@ -100,9 +104,8 @@ def discriminator_figure(runs: Sequence[TrialRecord]) -> Figure | None:
             if "disc_accuracy" in r.training:
                 acc = r.training["disc_accuracy"]
                 row[1].plot([p[0] for p in acc], [p[1] for p in acc], color=color)
-            for suffix, style in styles:
-                p_name = "disc_p_generator_on_" + ("generator" if not suffix else suffix[1:])
-                for ax, name in ((row[2], p_name), (row[3], "reward" + (suffix or "_generator"))):
+            for p_name, reward_name, style in sides:
+                for ax, name in ((row[2], p_name), (row[3], reward_name)):
                     series = r.training.get(name)
                     if series:
                         ax.plot([p[0] for p in series], [p[1] for p in series], color=color, linestyle=style)
