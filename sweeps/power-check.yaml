@@ -96,12 +96,26 @@ profiles:
       method: [oracle, gail]
       seed: [0, 1, 2, 3, 4]
   hopper-sac:
-    description: Hopper alone with the sac backbone at 3e5 steps (what 2 cores hold in about two hours)
-    base: {gaifo: {backbone: sac, steps: 300000}}
+    description: Hopper alone with the sac backbone at 4e5 steps, the budget of halfcheetah-first-sac, so that one sac budget is measured on every setting (10 trials, about 5 h on 2 cores)
+    base: {gaifo: {backbone: sac, steps: 400000}}
     grid:
       setting: [hopper]
       method: [oracle, gail]
       seed: [0, 1, 2, 3, 4]
+  hopper-sac-seed0:
+    description: seed 0 of hopper-sac (the same trials, oracle and gail), about 1 h on 2 cores
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [hopper]
+      method: [oracle, gail]
+      seed: [0]
+  hopper-sac-seed1:
+    description: seed 1 of hopper-sac (the same trials, oracle and gail), about 1 h on 2 cores; report it with the hopper-sac-seed0 folder
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [hopper]
+      method: [oracle, gail]
+      seed: [1]
   hopper-decay:
     description: Hopper alone with the paper's backbone and step_decay 0.5 (its step size falls to zero over the second half; 0.5 set before any run, not tuned); seed by seed (10 trials, about 40 min on 2 cores)
     base: {gaifo: {backbone: paper, step_decay: 0.5}}
