@@ -69,6 +69,13 @@ profiles:
       setting: [halfcheetah-first]
       seed: [4]
       method: [gail]
+  halfcheetah-first-sac-gail-lead:
+    description: gail of seeds 5-9 on HalfCheetah first with the sac backbone at 4e5 steps (outside the choosing seeds 0-4), the fresh trials on which benchmarks/collapse_lead.py tests its rule; about 2.5 h on 2 cores
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [halfcheetah-first]
+      seed: [5, 6, 7, 8, 9]
+      method: [gail]
   halfcheetah-first-sac-infeasible01:
     description: beside halfcheetah-first-sac, where gail ends level with the oracle in seed 0 and collapses late in seed 1; the diagnostic method infeasible (only the back-weak demonstrators) on the same backbone, budget and seeds 0 and 1, to measure whether those demonstrators alone also take the imitator to the ceiling (2 trials, about 1.5 h on 2 cores)
     base: {gaifo: {backbone: sac, steps: 400000}}
