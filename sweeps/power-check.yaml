@@ -123,6 +123,27 @@ profiles:
       setting: [hopper]
       method: [oracle, gail]
       seed: [1]
+  hopper-sac-seed2:
+    description: seed 2 of hopper-sac (the same trials, oracle and gail), about 1 h on 2 cores; report it with the other hopper-sac-seed folders
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [hopper]
+      method: [oracle, gail]
+      seed: [2]
+  hopper-sac-seed3:
+    description: seed 3 of hopper-sac (the same trials, oracle and gail), about 1 h on 2 cores; report it with the other hopper-sac-seed folders
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [hopper]
+      method: [oracle, gail]
+      seed: [3]
+  hopper-sac-seed4:
+    description: seed 4 of hopper-sac (the same trials, oracle and gail), about 1 h on 2 cores; report it with the other hopper-sac-seed folders
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [hopper]
+      method: [oracle, gail]
+      seed: [4]
   hopper-decay:
     description: Hopper alone with the paper's backbone and step_decay 0.5 (its step size falls to zero over the second half; 0.5 set before any run, not tuned); seed by seed (10 trials, about 40 min on 2 cores)
     base: {gaifo: {backbone: paper, step_decay: 0.5}}
