@@ -87,7 +87,7 @@ def evaluations(
     return rows
 
 
-def test(rows: list[dict[str, Any]]) -> dict[str, Any]:
+def hypothesis_tests(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """H1's Mann-Whitney and H2's Fisher over the pooled rows."""
     at_fall = [r["own_p_generator"] for r in rows if r["ends_fall"]]
     elsewhere = [r["own_p_generator"] for r in rows if not r["ends_fall"]]
@@ -131,13 +131,13 @@ def analyse(folders: list[str], method: str, fall: float, start: float) -> dict[
                 raise UsageError(f"{folder} has no ceiling for {r.setting}")
             budget = int(float(r.params.get("gaifo.steps") or series[0][-1]))
             rows = evaluations(*series, budget, header["ceilings"][r.setting], fall, start)
-            trials.append({"trial": name, "final_return": r.final_return, **test(rows), "rows": rows})
+            trials.append({"trial": name, "final_return": r.final_return, **hypothesis_tests(rows), "rows": rows})
             pooled += rows
     if not trials:
         raise UsageError(f"no {method} trial in {', '.join(folders)} logged {OWN}")
     return {
         "rule": {"method": method, "fall_share_of_ceiling": fall, "from_share_of_budget": start},
-        "pooled": test(pooled),
+        "pooled": hypothesis_tests(pooled),
         "trials": trials,
         "skipped": skipped,
     }
