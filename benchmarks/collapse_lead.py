@@ -17,8 +17,9 @@ fixed here before the trials it is run on:
   one's by more than the fall) more often than the others; one-sided Fisher exact test on the 2x2
   table of all evaluations that have two after them.
 
-Both at alpha 0.05, over the trials of ``--method`` (gail, where the collapses were) in the results
-folders given; trials without the diagnostic are skipped and counted.
+Pooled over the trials of ``--method`` (gail, where the collapses were) in the results folders
+given, each decided by its Holm-corrected p (over H1 and H2) under 0.05; trials without the
+diagnostic are skipped and counted.
 
     .venv/bin/python benchmarks/collapse_lead.py results/FOLDER [results/FOLDER ...] \\
         [--method gail] [--json-out FILE]
@@ -34,6 +35,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from harness.analysis import holm
 from harness.errors import UsageError
 from harness.provenance import write_benchmark_result
 from harness.results import TrialRecord, load_results
@@ -135,9 +137,12 @@ def analyse(folders: list[str], method: str, fall: float, start: float) -> dict[
             pooled += rows
     if not trials:
         raise UsageError(f"no {method} trial in {', '.join(folders)} logged {OWN}")
+    verdict = hypothesis_tests(pooled)
+    raw = {h: float("nan") if verdict[f"{h}_p"] is None else verdict[f"{h}_p"] for h in ("h1", "h2")}
+    verdict["holm"] = {h: None if np.isnan(v) else v for h, v in holm(raw).items()}  # what decides
     return {
         "rule": {"method": method, "fall_share_of_ceiling": fall, "from_share_of_budget": start},
-        "pooled": hypothesis_tests(pooled),
+        "pooled": verdict,
         "trials": trials,
         "skipped": skipped,
     }
@@ -167,6 +172,8 @@ def main() -> None:
             f"elsewhere, H1 p = {shown(t['h1_p'], '.3g')}; H2 [[low, fall ahead / none], [others ...]] = "
             f"{t['h2_table']}, p = {shown(t['h2_p'], '.3g')}"
         )
+    decides = body["pooled"]["holm"]
+    print(f"pooled, Holm over H1 and H2: H1 {shown(decides['h1'], '.3g')}, H2 {shown(decides['h2'], '.3g')}")
     if body["skipped"]:
         print(f"skipped (no {OWN}): {', '.join(body['skipped'])}")
     if args.json_out:

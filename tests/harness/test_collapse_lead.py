@@ -74,6 +74,8 @@ def test_falls_with_the_own_pairs_low_are_found_and_the_early_quarter_is_left_ou
     assert ahead == [130, 140, 280, 290]
     assert sum(r["fall_ahead"] is None for r in t["rows"]) == 2
     assert body["skipped"] == [] and body["pooled"]["falls"] == 2
+    # the verdict: Holm over the two hypotheses
+    assert body["pooled"]["holm"] == {"h1": pytest.approx(min(1.0, 2 * body["pooled"]["h1_p"])), "h2": 1.0}
 
 
 def test_a_low_own_pairs_value_before_each_fall_is_what_h2_counts(tmp_path):
