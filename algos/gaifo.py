@@ -149,6 +149,10 @@ class Discriminator(nn.Module):
         super().__init__()
         self.net = mlp([2 * obs_dim, *hidden, 1], dropout, spectral_norm)
         self.normalize: Callable[[np.ndarray], np.ndarray] | None = None
+        self.mode_dependent = dropout > 0 or spectral_norm
+        """Whether train and eval mode compute differently (dropout; spectral norm's power
+        iteration runs in train mode only): ``reward`` switches to eval mode only then, since the
+        switch walks every submodule and costs as much as the forward pass at a vector step."""
 
     def inputs(self, s: np.ndarray, s_next: np.ndarray) -> torch.Tensor:
         """The network's input for pairs (s, s'): (n, 2 obs_dim) float32."""
@@ -165,9 +169,11 @@ class Discriminator(nn.Module):
         expert's. With p = P(expert) = sigmoid(-policy_logit): 'gail' -log(1 - p), 'log_d' log p,
         'airl' log p - log(1 - p)."""
         was_training = self.training
-        self.eval()
+        if self.mode_dependent:
+            self.eval()
         policy_logit = self(self.inputs(s, s_next))
-        self.train(was_training)
+        if self.mode_dependent:
+            self.train(was_training)
         return reward_from_logit(policy_logit, form).numpy().astype(np.float32)
 
 

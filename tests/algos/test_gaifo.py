@@ -256,6 +256,31 @@ def test_spectral_norm_and_dropout_build_the_discriminator_they_name():
     assert not torch.equal(d(x), d(x))
 
 
+@pytest.mark.parametrize(
+    "options", [{}, {"dropout": 0.5}, {"spectral_norm": True}], ids=["plain", "dropout", "spectral"]
+)
+def test_the_reward_is_the_eval_modes_and_leaves_the_mode_as_it_was(options):
+    """The generator's reward never drops units nor steps spectral norm's power iteration, in
+    either mode the discriminator was in, and leaves that mode as it found it."""
+    from algos.gaifo import reward_from_logit
+
+    torch.manual_seed(0)
+    d = Discriminator(2, (16, 16), **options)
+    rng = np.random.default_rng(0)
+    s, s_next = rng.normal(size=(5, 2)), rng.normal(size=(5, 2))
+    state = {k: v.clone() for k, v in d.state_dict().items()}
+    d.train()
+    in_train = d.reward(s, s_next)
+    assert d.training
+    d.eval()
+    in_eval = d.reward(s, s_next)
+    assert not d.training
+    with torch.no_grad():
+        expected = reward_from_logit(d(d.inputs(s, s_next)), "gail").numpy().astype(np.float32)
+    assert np.array_equal(in_train, expected) and np.array_equal(in_eval, expected)
+    assert all(torch.equal(v, d.state_dict()[k]) for k, v in state.items())  # no power-iteration step
+
+
 def test_absorbing_state_follows_a_termination_and_expert_pairs_get_the_same_ending():
     """A terminating imitator (Hopper falls): the terminating step leads to the absorbing state,
     one absorbing-to-absorbing step follows and the episode ends as a truncation; a demonstration
