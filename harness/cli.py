@@ -238,7 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument(
         "--results",
         action="store_true",
-        help="also write results/EXPERIMENT/trials.json (per-trial returns, curves, weights; small, to commit)",
+        help="also write results/EXPERIMENT/trials.json (per-trial returns, curves, weights; small, to commit), again after each trial that finishes (marked incomplete until the sweep ends)",
     )
     w.add_argument("--json", action="store_true", help="print one JSON object on stdout (progress lines go to stderr)")
 
@@ -698,7 +698,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         return 0
     print(report.markdown)
     logged = f"; also in MLflow run {report.parent_run_id} under report/" if report.parent_run_id else ""
-    if report.unfinished:
+    if report.unfinished and report.parent_run_id is not None:
         logged = "; not logged in MLflow, its sweep has not finished (report again when it has)"
     print(f"\nWrote {', '.join(str(p) for p in written)}{logged}")
     return 0

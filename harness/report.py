@@ -80,9 +80,9 @@ class Report:
     """Each setting's ceiling as the Returns table shares it (ceilings_for)."""
     unfinished: list[str] = field(default_factory=list)
     """The analysis runs the report read that have not finished ("EXPERIMENT's analysis run is
-    RUNNING"): their sweep is still going or was stopped, so the report covers the trials
-    finished so far and is not logged into MLflow, where it would stay beside the finished
-    sweep's trials unmarked."""
+    RUNNING"), or the results files written before their sweep ended: their sweep is still going
+    or was stopped, so the report covers the trials finished so far and is not logged into
+    MLflow, where it would stay beside the finished sweep's trials unmarked."""
 
 
 def _fmt(x: float, digits: int = 2) -> str:
@@ -461,7 +461,10 @@ def build_report(experiment: str | list[str], parent_run_id: str | None = None, 
         )
         experiments = " + ".join(h["experiment"] for h, _ in loaded)
         recorded = [h["ceilings"] for h, _ in loaded]
-        return _report(experiments, None, f"Results file {sources}", runs, reference, recorded=recorded)
+        unfinished = [
+            f"`{n}` was written before its sweep ended" for n, (h, _) in zip(names, loaded) if not h["complete"]
+        ]
+        return _report(experiments, None, f"Results file {sources}", runs, reference, unfinished, recorded)
     if any(is_results_path(n) for n in names):
         raise UsageError("report either experiments from MLflow or results files, not both")
     if parent_run_id is not None and len(names) > 1:

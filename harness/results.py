@@ -274,6 +274,21 @@ def results_dir(experiment: str) -> Path:
     return paths.ROOT / "results" / experiment
 
 
+def trial_entry(trial: Mapping[str, Any], metrics: Mapping[str, Any]) -> dict[str, Any]:
+    """One finished trial as a results file holds it: ``trial`` its config, ``metrics`` its final
+    result."""
+    r = TrialResult.from_metrics(metrics)
+    return {
+        "trial": dict(trial),
+        "final_return": r.final_return,
+        "best_return": r.best_return,
+        "mean_weights": r.mean_weights,
+        "curve": r.detail.get("curve"),
+        **({} if r.final_success is None else {"final_success": r.final_success}),
+        **({"training": r.training} if r.training else {}),
+    }
+
+
 def write_sweep_results(
     experiment: str,
     description: str,
@@ -281,25 +296,28 @@ def write_sweep_results(
     table: str,
     provenance: Mapping[str, Any],
     ceilings: Mapping[str, float] | None = None,
+    complete: bool = True,
 ) -> Path:
     """``finished``: (trial config, final result) of every finished trial; ``provenance``: the
     sweep's (harness.provenance: commit, demonstrations); ``ceilings``: each setting's ceiling
-    where it has one. Returns the file."""
+    where it has one; ``complete`` False: written before the sweep ended, with the trials finished
+    so far (``harness sweep --results`` rewrites the file as each trial finishes, then once more
+    at the end). Returns the file."""
+    entries = [trial_entry(trial, m) for trial, m in finished]
+    return write_results_file(experiment, description, entries, table, provenance, ceilings, complete)
+
+
+def write_results_file(
+    experiment: str,
+    description: str,
+    entries: Sequence[Mapping[str, Any]],
+    table: str,
+    provenance: Mapping[str, Any],
+    ceilings: Mapping[str, float] | None = None,
+    complete: bool = True,
+) -> Path:
+    """``write_sweep_results`` of trials already in the file's form (``trial_entry``)."""
     demonstrations: dict[str, dict[str, dict[str, Any]]] = dict(provenance.get("demonstrations") or {})
-    trials: list[dict[str, Any]] = []
-    for trial, m in finished:
-        r = TrialResult.from_metrics(m)
-        trials.append(
-            {
-                "trial": dict(trial),
-                "final_return": r.final_return,
-                "best_return": r.best_return,
-                "mean_weights": r.mean_weights,
-                "curve": r.detail.get("curve"),
-                **({} if r.final_success is None else {"final_success": r.final_success}),
-                **({"training": r.training} if r.training else {}),
-            }
-        )
     out = results_dir(experiment) / "trials.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     body = {
@@ -310,7 +328,8 @@ def write_sweep_results(
             name: {d: summary["sha256"] for d, summary in demos.items()} for name, demos in demonstrations.items()
         },
         "ceilings": dict(ceilings or {}),
-        "trials": sorted(trials, key=lambda t: (t["trial"]["method"], t["trial"]["seed"])),
+        "complete": complete,
+        "trials": sorted(entries, key=lambda t: (t["trial"]["method"], t["trial"]["seed"])),
         "table": table,
     }
     tmp = out.with_name(".trials.json.tmp")
@@ -319,9 +338,22 @@ def write_sweep_results(
     return out
 
 
+def unfinished_entries(experiment: str) -> list[dict[str, Any]]:
+    """The trials of ``experiment``'s results file if it was written before its sweep ended (what
+    a resumed sweep's file starts from), else none."""
+    try:
+        body = json.loads((results_dir(experiment) / "trials.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return []
+    if not isinstance(body, dict) or body.get("experiment") != experiment or body.get("complete", True):
+        return []
+    return [t for t in body.get("trials") or [] if isinstance(t, dict) and "trial" in t]
+
+
 def load_results(path: str | Path) -> tuple[dict[str, Any], list[TrialRecord]]:
     """The header (experiment, description, git commit, demonstration hashes, ceilings: from the
-    analysis table in a file written before they were a field) and the trials of a
+    analysis table in a file written before they were a field; complete: whether its sweep had
+    ended) and the trials of a
     ``results/<experiment>/trials.json``, or of the folder holding it, as records with the params
     the MLflow runs carry (the flattened config, as strings). UsageError if it is not one."""
     from harness.errors import UsageError
@@ -335,6 +367,7 @@ def load_results(path: str | Path) -> tuple[dict[str, Any], list[TrialRecord]]:
         header = {k: body[k] for k in ("experiment", "description", "git_commit", "demonstrations")}
         ceilings = body["ceilings"] if "ceilings" in body else ceilings_in_table(body.get("table") or "")
         header["ceilings"] = {str(k): float(v) for k, v in ceilings.items()}
+        header["complete"] = bool(body.get("complete", True))  # files from before the field: at the end
         records = []
         for t in body["trials"]:
             cfg = t["trial"]

@@ -33,6 +33,9 @@ from harness.results import (
     is_final,
     no_ceiling_sentence,
     record_from_result,
+    trial_entry,
+    unfinished_entries,
+    write_results_file,
     write_sweep_results,
 )
 from harness.tracking import (
@@ -170,6 +173,40 @@ class ProgressCallback(tune.Callback):
     def on_trial_error(self, iteration: int, trials: list[Any], trial: Any, **info: Any) -> None:
         if self.level >= console.NORMAL:
             self.progress.failed(trial.config, _last_error_line(trial))
+
+
+class ResultsWriter(tune.Callback):
+    """``harness sweep --results`` while the sweep runs: after each trial that finishes, the
+    results file again with every trial finished so far, marked incomplete, so that a long
+    sweep's results can be committed before it ends (the sweep writes it once more, complete, at
+    its end). Listed before the MLflow logger, so a trial's run is FINISHED only once the file
+    holds it. ``entries``: the trials to start from (a resumed sweep's: those of the file its
+    interrupted run left; its finished trials replay and replace their own)."""
+
+    def __init__(
+        self,
+        experiment: str,
+        description: str,
+        provenance: dict[str, Any],
+        ceilings: dict[str, float],
+        entries: list[dict[str, Any]],
+    ) -> None:
+        self.experiment, self.description, self.provenance, self.ceilings = (
+            experiment,
+            description,
+            provenance,
+            ceilings,
+        )
+        self.entries = {trial_key(e["trial"]): e for e in entries}
+
+    def on_trial_complete(self, iteration: int, trials: list[Any], trial: Any, **info: Any) -> None:
+        if not is_final(trial.last_result):  # stopped by the scheduler before its budget
+            return
+        config = resolve_trial(trial.config or {})
+        self.entries[trial_key(config)] = trial_entry(config, trial.last_result)
+        write_results_file(
+            self.experiment, self.description, list(self.entries.values()), "", self.provenance, self.ceilings, False
+        )
 
 
 def _last_error_line(trial: Any) -> str:
@@ -448,6 +485,15 @@ def _sweep_under(
     if spec.scheduler is not None:
         tune_config["scheduler"] = make_scheduler(spec, trials)
     trainable = tune.with_resources(tune_trainable, placement(spec.resources))
+    ceilings, ceiling_lines = imitator_expert_returns(sorted({t.setting for t in trials}))
+    callbacks: list[tune.Callback] = []
+    if write_results:
+        earlier = unfinished_entries(spec.experiment) if resume else []
+        callbacks.append(ResultsWriter(spec.experiment, spec.description, provenance, ceilings, earlier))
+    callbacks += [
+        MlflowTrialLogger(experiment_id, parent, labels, provenance),
+        ProgressCallback(labels, PROGRESS_EVERY, verbose, len({t.setting for t in trials}) > 1),
+    ]
     if resume and spec.search is not None:  # Tune restores the trials and the searcher's state
         tuner = tune.Tuner.restore(  # the same param space (the spec is the same): Tune's grid goes on from it
             str(sweep_dir(spec.experiment)),
@@ -468,10 +514,7 @@ def _sweep_under(
             run_config=tune.RunConfig(
                 name=spec.experiment,
                 storage_path=str(paths.tune_storage()),
-                callbacks=[
-                    MlflowTrialLogger(experiment_id, parent, labels, provenance),
-                    ProgressCallback(labels, PROGRESS_EVERY, verbose, len({t.setting for t in trials}) > 1),
-                ],
+                callbacks=callbacks,
                 failure_config=tune.FailureConfig(max_failures=spec.resources.max_failures),
                 checkpoint_config=tune.CheckpointConfig(num_to_keep=2),
                 verbose=1 if verbose >= console.VERBOSE else 0,  # below that, the progress lines
@@ -496,7 +539,6 @@ def _sweep_under(
     metrics, table = summarise(outcomes)
     metrics["summary/trials_failed"] = float(len(grid) - len(outcomes) - stopped)
     metrics["summary/trials_stopped_early"] = float(stopped)
-    ceilings, ceiling_lines = imitator_expert_returns(sorted({t.setting for t in trials}))
     for name, ret in ceilings.items():
         metrics[ceiling_key(name)] = ret
     if ceiling_lines:

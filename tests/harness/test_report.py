@@ -175,6 +175,28 @@ def test_a_results_file_keeps_the_ceilings_and_an_older_one_gives_them_from_its_
     assert "| swimmer | default | oracle | 1 | 40.00 (one seed) | 69% |" in build_report(str(file)).markdown
 
 
+def test_a_results_file_written_before_its_sweep_ended_is_reported_as_such(harness_home):
+    from harness.results import load_results, unfinished_entries, write_sweep_results
+
+    trial = {"setting": "swimmer", "method": "oracle", "seed": 0}
+    final = {"eval/final_return": 40.0, "eval/best_return": 45.0, "env_steps": 100, "weights_json": "{}"}
+    file = write_sweep_results("toy", "a toy", [(trial, final)], "", {"git_commit": "abc"}, {"swimmer": 58.27}, False)
+    assert load_results(file)[0]["complete"] is False
+    assert [t["trial"] for t in unfinished_entries("toy")] == [trial]  # what a resumed sweep starts from
+    assert unfinished_entries("other") == []
+    md = build_report(str(file)).markdown
+    assert f"The sweep has not finished (`{file}` was written before its sweep ended)" in md
+    assert "| swimmer | default | oracle | 1 | 40.00 (one seed) | 69% |" in md  # its trials, reported
+
+    write_sweep_results("toy", "a toy", [(trial, final)], "the table", {"git_commit": "abc"}, {"swimmer": 58.27})
+    assert load_results(file)[0]["complete"] is True and unfinished_entries("toy") == []
+    assert "has not finished" not in build_report(str(file)).markdown
+    body = json.loads(file.read_text())
+    del body["complete"]  # as a file written before the field existed: at its sweep's end
+    file.write_text(json.dumps(body))
+    assert load_results(file)[0]["complete"] is True
+
+
 def test_block_means_average_each_run_over_its_block_then_the_seeds():
     # two seeds evaluated every 100 steps up to 1,000; five blocks of 200 steps
     a = run("gail", 0, 0.0, [(0, 0.0)] + [(t, float(t)) for t in range(100, 1001, 100)])

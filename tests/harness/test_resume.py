@@ -79,7 +79,7 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
 
     driver_out = tmp_path / "driver.out"
     driver = subprocess.Popen(
-        [sys.executable, "-m", "harness.cli", "sweep", str(spec_file)],
+        [sys.executable, "-m", "harness.cli", "sweep", str(spec_file), "--results"],
         env=cli_env(tmp_path),
         stdout=driver_out.open("w"),
         stderr=subprocess.STDOUT,
@@ -108,6 +108,13 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     assert killed_at, "the sweep ended before it could be killed midway"
     finished_before = {k: v for k, v in killed_at.items() if v[0] == "FINISHED"}
     end_times = {k: client.get_run(k).info.end_time for k in finished_before}
+    # --results: the file already holds every trial MLflow shows finished, marked incomplete
+    results = tmp_path / "results" / "resume" / "trials.json"
+    partial = json.loads(results.read_text())
+    seed_of = {k: int(client.get_run(k).data.params["seed"]) for k in {*finished_before, *unclosed}}
+    in_file = {t["trial"]["seed"] for t in partial["trials"]}
+    assert partial["complete"] is False and partial["experiment"] == "resume"
+    assert {seed_of[k] for k in finished_before} <= in_file <= {seed_of[k] for k in {*finished_before, *unclosed}}
 
     # Whoever can write the shared Tune storage must not run code in the resumed sweep: every
     # pickle Tune left there is replaced by one that would create a marker file if unpickled
@@ -117,7 +124,7 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     for f in pickles:
         f.write_bytes(pickle.dumps(_Payload(marker)))
 
-    resumed = run_cli(["sweep", str(spec_file), "--resume", "--json"], tmp_path)
+    resumed = run_cli(["sweep", str(spec_file), "--resume", "--json", "--results"], tmp_path)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert not marker.exists()
     # Piped output: progress lines and the table, no warning from Ray, Tune or MLflow (those go
@@ -128,6 +135,11 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     out = json.loads(resumed.stdout)  # --json: one object on stdout, the progress lines on stderr
     assert sorted((t["method"], t["seed"]) for t in out["trials"]) == [("gail", 0), ("gail", 1), ("gail", 2)]
     assert "| gail | 3 |" in out["table"] and out["summary"]["summary/trials_failed"] == 0
+    final = json.loads(results.read_text())
+    assert final["complete"] is True and sorted(t["trial"]["seed"] for t in final["trials"]) == [0, 1, 2]
+    for t in partial["trials"]:  # a trial finished before the kill keeps its numbers
+        (same,) = [f for f in final["trials"] if f["trial"]["seed"] == t["trial"]["seed"]]
+        assert same["final_return"] == t["final_return"] and same["curve"] == t["curve"]
     logs = sorted((tmp_path / "logs").glob("sweep-resume-*.log"))
     assert len(logs) >= 1 and any("Configuration for experiment" in f.read_text() for f in logs)
 

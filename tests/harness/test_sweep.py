@@ -107,7 +107,7 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
     assert body["git_commit"] == parent[0].data.tags["git_commit"] == git_commit()
     assert set(body["demonstrations"]["pointmass"]) == {"rotated", "weak", "fast", "ghost"}
     assert inputs["pointmass/ghost"].digest == body["demonstrations"]["pointmass"]["ghost"][:32]
-    assert [t["trial"]["method"] for t in body["trials"]] == ["gail", "ours"]
+    assert [t["trial"]["method"] for t in body["trials"]] == ["gail", "ours"] and body["complete"] is True
     from_mlflow, from_file = build_report("tiny"), build_report(str(results))
     assert from_file.parent_run_id is None and "commit" in from_file.markdown.splitlines()[2]
     tables = from_mlflow.markdown.split("## Returns", 1)[1]
