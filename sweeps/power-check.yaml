@@ -144,6 +144,13 @@ profiles:
       setting: [hopper]
       method: [oracle, gail]
       seed: [4]
+  swimmer-sac:
+    description: Swimmer alone with the sac backbone at 4e5 steps, the budget of the other sac cells (10 trials, about 4 h on 2 cores; seed by seed, so that a stopped run holds pairs, and --results commits them as they finish)
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    grid:
+      setting: [swimmer]
+      seed: [0, 1, 2, 3, 4]
+      method: [oracle, gail]
   hopper-decay:
     description: Hopper alone with the paper's backbone and step_decay 0.5 (its step size falls to zero over the second half; 0.5 set before any run, not tuned); seed by seed (10 trials, about 40 min on 2 cores)
     base: {gaifo: {backbone: paper, step_decay: 0.5}}
