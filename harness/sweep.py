@@ -191,12 +191,8 @@ class ResultsWriter(tune.Callback):
         ceilings: dict[str, float],
         entries: list[dict[str, Any]],
     ) -> None:
-        self.experiment, self.description, self.provenance, self.ceilings = (
-            experiment,
-            description,
-            provenance,
-            ceilings,
-        )
+        self.experiment, self.description = experiment, description
+        self.provenance, self.ceilings = provenance, ceilings
         self.entries = {trial_key(e["trial"]): e for e in entries}
 
     def on_trial_complete(self, iteration: int, trials: list[Any], trial: Any, **info: Any) -> None:
