@@ -297,14 +297,16 @@ def write_sweep_results(
     provenance: Mapping[str, Any],
     ceilings: Mapping[str, float] | None = None,
     complete: bool = True,
+    analysis_run: str | None = None,
 ) -> Path:
     """``finished``: (trial config, final result) of every finished trial; ``provenance``: the
     sweep's (harness.provenance: commit, demonstrations); ``ceilings``: each setting's ceiling
     where it has one; ``complete`` False: written before the sweep ended, with the trials finished
     so far (``harness sweep --results`` rewrites the file as each trial finishes, then once more
-    at the end). Returns the file."""
+    at the end); ``analysis_run``: the sweep's MLflow analysis run, which a resumed sweep keeps.
+    Returns the file."""
     entries = [trial_entry(trial, m) for trial, m in finished]
-    return write_results_file(experiment, description, entries, table, provenance, ceilings, complete)
+    return write_results_file(experiment, description, entries, table, provenance, ceilings, complete, analysis_run)
 
 
 def write_results_file(
@@ -315,6 +317,7 @@ def write_results_file(
     provenance: Mapping[str, Any],
     ceilings: Mapping[str, float] | None = None,
     complete: bool = True,
+    analysis_run: str | None = None,
 ) -> Path:
     """``write_sweep_results`` of trials already in the file's form (``trial_entry``)."""
     demonstrations: dict[str, dict[str, dict[str, Any]]] = dict(provenance.get("demonstrations") or {})
@@ -329,6 +332,7 @@ def write_results_file(
         },
         "ceilings": dict(ceilings or {}),
         "complete": complete,
+        **({} if analysis_run is None else {"analysis_run": analysis_run}),
         "trials": sorted(entries, key=lambda t: (t["trial"]["method"], t["trial"]["seed"])),
         "table": table,
     }
@@ -338,14 +342,17 @@ def write_results_file(
     return out
 
 
-def unfinished_entries(experiment: str) -> list[dict[str, Any]]:
-    """The trials of ``experiment``'s results file if it was written before its sweep ended (what
-    a resumed sweep's file starts from), else none."""
+def unfinished_entries(experiment: str, analysis_run: str) -> list[dict[str, Any]]:
+    """The trials of ``experiment``'s results file if the sweep of ``analysis_run`` wrote it
+    before it ended (the same sweep, resumed, goes on from them), else none (a new sweep of the
+    experiment replaces the file)."""
     try:
         body = json.loads((results_dir(experiment) / "trials.json").read_text())
     except (OSError, json.JSONDecodeError):
         return []
     if not isinstance(body, dict) or body.get("experiment") != experiment or body.get("complete", True):
+        return []
+    if body.get("analysis_run") != analysis_run:
         return []
     return [t for t in body.get("trials") or [] if isinstance(t, dict) and "trial" in t]
 

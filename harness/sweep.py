@@ -180,8 +180,10 @@ class ResultsWriter(tune.Callback):
     results file again with every trial finished so far, marked incomplete, so that a long
     sweep's results can be committed before it ends (the sweep writes it once more, complete, at
     its end). Listed before the MLflow logger, so a trial's run is FINISHED only once the file
-    holds it. ``entries``: the trials to start from (a resumed sweep's: those of the file its
-    interrupted run left; its finished trials replay and replace their own)."""
+    holds it. The trials already in the file count where this sweep (its ``analysis_run``, which
+    a resumed sweep keeps) wrote them: a resumed grid's finished trials replay and replace their
+    own, a resumed search's stay as Tune restores them; a new sweep of the experiment starts the
+    file afresh."""
 
     def __init__(
         self,
@@ -189,19 +191,26 @@ class ResultsWriter(tune.Callback):
         description: str,
         provenance: dict[str, Any],
         ceilings: dict[str, float],
-        entries: list[dict[str, Any]],
+        analysis_run: str,
     ) -> None:
         self.experiment, self.description = experiment, description
-        self.provenance, self.ceilings = provenance, ceilings
-        self.entries = {trial_key(e["trial"]): e for e in entries}
+        self.provenance, self.ceilings, self.analysis_run = provenance, ceilings, analysis_run
 
     def on_trial_complete(self, iteration: int, trials: list[Any], trial: Any, **info: Any) -> None:
         if not is_final(trial.last_result):  # stopped by the scheduler before its budget
             return
         config = resolve_trial(trial.config or {})
-        self.entries[trial_key(config)] = trial_entry(config, trial.last_result)
+        entries = {trial_key(e["trial"]): e for e in unfinished_entries(self.experiment, self.analysis_run)}
+        entries[trial_key(config)] = trial_entry(config, trial.last_result)
         write_results_file(
-            self.experiment, self.description, list(self.entries.values()), "", self.provenance, self.ceilings, False
+            self.experiment,
+            self.description,
+            list(entries.values()),
+            "",
+            self.provenance,
+            self.ceilings,
+            False,
+            self.analysis_run,
         )
 
 
@@ -484,8 +493,7 @@ def _sweep_under(
     ceilings, ceiling_lines = imitator_expert_returns(sorted({t.setting for t in trials}))
     callbacks: list[tune.Callback] = []
     if write_results:
-        earlier = unfinished_entries(spec.experiment) if resume else []
-        callbacks.append(ResultsWriter(spec.experiment, spec.description, provenance, ceilings, earlier))
+        callbacks.append(ResultsWriter(spec.experiment, spec.description, provenance, ceilings, parent))
     callbacks += [
         MlflowTrialLogger(experiment_id, parent, labels, provenance),
         ProgressCallback(labels, PROGRESS_EVERY, verbose, len({t.setting for t in trials}) > 1),
@@ -543,5 +551,5 @@ def _sweep_under(
     log_final_checkpoints(experiment_id, parent, sweep_dir(spec.experiment) / DONE_DIR, figures)
     log_analysis(parent, metrics, table, summary_figure(outcomes) if outcomes else None, mean_curves(outcomes))
     if write_results and finished:  # a sweep stopped before any trial finished leaves an earlier file alone
-        write_sweep_results(spec.experiment, spec.description, finished, table, provenance, ceilings)
+        write_sweep_results(spec.experiment, spec.description, finished, table, provenance, ceilings, True, parent)
     return outcomes, metrics, table

@@ -180,16 +180,18 @@ def test_a_results_file_written_before_its_sweep_ended_is_reported_as_such(harne
 
     trial = {"setting": "swimmer", "method": "oracle", "seed": 0}
     final = {"eval/final_return": 40.0, "eval/best_return": 45.0, "env_steps": 100, "weights_json": "{}"}
-    file = write_sweep_results("toy", "a toy", [(trial, final)], "", {"git_commit": "abc"}, {"swimmer": 58.27}, False)
+    file = write_sweep_results(
+        "toy", "a toy", [(trial, final)], "", {"git_commit": "abc"}, {"swimmer": 58.27}, False, "r1"
+    )
     assert load_results(file)[0]["complete"] is False
-    assert [t["trial"] for t in unfinished_entries("toy")] == [trial]  # what a resumed sweep starts from
-    assert unfinished_entries("other") == []
+    assert [t["trial"] for t in unfinished_entries("toy", "r1")] == [trial]  # what its resumed sweep starts from
+    assert unfinished_entries("other", "r1") == [] and unfinished_entries("toy", "r2") == []  # a new sweep's: none
     md = build_report(str(file)).markdown
     assert f"The sweep has not finished (`{file}` was written before its sweep ended)" in md
     assert "| swimmer | default | oracle | 1 | 40.00 (one seed) | 69% |" in md  # its trials, reported
 
     write_sweep_results("toy", "a toy", [(trial, final)], "the table", {"git_commit": "abc"}, {"swimmer": 58.27})
-    assert load_results(file)[0]["complete"] is True and unfinished_entries("toy") == []
+    assert load_results(file)[0]["complete"] is True and unfinished_entries("toy", "r1") == []
     assert "has not finished" not in build_report(str(file)).markdown
     body = json.loads(file.read_text())
     del body["complete"]  # as a file written before the field existed: at its sweep's end

@@ -185,8 +185,9 @@ def test_a_setting_whose_imitator_has_no_expert_is_named_in_the_analysis_table(m
 
 def test_the_results_writer_adds_each_finished_trial_to_what_the_file_held(harness_home):
     """``--results`` while a sweep runs (harness.sweep.ResultsWriter, fed Tune's trials): each
-    trial that finishes joins the trials the file started from, the file marked incomplete; a
-    trial the scheduler stopped before its budget is left out."""
+    trial that finishes joins the trials the same sweep wrote before (a resumed one's), the file
+    marked incomplete; a trial the scheduler stopped before its budget is left out; a new sweep of
+    the experiment starts the file afresh."""
     from types import SimpleNamespace
 
     from harness.results import load_results, unfinished_entries, write_sweep_results
@@ -197,8 +198,8 @@ def test_the_results_writer_adds_each_finished_trial_to_what_the_file_held(harne
 
     seed0, seed1, seed2 = ({"setting": "pointmass", "method": "gail", "seed": k} for k in range(3))
     provenance = {"git_commit": "abc"}
-    write_sweep_results("live", "a live sweep", [(seed0, final(1.0))], "", provenance, {"pointmass": 4.2}, False)
-    writer = ResultsWriter("live", "a live sweep", provenance, {"pointmass": 4.2}, unfinished_entries("live"))
+    write_sweep_results("live", "a live sweep", [(seed0, final(1.0))], "", provenance, {"pointmass": 4.2}, False, "p1")
+    writer = ResultsWriter("live", "a live sweep", provenance, {"pointmass": 4.2}, "p1")  # the same sweep, resumed
     writer.on_trial_complete(0, [], SimpleNamespace(config={"trial": seed1}, last_result=final(2.0)))
     stopped = {"eval/return": 0.5, "env_steps": 50}  # ended by ASHA: no final return
     writer.on_trial_complete(0, [], SimpleNamespace(config={"trial": seed2}, last_result=stopped))
@@ -207,3 +208,7 @@ def test_the_results_writer_adds_each_finished_trial_to_what_the_file_held(harne
     assert sorted((r.seed, r.final_return) for r in records) == [(0, 1.0), (1, 2.0)]
     writer.on_trial_complete(0, [], SimpleNamespace(config={"trial": seed0}, last_result=final(1.0)))  # a replay
     assert sorted(r.seed for r in load_results(paths.ROOT / "results" / "live")[1]) == [0, 1]
+    fresh = ResultsWriter("live", "a live sweep", provenance, {"pointmass": 4.2}, "p2")  # a new sweep of it
+    fresh.on_trial_complete(0, [], SimpleNamespace(config={"trial": seed2}, last_result=final(3.0)))
+    assert [r.seed for r in load_results(paths.ROOT / "results" / "live")[1]] == [2]
+    assert unfinished_entries("live", "p1") == []
