@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import itertools
 import json
+import re
 from pathlib import Path
 from typing import Any, Literal
 
@@ -178,7 +179,8 @@ class Scheduler(BaseModel):
 
 class Profile(BaseModel):
     """A named variant of a spec (e.g. ``local``: budgets for 2 cores): ``base`` is merged over
-    the spec's base; ``grid``, ``search``, ``scheduler`` and ``resources`` replace the spec's."""
+    the spec's base; ``grid``, ``search``, ``scheduler``, ``resources`` and ``extends`` replace the
+    spec's."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -194,6 +196,8 @@ class Profile(BaseModel):
     """Replaces the spec's scheduler, where given."""
     resources: Resources | None = None
     """Replaces the spec's resources, where given."""
+    extends: list[str] | None = None
+    """Replaces the spec's ``extends``, where given."""
 
 
 class SweepSpec(BaseModel):
@@ -219,11 +223,26 @@ class SweepSpec(BaseModel):
     """CPU shares of each trial and of its f-MDP actors."""
     profiles: dict[str, Profile] = {}
     """Named variants of the spec (``harness sweep SPEC --profile NAME``)."""
+    extends: list[str] = []
+    """Experiments whose finished trials this grid's trials go on from, so that a budget can be
+    raised without training again the steps already trained: each trial starts from the final
+    checkpoint (generator, discriminator, optimisers, normalisation, replay buffer, random
+    states and evaluations) of the one finished trial of those sweeps whose config differs from
+    its own only in a smaller ``gaifo.steps``. Only GAIfO trials whose step size does not decay
+    (``gaifo.step_decay`` 0: a decaying schedule depends on the budget) can be extended; a trial
+    with no such source is refused before anything is written."""
 
     @model_validator(mode="after")
     def _grid_or_search(self) -> SweepSpec:
         if self.search is not None and self.grid:
             raise ValueError("a spec has a grid or an Optuna search, not both")
+        if self.search is not None and self.extends:
+            raise ValueError("extends continues a grid's trials; an Optuna search samples its own")
+        for name in self.extends:
+            if not re.fullmatch(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,99}", name):
+                raise ValueError(f"extends names an experiment, not {name!r}")
+            if name == self.experiment:
+                raise ValueError(f"extends names the sweep's own experiment {name!r} (--resume goes on with it)")
         for key, values in self.grid.items():
             seen = [json.dumps(v, sort_keys=True) for v in values]
             twice = next((v for v in values if seen.count(json.dumps(v, sort_keys=True)) > 1), None)
@@ -251,6 +270,8 @@ class SweepSpec(BaseModel):
         for key in ("scheduler", "resources"):
             if getattr(prof, key) is not None:
                 data[key] = getattr(prof, key).model_dump(mode="json")
+        if prof.extends is not None:
+            data["extends"] = prof.extends
         try:
             return SweepSpec.model_validate(data)
         except ValidationError as exc:

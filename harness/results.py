@@ -71,6 +71,9 @@ TAG_METHOD = "method"
 TAG_CONFIG = "config"
 """What varies in the sweep besides method and seed (harness.analysis.config_labels)."""
 TAG_RESUMED_AT = "resumed_at_step"
+TAG_EXTENDS = "extends"
+"""A sweep with ``extends`` (harness.config.SweepSpec): on its analysis run, the experiments it
+extends; on a trial's run, the trial it went on from, as ``EXPERIMENT/TRIAL_KEY@STEPS``."""
 TAG_TRIAL_CONFIG = "trial_config"
 """The trial's whole config as compact JSON (its params hold only the fields its method reads)."""
 

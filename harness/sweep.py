@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +28,7 @@ from harness.results import (
     ENV_STEPS,
     EVAL_RETURN,
     FINAL_RETURN,
+    TAG_EXTENDS,
     TrialRecord,
     ceiling_key,
     ceiling_sentence,
@@ -36,7 +38,6 @@ from harness.results import (
     trial_entry,
     unfinished_entries,
     write_results_file,
-    write_sweep_results,
 )
 from harness.tracking import (
     MlflowTrialLogger,
@@ -47,7 +48,7 @@ from harness.tracking import (
     log_final_checkpoints,
     start_parent_run,
 )
-from harness.trial import trial_key, tune_trainable
+from harness.trial import FINAL_CHECKPOINT, trial_key, tune_trainable
 
 LOCAL_CPUS = 2
 PROGRESS_EVERY = 10.0
@@ -201,7 +202,7 @@ class ResultsWriter(tune.Callback):
             return
         config = resolve_trial(trial.config or {})
         entries = {trial_key(e["trial"]): e for e in unfinished_entries(self.experiment, self.analysis_run)}
-        entries[trial_key(config)] = trial_entry(config, trial.last_result)
+        entries[trial_key(config)] = sweep_entry(config, trial.last_result, self.provenance)
         write_results_file(
             self.experiment,
             self.description,
@@ -212,6 +213,14 @@ class ResultsWriter(tune.Callback):
             False,
             self.analysis_run,
         )
+
+
+def sweep_entry(config: dict[str, Any], metrics: dict[str, Any], provenance: dict[str, Any]) -> dict[str, Any]:
+    """A finished trial as the results file holds it (harness.results.trial_entry), with the
+    trial it went on from where the sweep ``extends`` others."""
+    entry = trial_entry(config, metrics)
+    source = provenance.get("extends", {}).get(trial_key(config))
+    return {**entry, "extended_from": source} if source else entry
 
 
 def _last_error_line(trial: Any) -> str:
@@ -267,7 +276,9 @@ def sweep_dir(experiment: str) -> Path:
     return paths.tune_storage() / experiment
 
 
-def _start_or_resume(spec: SweepSpec, trials: list[Any], resume: bool, provenance: dict[str, Any]) -> tuple[str, str]:
+def _start_or_resume(
+    spec: SweepSpec, trials: list[Any], resume: bool, provenance: dict[str, Any], sources: dict[str, Extension]
+) -> tuple[str, str]:
     """(MLflow experiment id, parent run id): the interrupted sweep's on resume, else new ones.
 
     A new sweep's state holds its spec, its commit and (a grid) every trial config as this
@@ -282,15 +293,17 @@ def _start_or_resume(spec: SweepSpec, trials: list[Any], resume: bool, provenanc
         parent_run_id = json.loads(state_file.read_text())["parent_run_id"]
         client().update_run(parent_run_id, status="RUNNING")  # it may have been closed FAILED or KILLED
         return experiment_id, parent_run_id
-    parent = start_parent_run(
-        experiment_id, spec.experiment, {"n_trials": n_trials, "spec": spec.experiment}, provenance_tags(provenance)
-    )
+    tags = provenance_tags(provenance) | ({TAG_EXTENDS: ", ".join(spec.extends)} if spec.extends else {})
+    parent = start_parent_run(experiment_id, spec.experiment, {"n_trials": n_trials, "spec": spec.experiment}, tags)
     for stale in (DONE_DIR, PROGRESS_DIR):  # a fresh sweep reruns every trial from the start
         shutil.rmtree(folder / stale, ignore_errors=True)
     folder.mkdir(parents=True, exist_ok=True)
+    seed_extensions(spec.experiment, sources)  # each extended trial's first checkpoint: its source's last
     tmp = folder / f".{SWEEP_STATE}.tmp"
     state: dict[str, Any] = {"spec": spec_json, "parent_run_id": parent, "experiment_id": experiment_id}
     state["git_commit"] = provenance.get("git_commit")
+    if "extends" in provenance:
+        state["extends"] = provenance["extends"]
     if spec.search is None:
         state["trials"] = [t.model_dump(mode="json") for t in trials]
     tmp.write_text(json.dumps(state))
@@ -323,6 +336,9 @@ def run_sweep(
     trials = spec.trials()
     if resume:
         _check_resumable(spec, trials)
+    # the extended trials' sources, checked before anything is written; a resumed sweep's trials
+    # have their checkpoints already, and its state the sources' records
+    sources = {} if resume else extension_sources(spec, trials)
     if not ray.is_initialized() and (address or os.environ.get("RAY_ADDRESS")):
         check_reachable(address or os.environ["RAY_ADDRESS"])
     paths.check_tracking_store()
@@ -354,7 +370,7 @@ def run_sweep(
         with console.library_output(f"sweep-{spec.experiment}", level) as (log, out):
             if log is not None and level >= console.NORMAL:
                 print(f"Ray's, Tune's and MLflow's output: {log}", file=out, flush=True)
-            return _run_sweep(spec, trials, demonstrations, address, level, use_cache, resume, write_results)
+            return _run_sweep(spec, trials, demonstrations, address, level, use_cache, resume, write_results, sources)
     finally:
         lock.release()
 
@@ -377,7 +393,7 @@ def _check_resumable(spec: SweepSpec, trials: list[Any]) -> None:
             f"--resume: no interrupted sweep {spec.experiment!r} under {paths.tune_storage()} (run it without --resume)"
         )
     state = json.loads(state_file.read_text())
-    if state["spec"] != spec.model_dump(mode="json"):
+    if not _same_spec(state["spec"], spec):
         raise UsageError(
             f"--resume: the spec of {spec.experiment!r} changed since the interrupted run "
             "(run it without --resume to start over)"
@@ -403,6 +419,140 @@ def _check_resumable(spec: SweepSpec, trials: list[Any]) -> None:
             f"--resume: none of the {len(markers)} finished trials of {spec.experiment!r} has a trial config "
             f"this version of the harness resolves (a config field was added or its default changed); {advice}"
         )
+
+
+@dataclass(frozen=True)
+class Extension:
+    """Where a trial of a sweep with ``extends`` starts: a finished trial of another sweep."""
+
+    experiment: str
+    trial: str
+    """The finished trial's key (harness.trial.trial_key)."""
+    steps: int
+    """Its environment steps at the end: where this trial goes on from."""
+    checkpoint: Path
+    """Its final checkpoint, replay buffer included."""
+
+    def record(self) -> dict[str, Any]:
+        """What the MLflow run and the results file say of it."""
+        return {"experiment": self.experiment, "trial": self.trial, "steps": self.steps}
+
+
+def extension_sources(spec: SweepSpec, trials: list[TrialConfig]) -> dict[str, Extension]:
+    """Under ``spec.extends``, each trial's source by the trial's key ({} without it); a
+    UsageError naming the first trial that cannot be extended, before anything is written."""
+    if not spec.extends:
+        return {}
+    finished: list[tuple[str, dict[str, Any]]] = []  # (experiment, trial config) of each finished trial
+    for name in spec.extends:
+        state_file = sweep_dir(name) / SWEEP_STATE
+        if not state_file.exists():
+            raise UsageError(f"extends: no sweep {name!r} under {paths.tune_storage()}")
+        state = json.loads(state_file.read_text())
+        if "trials" not in state:
+            raise UsageError(f"extends: {name!r} is a search, whose trials were sampled; only a grid's can be extended")
+        done = sweep_dir(name) / DONE_DIR
+        finished += [(name, t) for t in state["trials"] if (done / f"{trial_key(t)}.json").exists()]
+    out: dict[str, Extension] = {}
+    for t in trials:
+        what = f"{t.setting} {t.method} seed {t.seed}"
+        if t.imitation != "gaifo":
+            raise UsageError(
+                f"extends: trial {what} imitates with {t.imitation}; only GAIfO trials go on from a checkpoint"
+            )
+        if t.gaifo.step_decay > 0:
+            raise UsageError(
+                f"extends: trial {what} has gaifo.step_decay {t.gaifo.step_decay}: its step size follows its "
+                "budget, so no shorter trial stopped where this one would be"
+            )
+        mine = _without_budget(t.model_dump(mode="json"))
+        matches = [(name, o) for name, o in finished if _without_budget(o) == mine]
+        if len(matches) > 1:
+            raise UsageError(
+                f"extends: trial {what} finished in both {matches[0][0]!r} and {matches[1][0]!r}; extend one"
+            )
+        if not matches:
+            raise UsageError(
+                f"extends: no finished trial of {', '.join(map(repr, spec.extends))} is trial {what} with fewer "
+                f"gaifo.steps{_nearest(mine, [o for _, o in finished])}"
+            )
+        name, o = matches[0]
+        key = trial_key(o)
+        steps = int(json.loads((sweep_dir(name) / DONE_DIR / f"{key}.json").read_text())[ENV_STEPS])
+        if steps >= t.gaifo.steps:
+            raise UsageError(
+                f"extends: trial {what} has {t.gaifo.steps} steps, no more than the {steps} it would go on from"
+            )
+        out[trial_key(t.model_dump(mode="json"))] = Extension(name, key, steps, _final_checkpoint(name, o, steps, what))
+    return out
+
+
+def _without_budget(trial: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in flatten(trial).items() if k != "gaifo.steps"}
+
+
+def _nearest(mine: dict[str, Any], others: list[dict[str, Any]]) -> str:
+    """' (the nearest differs in ...)': the finished trial whose config differs from ``mine`` (a
+    flattened one, without its budget) in the fewest fields, and those fields."""
+    if not others:
+        return " (they have no finished trial)"
+    flat = [_without_budget(o) for o in others]
+
+    def differing(o: dict[str, Any]) -> list[str]:
+        return sorted(k for k in o.keys() | mine.keys() if o.get(k, _ABSENT) != mine.get(k, _ABSENT))
+
+    nearest = min(flat, key=lambda o: len(differing(o)))
+    fields = differing(nearest)
+    shown = ", ".join(
+        f"{k} ({_shown(nearest.get(k, _ABSENT))} there, {_shown(mine.get(k, _ABSENT))} here)" for k in fields[:3]
+    )
+    return f" (the nearest differs in {shown}{f' and {len(fields) - 3} more' if len(fields) > 3 else ''})"
+
+
+def _final_checkpoint(experiment: str, trial: dict[str, Any], steps: int, what: str) -> Path:
+    """The finished ``trial``'s checkpoint at its last step ``steps``, with the replay buffer an
+    off-policy generator needs to go on; a sweep of an earlier version kept that one only in its
+    progress folder."""
+    from algos.gaifo import CHECKPOINT_REPLAY, OFF_POLICY
+    from algos.imitation import UnreadableCheckpoint, has_checkpoint, read_state
+
+    key = trial_key(trial)
+    off_policy = TrialConfig.model_validate(trial).gaifo.generator in OFF_POLICY
+    for folder in (
+        sweep_dir(experiment) / DONE_DIR / f"{key}{FINAL_CHECKPOINT}",
+        sweep_dir(experiment) / PROGRESS_DIR / key,
+    ):
+        if not has_checkpoint(folder) or (off_policy and not (folder / CHECKPOINT_REPLAY).is_file()):
+            continue
+        try:
+            if int(read_state(folder)["num_timesteps"]) == steps:
+                return folder
+        except UnreadableCheckpoint:
+            continue
+    buffer = " with its replay buffer" if off_policy else ""
+    raise UsageError(
+        f"extends: {experiment!r} kept no readable checkpoint{buffer} of trial {what} at its last step, {steps}"
+    )
+
+
+def seed_extensions(experiment: str, sources: dict[str, Extension]) -> None:
+    """A new sweep's extended trials: each source's checkpoint copied into the trial's progress
+    folder, where the trial continues from it as a resumed one would."""
+    progress = sweep_dir(experiment) / PROGRESS_DIR
+    for key, source in sources.items():
+        tmp = progress / f".{key}.tmp"
+        shutil.rmtree(tmp, ignore_errors=True)
+        shutil.copytree(source.checkpoint, tmp)
+        tmp.rename(progress / key)
+
+
+def _same_spec(saved: dict[str, Any], spec: SweepSpec) -> bool:
+    """Whether the spec an interrupted sweep saved is ``spec``; a field the saved one lacks (one
+    added to the spec format since) counts as unchanged where ``spec`` leaves it at its default."""
+    now = spec.model_dump(mode="json")
+    fields = SweepSpec.model_fields
+    added = {k for k in now.keys() - saved.keys() if k in fields and now[k] == fields[k].get_default()}
+    return saved == {k: v for k, v in now.items() if k not in added}
 
 
 def config_difference(before: list[dict[str, Any]], after: list[dict[str, Any]]) -> str:
@@ -436,11 +586,22 @@ def _run_sweep(
     use_cache: bool,
     resume: bool,
     write_results: bool,
+    sources: dict[str, Extension],
 ) -> tuple[list[TrialRecord], dict[str, float], str]:
-    provenance = {"git_commit": git_commit(), "description": spec.description, "demonstrations": demonstrations}
+    provenance: dict[str, Any] = {
+        "git_commit": git_commit(),
+        "description": spec.description,
+        "demonstrations": demonstrations,
+    }
+    if spec.extends:
+        provenance["extends"] = (
+            json.loads((sweep_dir(spec.experiment) / SWEEP_STATE).read_text()).get("extends", {})
+            if resume
+            else {key: source.record() for key, source in sources.items()}
+        )
     started = init_ray(address)  # an unreachable cluster stops the sweep before its MLflow runs exist
     try:
-        experiment_id, parent = _start_or_resume(spec, trials, resume, provenance)
+        experiment_id, parent = _start_or_resume(spec, trials, resume, provenance, sources)
         try:
             return _sweep_under(
                 spec, trials, experiment_id, parent, provenance, verbose, use_cache, resume, write_results
@@ -551,5 +712,6 @@ def _sweep_under(
     log_final_checkpoints(experiment_id, parent, sweep_dir(spec.experiment) / DONE_DIR, figures)
     log_analysis(parent, metrics, table, summary_figure(outcomes) if outcomes else None, mean_curves(outcomes))
     if write_results and finished:  # a sweep stopped before any trial finished leaves an earlier file alone
-        write_sweep_results(spec.experiment, spec.description, finished, table, provenance, ceilings, True, parent)
+        entries = [sweep_entry(t, m, provenance) for t, m in finished]
+        write_results_file(spec.experiment, spec.description, entries, table, provenance, ceilings, True, parent)
     return outcomes, metrics, table

@@ -41,6 +41,7 @@ from harness.results import (
     RESUMED_CURVE,
     ROLE_ANALYSIS,
     TAG_CONFIG,
+    TAG_EXTENDS,
     TAG_METHOD,
     TAG_RESUMED_AT,
     TAG_ROLE,
@@ -223,8 +224,14 @@ class MlflowTrialLogger(Callback):
         tags.update(provenance_tags(self.provenance, demo_key) if self.provenance else {})
         if self.parent_run_id:
             tags["mlflow.parentRunId"] = self.parent_run_id
+        source = self.provenance.get("extends", {}).get(key)
+        if source is not None:
+            tags[TAG_EXTENDS] = f"{source['experiment']}/{source['trial']}@{source['steps']}"
         run = self.client.create_run(self.experiment_id, run_name=trial_run_name(cfg, label), tags=tags)
         self.run_ids[trial.trial_id] = run.info.run_id
+        if source is not None:  # its first result carries its source's evaluations: they are logged too
+            self.logged_until[trial.trial_id] = -1
+            self.resumed_at[trial.trial_id] = 0
         # the params: only the fields this trial's method reads (the whole config is the tag)
         in_use = cfg.sections_in_use()
         params = [Param(k, v) for k, v in param_strings({k: v for k, v in full.items() if k in in_use}).items()]
@@ -377,6 +384,7 @@ def log_final_checkpoints(
     """Each finished trial's last checkpoint (harness.trial.FINAL_CHECKPOINT) into its run as the
     ``checkpoint/`` artifact, once (a resumed sweep does not log it again); ``finished`` holds
     (trial key, Tune's trial id, anything)."""
+    from algos.gaifo import CHECKPOINT_REPLAY
     from harness.trial import FINAL_CHECKPOINT
 
     c = client()
@@ -384,7 +392,9 @@ def log_final_checkpoints(
         folder = done_dir / f"{key}{FINAL_CHECKPOINT}"
         run = find_trial_run(c, experiment_id, parent_run_id, key, trial_id) if folder.is_dir() else None
         if run is not None and not c.list_artifacts(run.info.run_id, "checkpoint"):
-            c.log_artifacts(run.info.run_id, str(folder), "checkpoint")
+            for file in sorted(folder.iterdir()):
+                if file.is_file() and file.name != CHECKPOINT_REPLAY:  # the replay buffer stays with the sweep
+                    c.log_artifact(run.info.run_id, str(file), "checkpoint")
 
 
 def log_analysis(

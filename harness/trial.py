@@ -160,24 +160,28 @@ def trial_key(trial: Mapping[str, Any]) -> str:
 
 FINAL_CHECKPOINT = ".checkpoint"
 """``<done dir>/<trial key>.checkpoint/``: a finished trial's last checkpoint (its trained policy,
-observation statistics, discriminator and curve; no replay buffer), logged into its MLflow run
-as the ``checkpoint/`` artifact when the sweep ends."""
+observation statistics, discriminator, curve and, off-policy, its replay buffer, so that a sweep
+with ``extends`` can go on from it), logged into its MLflow run, without the replay buffer, as
+the ``checkpoint/`` artifact when the sweep ends."""
 
 
 def keep_final_checkpoint(checkpoint_dir: Path, done_dir: Path, key: str) -> None:
-    """Copy a finished trial's checkpoint beside its done marker, atomically, without the
-    off-policy replay buffer (large, and only needed to go on training)."""
-    from algos.gaifo import CHECKPOINT_REPLAY
-
+    """Copy a finished trial's checkpoint beside its done marker, atomically."""
     if not has_checkpoint(checkpoint_dir) or not checkpoint_dir.is_dir():
         return
     done_dir.mkdir(parents=True, exist_ok=True)
     final = done_dir / f"{key}{FINAL_CHECKPOINT}"
     tmp = done_dir / f".{key}{FINAL_CHECKPOINT}.tmp"
     shutil.rmtree(tmp, ignore_errors=True)
-    shutil.copytree(checkpoint_dir, tmp, ignore=shutil.ignore_patterns(CHECKPOINT_REPLAY))
+    shutil.copytree(checkpoint_dir, tmp)
     shutil.rmtree(final, ignore_errors=True)
     tmp.rename(final)
+
+
+def remove_checkpoint(checkpoint_dir: Path) -> None:
+    """A checkpoint folder and what ``save_checkpoint`` may have left beside it."""
+    for suffix in ("", ".old", ".tmp"):
+        shutil.rmtree(checkpoint_dir.with_name(checkpoint_dir.name + suffix), ignore_errors=True)
 
 
 def write_done_marker(done_dir: Path, key: str, final: Mapping[str, Any]) -> None:
@@ -228,6 +232,8 @@ def tune_trainable(config: dict[str, Any]) -> None:
         if metrics.get(DONE) and done_dir is not None:
             keep_final_checkpoint(checkpoint_dir, done_dir, key)  # before the marker that says it is done
             write_done_marker(done_dir, key, metrics)
+            if progress is not None:  # here: the worker may be ended before run_trial returns
+                remove_checkpoint(progress)
         # Tune's copy of the checkpoint (for a trial restarted where the progress folder is not
         # shared) at most every TUNE_CHECKPOINT_EVERY s: each one Tune keeps past num_to_keep
         # forces an experiment snapshot
@@ -251,5 +257,4 @@ def tune_trainable(config: dict[str, Any]) -> None:
     finally:
         shutil.rmtree(local, ignore_errors=True)
     if progress is not None:  # finished (its done marker is written): the checkpoint is not needed
-        for suffix in ("", ".old", ".tmp"):
-            shutil.rmtree(progress.with_name(progress.name + suffix), ignore_errors=True)
+        remove_checkpoint(progress)
