@@ -144,6 +144,22 @@ profiles:
       setting: [hopper]
       method: [oracle, gail]
       seed: [4]
+  hopper-sac-1e6:
+    description: hopper-sac raised to 1e6 steps, the check's budget (at 4e5 the oracle's seeds 0-3 end at 58% of the ceiling, under the 70% bar whatever seed 4 gives); each trial goes on from its 4e5 trial of the hopper-sac-seedK sweeps (extends), so 6e5 steps a trial, about 1.4 h a seed on 2 cores, 7 h in all; seed by seed, resumable, and --results commits the pairs as they finish
+    base: {gaifo: {backbone: sac, steps: 1000000}}
+    extends: [power-check-hopper-sac-seed0, power-check-hopper-sac-seed1, power-check-hopper-sac-seed2, power-check-hopper-sac-seed3, power-check-hopper-sac-seed4]
+    grid:
+      setting: [hopper]
+      seed: [0, 1, 2, 3, 4]
+      method: [oracle, gail]
+  sac-probe-1e6:
+    description: sac-probe-4e5 raised to 1e6 steps (extends), the oracle alone, seed 0; whether Walker2d first's oracle (27% of the ceiling at 4e5) nears the 70% bar within the check's budget, and whether HalfCheetah first's (99%) stays there (2 trials of 6e5 steps, about 1.5 h on 2 cores)
+    base: {gaifo: {backbone: sac, steps: 1000000}}
+    extends: [power-check-sac-probe-4e5]
+    grid:
+      setting: [walker2d-first, halfcheetah-first]
+      seed: [0]
+      method: [oracle]
   swimmer-sac:
     description: Swimmer alone with the sac backbone at 4e5 steps, the budget of the other sac cells (10 trials, about 4 h on 2 cores; seed by seed, so that a stopped run holds pairs, and --results commits them as they finish)
     base: {gaifo: {backbone: sac, steps: 400000}}
