@@ -55,6 +55,7 @@ from harness.results import (
     FINAL_RETURN,
     FINAL_SUCCESS,
     ROLE_ANALYSIS,
+    TAG_EXTENDS,
     TAG_METHOD,
     TAG_ROLE,
     TAG_SETTING,
@@ -144,6 +145,20 @@ def partially_logged_sentence(runs: list[TrialRecord]) -> str:
     )
 
 
+def extended_sentence(runs: list[TrialRecord]) -> str:
+    """Which trials went on from another sweep's (``extends``): its experiments and the steps
+    they went on from; "" where none did."""
+    sources = [r.extended_from.rsplit("@", 1) for r in runs if r.extended_from]
+    if not sources:
+        return ""
+    experiments = ", ".join(f"`{e}`" for e in sorted({src.split("/", 1)[0] for src, _ in sources}))
+    steps = " or ".join(f"{int(s):,}" for s in sorted({int(s) for _, s in sources}))
+    return (
+        f"{len(sources)} of the {len(runs)} trials went on from the finished trials of {experiments} at {steps} "
+        "steps (`extends`); their curves hold those trials' evaluations up to there."
+    )
+
+
 def _labelled(runs: list[TrialRecord]) -> list[TrialRecord]:
     """Each run's config label (what varies besides method and seed), sorted for the tables."""
     skip = set(partially_logged(runs))
@@ -207,6 +222,7 @@ def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, l
                 run_id=r.info.run_id,
                 final_success=float(m[FINAL_SUCCESS]) if FINAL_SUCCESS in m else None,
                 training=training,
+                extended_from=r.data.tags.get(TAG_EXTENDS, ""),
             )
         )
     if not runs:
@@ -516,6 +532,9 @@ def _report(
     partial = partially_logged_sentence(runs)
     if partial:
         sections += [partial, ""]
+    extended = extended_sentence(runs)
+    if extended:
+        sections += [extended, ""]
     ceilings, ceiling_sentence = ceilings_for(sorted({r.setting for r in runs}), recorded or [])
     sections += ["## Returns", "", returns_table(runs, ceilings), ""]
     if ceiling_sentence:

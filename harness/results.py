@@ -203,6 +203,9 @@ class TrialRecord:
     training: dict[str, list[tuple[int, float]]] = field(default_factory=dict)
     """Stage 2's diagnostics against its steps, by name without TRAIN_PREFIX (GAIfO's
     discriminator: ``disc_accuracy``, ...); empty where the trial logged none."""
+    extended_from: str = ""
+    """Where its sweep ``extends`` another: the finished trial it went on from, as
+    ``EXPERIMENT/TRIAL_KEY@STEPS`` (the TAG_EXTENDS tag of its run)."""
 
 
 def record_summary(r: TrialRecord) -> dict[str, Any]:
@@ -254,6 +257,7 @@ def _record(
     run_id: str = "",
     final_success: float | None = None,
     training: Mapping[str, Sequence[Sequence[float]]] | None = None,
+    extended_from: Mapping[str, Any] | None = None,
 ) -> TrialRecord:
     from harness.config import param_strings
 
@@ -270,7 +274,13 @@ def _record(
         run_id,
         None if final_success is None else float(final_success),
         {name: sorted((int(s), float(x)) for s, x in series) for name, series in (training or {}).items()},
+        extension_tag(extended_from) if extended_from else "",
     )
+
+
+def extension_tag(source: Mapping[str, Any]) -> str:
+    """A trial's source under ``extends`` (harness.sweep.Extension.record) as its run's tag."""
+    return f"{source['experiment']}/{source['trial']}@{source['steps']}"
 
 
 def results_dir(experiment: str) -> Path:
@@ -392,6 +402,7 @@ def load_results(path: str | Path) -> tuple[dict[str, Any], list[TrialRecord]]:
                     run_id=run_id,
                     final_success=t.get("final_success"),
                     training=t.get("training"),
+                    extended_from=t.get("extended_from"),
                 )
             )
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:

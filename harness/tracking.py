@@ -49,6 +49,7 @@ from harness.results import (
     TAG_TRIAL_CONFIG,
     TAG_TRIAL_ID,
     TAG_TRIAL_KEY,
+    extension_tag,
 )
 
 
@@ -226,7 +227,7 @@ class MlflowTrialLogger(Callback):
             tags["mlflow.parentRunId"] = self.parent_run_id
         source = self.provenance.get("extends", {}).get(key)
         if source is not None:
-            tags[TAG_EXTENDS] = f"{source['experiment']}/{source['trial']}@{source['steps']}"
+            tags[TAG_EXTENDS] = extension_tag(source)
         run = self.client.create_run(self.experiment_id, run_name=trial_run_name(cfg, label), tags=tags)
         self.run_ids[trial.trial_id] = run.info.run_id
         if source is not None:  # its first result carries its source's evaluations: they are logged too

@@ -16,6 +16,7 @@ from algos.imitation import read_state
 from harness import paths
 from harness.config import sweep_spec_from_dict
 from harness.errors import UsageError
+from harness.report import build_report
 from harness.results import ENV_STEPS, TAG_EXTENDS, load_results
 from harness.sweep import PROGRESS_DIR, _same_spec, run_sweep, sweep_dir
 from harness.trial import FINAL_CHECKPOINT, trial_key
@@ -117,6 +118,9 @@ def test_an_extended_trial_goes_on_from_the_shorter_trials_last_checkpoint(ray_l
         "steps": 600,
     }
     assert load_results(file)[1][0].curve == longer.curve
+    # the report says so, from the MLflow store and from the results file alike
+    said = "1 of the 1 trials went on from the finished trials of `short` at 600 steps (`extends`)"
+    assert said in build_report("long").markdown and said in build_report(str(file)).markdown
     # --resume needs its sources no more: the trials have their own checkpoints, the sweep's state
     # the sources' records
     shutil.rmtree(sweep_dir("short"))
