@@ -287,9 +287,10 @@ class MlflowTrialLogger(Callback):
         else:
             curve = []
         last = self.logged_until[trial_id]
-        for s, ret in curve:
-            if last < int(s) < step:
-                self.client.log_metric(run_id, EVAL_RETURN, float(ret), step=int(s))
+        now = int(time.time() * 1000)
+        gap = [Metric(EVAL_RETURN, float(ret), now, int(s)) for s, ret in curve if last < int(s) < step]
+        for i in range(0, len(gap), 1000):  # MLflow's limit per batch
+            self.client.log_batch(run_id, metrics=gap[i : i + 1000])
         self.logged_until[trial_id] = max(last, step)
 
     def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
