@@ -6,8 +6,10 @@ from __future__ import annotations
 import copy
 import csv
 import json
+import re
 import shutil
 
+import numpy as np
 import pytest
 from mlflow.tracking import MlflowClient
 
@@ -39,6 +41,10 @@ SHORT = {
 }
 
 
+def _trial(spec: dict) -> dict:
+    return sweep_spec_from_dict(spec).trials()[0].model_dump(mode="json")
+
+
 def _longer(steps: int, **changes) -> dict:
     spec = copy.deepcopy(SHORT)
     spec["experiment"] = "long"
@@ -52,8 +58,7 @@ def _longer(steps: int, **changes) -> dict:
 @pytest.mark.expensive
 def test_an_extended_trial_goes_on_from_the_shorter_trials_last_checkpoint(ray_local, harness_home):
     (short,), _, _ = run_sweep(sweep_spec_from_dict(SHORT), verbose=0)
-    trial = sweep_spec_from_dict(SHORT).trials()[0].model_dump(mode="json")
-    key = trial_key(trial)
+    key = trial_key(_trial(SHORT))
     # the finished trial keeps its whole last checkpoint, replay buffer included, beside its done
     # marker, and no progress folder; its MLflow artifact leaves the replay buffer out
     final = sweep_dir("short") / "harness-done" / f"{key}{FINAL_CHECKPOINT}"
@@ -78,7 +83,7 @@ def test_an_extended_trial_goes_on_from_the_shorter_trials_last_checkpoint(ray_l
         (_longer(1200, step_decay=0.5), "step_decay 0.5"),
         ({**_longer(1200), "grid": {"seed": [1]}}, "the nearest differs in seed (0 there, 1 here)"),
     ]:
-        with pytest.raises(UsageError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        with pytest.raises(UsageError, match=re.escape(message)):
             run_sweep(sweep_spec_from_dict(spec), verbose=0)
     assert client.get_experiment_by_name("long") is None and not sweep_dir("long").exists()
 
@@ -103,6 +108,11 @@ def test_an_extended_trial_goes_on_from_the_shorter_trials_last_checkpoint(ray_l
     with open(trial_dir / "progress.csv") as f:
         reported = [int(float(row[ENV_STEPS])) for row in csv.DictReader(f)]
     assert reported[0] == 700 and reported[-1] == 1200
+    # with the source's replay buffer: its 600 transitions and the 600 new ones fill the 1000 slots
+    with np.load(
+        sweep_dir("long") / "harness-done" / f"{trial_key(_trial(_longer(1200)))}{FINAL_CHECKPOINT}" / CHECKPOINT_REPLAY
+    ) as replay:
+        assert bool(replay["full"])
     # the MLflow run says where it went on from and holds every evaluation, the source's too
     long_id = client.get_experiment_by_name("long").experiment_id
     runs = [r for r in client.search_runs([long_id]) if r.data.tags.get("role") != "analysis"]
