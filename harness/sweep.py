@@ -517,7 +517,7 @@ def _final_checkpoint(experiment: str, trial: dict[str, Any], steps: int, what: 
     from algos.imitation import UnreadableCheckpoint, has_checkpoint, read_state
 
     key = trial_key(trial)
-    off_policy = TrialConfig.model_validate(trial).gaifo.generator in OFF_POLICY
+    off_policy = trial["gaifo"]["generator"] in OFF_POLICY  # a resolved config: the preset's generator
     for folder in (
         sweep_dir(experiment) / DONE_DIR / f"{key}{FINAL_CHECKPOINT}",
         sweep_dir(experiment) / PROGRESS_DIR / key,

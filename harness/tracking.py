@@ -230,8 +230,8 @@ class MlflowTrialLogger(Callback):
             tags[TAG_EXTENDS] = extension_tag(source)
         run = self.client.create_run(self.experiment_id, run_name=trial_run_name(cfg, label), tags=tags)
         self.run_ids[trial.trial_id] = run.info.run_id
-        if source is not None:  # its first result carries its source's evaluations: they are logged too
-            self.logged_until[trial.trial_id] = -1
+        if source is not None:  # logged like a resumed run's (its first result carries its source's
+            self.logged_until[trial.trial_id] = -1  # evaluations), but without a resumed_at_step tag
             self.resumed_at[trial.trial_id] = 0
         # the params: only the fields this trial's method reads (the whole config is the tag)
         in_use = cfg.sections_in_use()
