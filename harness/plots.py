@@ -73,20 +73,23 @@ def learning_curves(runs: Sequence[TrialRecord]) -> Figure:
         ax.set_title(f"{setting}: learning curves\n(faint: each seed; band: 95% CI over 3+ seeds)", fontsize=10)
         ax.set_xlabel("environment steps")
         ax.set_ylabel("expected return (deterministic episodes)")
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+        else:
+            ax.set_title(f"{setting}: no learning curve recorded", fontsize=10)
     return fig
 
 
-def discriminator_figure(runs: Sequence[TrialRecord]) -> Figure | None:
+def discriminator_figure(runs: Sequence[TrialRecord]) -> Figure:
     """Stage 2's discriminator beside the return, per setting (a row) and trial (a colour), for
     the trials that logged its diagnostics: the return; the accuracy; P(generator) on the
     generator's batches (solid: the rollout on-policy, the replay buffer's sample off-policy), on
     the iteration's own pairs (dotted, off-policy) and on the expert pairs (dashed); the reward of
     each the same way. A generator that falls while the discriminator's statistics stay put shows
-    a discriminator that no longer sees it. None when no trial logged any."""
+    a discriminator that no longer sees it. At least one trial must have logged them."""
     traced = [r for r in runs if r.training]
     if not traced:
-        return None
+        raise ValueError("no trial logged the discriminator's diagnostics")
     settings = sorted({r.setting for r in traced})
     fig, axes = plt.subplots(
         len(settings), 4, figsize=(20, 3.6 * len(settings)), constrained_layout=True, squeeze=False

@@ -26,11 +26,13 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from harness import paths, plots
 from harness.analysis import (
@@ -75,7 +77,9 @@ class Report:
     experiment: str
     parent_run_id: str | None
     markdown: str
-    figures: dict[str, Any] = field(default_factory=dict)
+    figures: dict[str, Callable[[], Figure]] = field(default_factory=dict)
+    """Each plot's file name and what draws it (write_report draws, saves and closes each: a
+    report read only for its tables leaves no figure open)."""
     runs: list[TrialRecord] = field(default_factory=list)
     ceilings: dict[str, float] = field(default_factory=dict)
     """Each setting's ceiling as the Returns table shares it (ceilings_for)."""
@@ -585,14 +589,13 @@ def _report(
         "![weights](weights.png)",
         "",
     ]
-    figures = {
-        "learning_curves.png": plots.learning_curves(runs),
-        "returns.png": plots.returns_figure(runs),
-        "budget.png": plots.budget_figure(runs, reference),
-        "weights.png": plots.weights_figure(runs),
+    figures: dict[str, Callable[[], Figure]] = {
+        "learning_curves.png": lambda: plots.learning_curves(runs),
+        "returns.png": lambda: plots.returns_figure(runs),
+        "budget.png": lambda: plots.budget_figure(runs, reference),
+        "weights.png": lambda: plots.weights_figure(runs),
     }
-    discriminator = plots.discriminator_figure(runs)
-    if discriminator is not None:
+    if any(r.training for r in runs):
         traced = sum(bool(r.training) for r in runs)
         sections += [
             "## The discriminator",
@@ -603,7 +606,7 @@ def _report(
             "![the discriminator](discriminator.png)",
             "",
         ]
-        figures["discriminator.png"] = discriminator
+        figures["discriminator.png"] = lambda: plots.discriminator_figure(runs)
     return Report(experiment, parent, "\n".join(sections), figures, runs, ceilings, unfinished or [])
 
 
@@ -612,7 +615,8 @@ def write_report(report: Report, out_dir: Path) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     written = [out_dir / "report.md"]
     (out_dir / "report.md").write_text(report.markdown)
-    for name, fig in report.figures.items():
+    for name, draw in report.figures.items():
+        fig = draw()
         fig.savefig(out_dir / name, dpi=110)
         plots.close(fig)
         written.append(out_dir / name)

@@ -175,6 +175,28 @@ def test_a_results_file_keeps_the_ceilings_and_an_older_one_gives_them_from_its_
     assert "| swimmer | default | oracle | 1 | 40.00 (one seed) | 69% |" in build_report(str(file)).markdown
 
 
+def test_a_report_read_for_its_tables_opens_no_figure_and_one_without_curves_draws_them_quietly(harness_home):
+    import warnings
+
+    import matplotlib.pyplot as plt
+
+    from harness.report import write_report
+    from harness.results import write_sweep_results
+
+    trial = {"setting": "swimmer", "method": "oracle", "seed": 0}
+    final = {"eval/final_return": 40.0, "eval/best_return": 45.0, "env_steps": 100, "weights_json": "{}"}
+    file = write_sweep_results("toy", "a toy", [(trial, final)], "", {"git_commit": "abc"}, {"swimmer": 58.27})
+    before = plt.get_fignums()
+    report = build_report(str(file))
+    assert plt.get_fignums() == before  # the figures are drawn when written, not when built
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "no artists with labels" for a trial without a curve
+        written = write_report(report, harness_home / "out")
+    assert {p.name for p in written} == {"report.md", *report.figures}
+    assert plt.get_fignums() == before  # each closed once saved
+    assert plt.imread(harness_home / "out" / "learning_curves.png").ndim == 3
+
+
 def test_a_results_file_written_before_its_sweep_ended_is_reported_as_such(harness_home):
     from harness.results import load_results, unfinished_entries, write_sweep_results
 
