@@ -160,6 +160,20 @@ profiles:
       setting: [walker2d-first, halfcheetah-first]
       seed: [0]
       method: [oracle]
+  walker2d-first-sac-1e6:
+    description: Walker2d first alone with the sac backbone at 1e6 steps, the check's budget (the sac probe's oracle, seed 0, ended at 66% of the ceiling there, 27% at 4e5); seeds 1-4, oracle and gail, seed by seed (8 trials, about 2.5 h a seed on 2 cores, 10 h in all); seed 0's oracle is the sac-probe-1e6 trial and its gail walker2d-first-sac-1e6-gail0, so report the three results folders together
+    base: {gaifo: {backbone: sac, steps: 1000000}}
+    grid:
+      setting: [walker2d-first]
+      seed: [1, 2, 3, 4]
+      method: [oracle, gail]
+  walker2d-first-sac-1e6-gail0:
+    description: gail of seed 0 of walker2d-first-sac-1e6 (the same trial), beside the sac-probe-1e6 oracle of that seed; about 2.5 h on one core
+    base: {gaifo: {backbone: sac, steps: 1000000}}
+    grid:
+      setting: [walker2d-first]
+      seed: [0]
+      method: [gail]
   swimmer-sac:
     description: Swimmer alone with the sac backbone at 4e5 steps, the budget of the other sac cells (10 trials, about 4 h on 2 cores; seed by seed, so that a stopped run holds pairs, and --results commits them as they finish)
     base: {gaifo: {backbone: sac, steps: 400000}}
