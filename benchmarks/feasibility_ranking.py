@@ -62,7 +62,7 @@ def run_one(
     cfg = make_trial_config(raw)
     demos = load_demonstrations(setting, paths.data_dir(), cfg.demo_percentage, seed, draw=draw)
     t0 = time.perf_counter()
-    results = score_all(setting_name, demos, cfg.fmdp, seed, cache=cache)
+    results = score_all(setting_name, demos, cfg.fmdp, seed, cache=cache, start_ray=lambda: init_ray(None))
     seconds = time.perf_counter() - t0
     distances = {n: r.scores.distances for n, r in results.items()}
     # the paper's sigma 5 whatever the setting's default (positions-only settings default to the
@@ -191,7 +191,6 @@ def main() -> None:
     ap.add_argument("--draw", type=int, default=0, help="which draw of demonstrations (harness demos build --draw K)")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    init_ray(None)
     cache = FmdpCache(paths.fmdp_cache_dir())
     base: dict[str, Any] = {"steps": args.steps}
     for item in args.set:

@@ -49,7 +49,9 @@ def run(setting_name: str, label: str, options: dict[str, Any], seed: int, contr
     demos = dict(load_demonstrations(setting, paths.data_dir()))
     demos[CONTROL] = imitator_demonstrations(setting, control_count, experts_dir())
     t0 = time.perf_counter()
-    results = score_all(setting_name, demos, cfg.fmdp, seed, cache=FmdpCache(paths.fmdp_cache_dir()))
+    results = score_all(
+        setting_name, demos, cfg.fmdp, seed, cache=FmdpCache(paths.fmdp_cache_dir()), start_ray=lambda: init_ray(None)
+    )
     distances = {n: r.scores.distances for n, r in results.items()}
     weights = demonstrator_weights(distances, cfg.weights, excursions_for(setting, demos, cfg.fmdp, cfg.weights))
     rank, share = control_position(weights, CONTROL)
@@ -110,7 +112,6 @@ def main() -> None:
     for item in args.candidates:
         label, _, body = item.partition("=")
         candidates[label] = json.loads(body or "{}")
-    init_ray(None)
     rows = []
     for label, options in candidates.items():
         for seed in args.seeds:

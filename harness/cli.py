@@ -494,7 +494,6 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
     cfg = make_trial_config(raw)
     setting = get_setting(cfg.setting)
     full = load_demonstrations(setting, paths.data_dir(), draw=cfg.demo_draw)
-    init_ray(None)
     bar = tqdm(
         total=len(full),
         desc=f"f-MDPs of {cfg.setting}",
@@ -502,7 +501,8 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
         disable=True if args.json else console.bar_disabled(),
     )
     cache = None if args.no_cache else FmdpCache(paths.fmdp_cache_dir())
-    tw = trial_weights(cfg, full, ray_scorer(cache, progress=lambda n: bar.update(1)))
+    # Ray starts only if an f-MDP is not in the cache: re-weighing cached f-MDPs takes seconds
+    tw = trial_weights(cfg, full, ray_scorer(cache, progress=lambda n: bar.update(1), start_ray=lambda: init_ray(None)))
     bar.close()
     assert tw.distances is not None and tw.stage1 is not None  # an f-MDP method (the parser's choices)
     scores, results, weights = tw.distances, tw.stage1, tw.weights

@@ -74,6 +74,7 @@ def score_all(
     actor_cpus: float = 1.0,
     max_actors: int | None = None,
     progress: Callable[[str], None] | None = None,
+    start_ray: Callable[[], object] | None = None,
 ) -> dict[str, Stage1Result]:
     """Stage 1 for every demonstrator, one actor per demonstrator up to ``max_actors`` at once.
 
@@ -82,7 +83,9 @@ def score_all(
     parallelism). Inside a Tune trial the actors land in the trial's placement group (its bundles
     must hold them); outside one they take ``actor_cpus`` from the cluster, and ``max_actors``
     None fits them to its CPUs (``actors_for``). Demonstrator k trains with seed
-    ``seeds.fmdp_seed(seed, k)`` whichever actor trains it.
+    ``seeds.fmdp_seed(seed, k)`` whichever actor trains it. ``start_ray``, where given, is called
+    before the first actor starts, and only if one must: a command whose f-MDPs are all in the
+    cache then answers without starting Ray.
     """
     s = get_setting(setting)
     names = list(demos)
@@ -97,6 +100,8 @@ def score_all(
                 progress(name)
     queue = [(k, n) for k, n in enumerate(names) if n not in out]
     if queue:
+        if start_ray is not None:
+            start_ray()
         n_actors = actors_for(len(queue), actor_cpus, max_actors)
         actors = [FmdpActor.options(num_cpus=actor_cpus).remote() for _ in range(n_actors)]  # type: ignore[attr-defined]
         root = str(cache.root) if cache else None
@@ -129,6 +134,7 @@ def ray_scorer(
     actor_cpus: float = 1.0,
     max_actors: int | None = None,
     progress: Callable[[str], None] | None = None,
+    start_ray: Callable[[], object] | None = None,
 ) -> Stage1Scorer:
     """``score_all`` with these options, as the stage-1 scorer of algos.trial."""
 
@@ -136,7 +142,15 @@ def ray_scorer(
         setting: str, demos: Mapping[str, DemonstrationSet], config: FmdpConfig, seed: int
     ) -> dict[str, Stage1Result]:
         return score_all(
-            setting, demos, config, seed, cache=cache, actor_cpus=actor_cpus, max_actors=max_actors, progress=progress
+            setting,
+            demos,
+            config,
+            seed,
+            cache=cache,
+            actor_cpus=actor_cpus,
+            max_actors=max_actors,
+            progress=progress,
+            start_ray=start_ray,
         )
 
     return score

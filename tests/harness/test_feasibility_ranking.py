@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -13,7 +15,7 @@ from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
 from harness.stage1 import actors_for, score_all
-from tests.conftest import run_cli
+from tests.conftest import cli_env, run_cli
 
 
 @pytest.mark.expensive
@@ -72,8 +74,13 @@ def test_cli_feasibility_json_format(tmp_path):
         d.count for d in get_setting("pointmass").demonstrators
     ]
     assert out["distance"] == "raw"
-    # weighing D / E reuses the cached f-MDPs (the distance option is not in the key)
-    proc = run_cli(["feasibility", "pointmass", "--steps", "2000", "--json", "--distance", "relative"], tmp_path)
+    # weighing D / E reuses the cached f-MDPs (the distance option is not in the key), without
+    # Ray: a cluster address that nothing answers is never dialled
+    env = {**cli_env(tmp_path), "RAY_ADDRESS": "127.0.0.1:9"}
+    args = ["feasibility", "pointmass", "--steps", "2000", "--json", "--distance", "relative"]
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness.cli", *args], capture_output=True, text=True, env=env, timeout=600
+    )
     assert proc.returncode == 0, proc.stderr
     rel = json.loads(proc.stdout)
     assert rel["distance"] == "relative"
