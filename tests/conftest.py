@@ -104,6 +104,24 @@ def run_cli(args: list[str], home: Path, timeout: float = 600):
     )
 
 
+def write_results_folder(folder: Path, trials: list[dict], ceilings: dict[str, float]) -> Path:
+    """``folder/trials.json`` as ``harness sweep --results`` writes it, holding ``trials`` (each
+    {"trial": config, "final_return": ..., ...}); the folder, for a benchmark script to read."""
+    import json
+
+    folder.mkdir(parents=True)
+    body = {
+        "experiment": folder.name,
+        "description": "",
+        "git_commit": "0" * 40,
+        "demonstrations": {},
+        "ceilings": ceilings,
+        "trials": trials,
+    }
+    (folder / "trials.json").write_text(json.dumps(body))
+    return folder
+
+
 class Stop(Exception):
     """Raised from a learner's evaluation callback to stop it there (the checkpoint tests)."""
 

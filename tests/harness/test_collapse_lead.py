@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import importlib.util
-import json
 import subprocess
 import sys
 
@@ -11,6 +10,7 @@ import pytest
 from scipy import stats
 
 from harness import paths
+from tests.conftest import write_results_folder
 
 SCRIPT = paths.CHECKOUT / "benchmarks" / "collapse_lead.py"
 spec = importlib.util.spec_from_file_location("collapse_lead", SCRIPT)
@@ -22,17 +22,7 @@ CEILING = 1000.0  # a fall: more than 200 below the previous evaluation
 
 
 def write_results(folder, trials):
-    folder.mkdir(parents=True)
-    body = {
-        "experiment": folder.name,
-        "description": "",
-        "git_commit": "0" * 40,
-        "demonstrations": {},
-        "ceilings": {"hopper": CEILING},
-        "trials": trials,
-    }
-    (folder / "trials.json").write_text(json.dumps(body))
-    return folder
+    return write_results_folder(folder, trials, {"hopper": CEILING})
 
 
 def trial(method, seed, returns, own):

@@ -1,0 +1,131 @@
+"""benchmarks/power_check.py: the power check's rule on results files whose outcome is known, and
+its table from the committed results files."""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+
+import pytest
+import yaml
+from scipy import stats
+
+from harness import paths
+from tests.conftest import write_results_folder
+
+SCRIPT = paths.CHECKOUT / "benchmarks" / "power_check.py"
+spec = importlib.util.spec_from_file_location("power_check", SCRIPT)
+assert spec is not None and spec.loader is not None
+check = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(check)
+
+CEILING = 1000.0
+
+
+def write_results(folder, trials, steps=1_000_000):
+    entries = [
+        {
+            "trial": {"setting": setting, "method": method, "seed": seed, "gaifo": {"steps": steps}},
+            "final_return": ret,
+            "best_return": ret,
+            "mean_weights": {},
+            "curve": [[0, 0.0], [steps, ret]],
+        }
+        for setting, method, seed, ret in trials
+    ]
+    return str(write_results_folder(folder, entries, {s: CEILING for s in check.SETTINGS}))
+
+
+def pair(setting, oracle, gail, seeds=range(5)):
+    return [(setting, "oracle", s, o) for s, o in zip(seeds, oracle)] + [
+        (setting, "gail", s, g) for s, g in zip(seeds, gail)
+    ]
+
+
+HIGH = [800.0, 820.0, 760.0, 790.0, 810.0]  # 79.6% of the ceiling
+LOW = [300.0, 420.0, 260.0, 350.0, 310.0]
+
+
+def run(tmp_path, rows, seeds=(0, 1, 2, 3, 4)):
+    plan = tmp_path / "plan.yaml"
+    plan.write_text(yaml.safe_dump({"seeds": list(seeds), "rows": rows}))
+    return check.analyse(check.load_plan(plan), tmp_path)
+
+
+def test_three_settings_at_the_share_and_two_above_gail_pass(tmp_path):
+    folder = write_results(
+        tmp_path / "a",
+        pair("hopper", HIGH, LOW)  # both bars
+        + pair("swimmer", HIGH, LOW)  # both bars
+        + pair("walker2d-first", HIGH, HIGH[::-1])  # 70% only: level with gail
+        + pair("halfcheetah-first", LOW, LOW),  # neither
+    )
+    (row,) = run(tmp_path, [{"backbone": "b", "folders": [folder]}])["rows"]
+    hopper = row["cells"]["hopper"]
+    assert hopper["complete"] and hopper["meets_share"] and hopper["meets_p"]
+    assert hopper["oracle_share"] == pytest.approx(sum(HIGH) / 5 / CEILING)
+    assert hopper["p"] == pytest.approx(stats.ttest_ind(HIGH, LOW, equal_var=False).pvalue)
+    assert row["cells"]["walker2d-first"]["meets_share"] and not row["cells"]["walker2d-first"]["meets_p"]
+    assert row["verdict"].startswith("passes: 70% on 3, p < 0.05 on 2")
+
+
+def test_complete_cells_that_cannot_reach_the_bars_fail_and_open_ones_leave_it_undecided(tmp_path):
+    low = write_results(tmp_path / "low", pair("hopper", LOW, LOW) + pair("swimmer", LOW, LOW))
+    (row,) = run(tmp_path, [{"backbone": "b", "folders": [low]}])["rows"]
+    assert row["verdict"].startswith("fails: 70% on 0")  # two open cells cannot make 3 at 70%
+
+    # one setting with 2 of 5 oracle seeds: what the other three must reach, on average, for 70%
+    partial = write_results(
+        tmp_path / "partial",
+        pair("hopper", HIGH, LOW) + pair("swimmer", HIGH, LOW) + pair("walker2d-first", [500.0, 600.0], [400.0]),
+    )
+    (row,) = run(tmp_path, [{"backbone": "b", "folders": [partial]}])["rows"]
+    walker = row["cells"]["walker2d-first"]
+    assert walker["status"] == "partial" and not walker["complete"]
+    assert walker["missing_oracle_need_share"] == pytest.approx((0.7 * CEILING * 5 - 1100.0) / 3 / CEILING)
+    assert row["verdict"].startswith("undecided: 70% on 2, p < 0.05 on 2 of 2 complete, 2 open")
+    assert "(2 oracle, 1 gail of 5 seeds; the rest need 80% for 70%)" in check.table(
+        {"seeds": [0, 1, 2, 3, 4], "rows": [row]}
+    )
+
+
+def test_seeds_outside_the_plan_are_left_out_and_folders_pool(tmp_path):
+    a = write_results(tmp_path / "a", pair("hopper", HIGH[:3], LOW[:3], seeds=range(3)))
+    b = write_results(
+        tmp_path / "b", pair("hopper", HIGH[3:], LOW[3:], seeds=range(3, 5)) + pair("hopper", [0.0], [999.0], seeds=[7])
+    )
+    (row,) = run(tmp_path, [{"backbone": "b", "folders": [a, b]}])["rows"]
+    assert row["cells"]["hopper"]["complete"] and row["cells"]["hopper"]["oracle"] == {
+        str(s): v for s, v in enumerate(HIGH)
+    }
+
+
+def test_bad_plans_and_a_trial_in_two_files_are_one_line_and_exit_2(tmp_path):
+    a = write_results(tmp_path / "a", pair("hopper", HIGH, LOW))
+    for plan, says in (
+        ({"rows": []}, "needs a list of rows"),
+        ({"rows": [{"folders": [a]}]}, "needs a backbone"),
+        ({"rows": [{"backbone": "b", "folders": [a, a]}]}, "is in two results files"),
+        ({"rows": [{"backbone": "b", "folders": [str(tmp_path / "none")]}]}, "no results file"),
+        ({"rows": [{"backbone": "b", "folders": [a], "no_results_file": {"hopper": "x"}}]}, "not an empty cell"),
+    ):
+        file = tmp_path / "plan.yaml"
+        file.write_text(yaml.safe_dump(plan))
+        out = tmp_path / "out.json"
+        proc = subprocess.run(
+            [sys.executable, str(SCRIPT), "--plan", str(file), "--json-out", str(out)], capture_output=True, text=True
+        )
+        assert proc.returncode == 2 and says in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+        assert not out.exists()
+
+
+def test_the_committed_plan_reads_the_committed_results():
+    body = check.analyse(check.load_plan(check.PLAN), paths.CHECKOUT)
+    rows = {r["backbone"]: r for r in body["rows"]}
+    sac = next(r for name, r in rows.items() if name.startswith("`sac`, 4e5"))
+    cheetah = sac["cells"]["halfcheetah-first"]
+    assert cheetah["complete"] and cheetah["meets_share"] and cheetah["meets_p"] and cheetah["steps"] == [400_000]
+    assert all(max(c["steps"], default=0) <= check.MAX_STEPS for r in body["rows"] for c in r["cells"].values())
+    # BENCHMARKS.md's table is the one the command prints from these files
+    assert check.table(body) in (paths.CHECKOUT / "BENCHMARKS.md").read_text()
