@@ -122,9 +122,6 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
     for r in from_file.runs:
         assert [s for s, _ in r.training["disc_accuracy"]] == [s for s, _ in r.curve][1:]
     assert "discriminator.png" in from_file.figures and "## The discriminator" in tables
-    import matplotlib.pyplot as plt
-
-    plt.close("all")  # the two reports' figures, never written
 
 
 @pytest.mark.expensive(minutes=1.5)
