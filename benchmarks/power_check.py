@@ -3,7 +3,8 @@
 The bar a stage-2 backbone must clear before ours is compared on MuJoCo: with the oracle weighting,
 at most 1e6 environment steps per trial and 5 seeds (the choosing seeds 0-4), the oracle ends at
 70% or more of the imitator's ceiling on at least 3 of Hopper, Swimmer, Walker2d first and
-HalfCheetah first, and above gail with Welch p < 0.05 on at least 2 of them.
+HalfCheetah first, and above gail with Welch p < 0.05 on at least 2 of them. A cell makes one
+comparison (the oracle against gail), so Holm's correction leaves its p as it is.
 
 Each row of the plan (``benchmarks/power_check.yaml``) is a backbone at a budget and the results
 folders of ``harness sweep --results`` that hold its trials; a cell is a setting's oracle and gail
@@ -61,14 +62,15 @@ def trial_steps(r: TrialRecord) -> int:
 
 
 def cell(records: list[TrialRecord], setting: str, seeds: list[int], ceiling: float | None) -> dict[str, Any]:
-    by_method = {m: {r.seed: r for r in records if r.setting == setting and r.method == m} for m in ("oracle", "gail")}
-    oracle = [by_method["oracle"][s].final_return for s in seeds if s in by_method["oracle"]]
-    gail = [by_method["gail"][s].final_return for s in seeds if s in by_method["gail"]]
-    steps = sorted({trial_steps(r) for m in by_method.values() for s, r in m.items() if s in seeds})
+    found = {
+        m: {r.seed: r for r in records if r.setting == setting and r.method == m and r.seed in seeds}
+        for m in ("oracle", "gail")
+    }
+    finals = {m: {str(s): found[m][s].final_return for s in seeds if s in found[m]} for m in found}
+    oracle, gail = list(finals["oracle"].values()), list(finals["gail"].values())
     out: dict[str, Any] = {
-        "oracle": {str(s): by_method["oracle"][s].final_return for s in seeds if s in by_method["oracle"]},
-        "gail": {str(s): by_method["gail"][s].final_return for s in seeds if s in by_method["gail"]},
-        "steps": steps,
+        **finals,
+        "steps": sorted({trial_steps(r) for by_seed in found.values() for r in by_seed.values()}),
         "ceiling": ceiling,
         "complete": len(oracle) == len(seeds) and len(gail) == len(seeds),
     }
@@ -115,14 +117,14 @@ def analyse(plan: dict[str, Any], root: Path) -> dict[str, Any]:
             header, found = load_results(root / folder)
             records += found
             ceilings.update(header["ceilings"])
-        seen: dict[tuple[str, str, int], str] = {}
+        seen: set[tuple[str, str, int]] = set()
         for r in records:
             key = (r.setting, r.method, r.seed)
             if key in seen and r.method in ("oracle", "gail") and r.seed in seeds:
                 raise UsageError(
                     f"row {row['backbone']!r}: {r.setting} {r.method} seed {r.seed} is in two results files"
                 )
-            seen[key] = r.run_id
+            seen.add(key)
         cells = {s: cell(records, s, seeds, ceilings.get(s)) for s in SETTINGS}
         for s, text in (row.get("no_results_file") or {}).items():
             if s not in cells or cells[s]["status"] != "not run":

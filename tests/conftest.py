@@ -94,13 +94,18 @@ def cli_env(home: Path) -> dict[str, str]:
     return env
 
 
-def run_cli(args: list[str], home: Path, timeout: float = 600):
-    """Run ``harness ARGS`` in a subprocess whose files all land under ``home``."""
+def run_cli(args: list[str], home: Path, timeout: float = 600, env: dict[str, str] | None = None):
+    """Run ``harness ARGS`` in a subprocess whose files all land under ``home`` (``env``: variables
+    set on top of that environment)."""
     import subprocess
     import sys
 
     return subprocess.run(
-        [sys.executable, "-m", "harness.cli", *args], capture_output=True, text=True, env=cli_env(home), timeout=timeout
+        [sys.executable, "-m", "harness.cli", *args],
+        capture_output=True,
+        text=True,
+        env={**cli_env(home), **(env or {})},
+        timeout=timeout,
     )
 
 

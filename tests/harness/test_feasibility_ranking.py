@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -15,7 +13,7 @@ from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
 from harness.stage1 import actors_for, score_all
-from tests.conftest import cli_env, run_cli
+from tests.conftest import run_cli
 
 
 @pytest.mark.expensive
@@ -76,11 +74,8 @@ def test_cli_feasibility_json_format(tmp_path):
     assert out["distance"] == "raw"
     # weighing D / E reuses the cached f-MDPs (the distance option is not in the key), without
     # Ray: a cluster address that nothing answers is never dialled
-    env = {**cli_env(tmp_path), "RAY_ADDRESS": "127.0.0.1:9"}
     args = ["feasibility", "pointmass", "--steps", "2000", "--json", "--distance", "relative"]
-    proc = subprocess.run(
-        [sys.executable, "-m", "harness.cli", *args], capture_output=True, text=True, env=env, timeout=600
-    )
+    proc = run_cli(args, tmp_path, env={"RAY_ADDRESS": "127.0.0.1:9"})
     assert proc.returncode == 0, proc.stderr
     rel = json.loads(proc.stdout)
     assert rel["distance"] == "relative"
