@@ -6,6 +6,8 @@ import argparse
 import contextlib
 import json
 import os
+import shlex
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -15,7 +17,7 @@ from algos.config import BACKBONES, MAX_COUNT, MAX_SEED, FmdpConfig, WeightConfi
 from algos.demonstrations import DemonstrationError
 from algos.trial import METHODS, TrialConfig
 from harness import console
-from harness.errors import UsageError
+from harness.errors import SweepStopped, UsageError
 
 DEMO_SPEC: dict[str, Any] = {
     "experiment": "demo",
@@ -660,7 +662,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     spec = load_sweep_spec(args.spec)
     if args.profile:
         spec = spec.with_profile(args.profile)
-    return _sweep_and_print(spec, args, address=args.address, resume=args.resume, write_results=args.results)
+    try:
+        return _sweep_and_print(spec, args, address=args.address, resume=args.resume, write_results=args.results)
+    except SweepStopped as exc:
+        again = ["harness", "sweep", args.spec, *(["--profile", args.profile] if args.profile else [])]
+        again += [*(["--address", args.address] if args.address else []), *(["--results"] if args.results else [])]
+        kept = (
+            f"; results/{spec.experiment}/trials.json holds the finished ones" if args.results and exc.finished else ""
+        )
+        print(f"harness: {exc}{kept}; `{shlex.join([*again, '--resume'])}` goes on", file=sys.stderr)
+        return 128 + signal.SIGINT
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -746,7 +757,6 @@ def _serve_until_stopped(server: Any) -> int:
     SIGHUP to ``harness ui`` stop that whole group (MLflow's server and its worker), so none
     outlives the command. Returns the server's exit code, or 128 + the signal's number."""
     import os
-    import signal
     import subprocess
 
     def stopped(signum: int, frame: Any) -> None:
@@ -809,6 +819,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, DemonstrationError) as exc:
         print(f"harness: error: {exc}", file=sys.stderr)
         return 2
+    except SweepStopped as exc:  # harness demo's (harness sweep says how to go on)
+        print(f"harness: {exc}", file=sys.stderr)
+        return 128 + signal.SIGINT
+    except KeyboardInterrupt:  # a second Ctrl-C, or one outside a sweep's trials: no traceback
+        print("harness: stopped (Ctrl-C)", file=sys.stderr)
+        return 128 + signal.SIGINT
     except BrokenPipeError:  # the reader closed the pipe (``harness settings | head``): not an error
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # Python's flush at exit would raise again

@@ -1,4 +1,5 @@
-"""The one error type the CLI turns into a single line on stderr and exit code 2."""
+"""The error types the CLI turns into a single line on stderr: bad input (exit code 2), a
+sweep stopped by a signal (exit code 130)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,18 @@ from pydantic import ValidationError
 
 class UsageError(Exception):
     """Bad input from the user: a config field, a setting name, a file."""
+
+
+class SweepStopped(Exception):
+    """Tune ended the sweep before every trial had: Ctrl-C (SIGINT) reached the driver, which
+    Tune takes as "save the experiment and stop" (as it takes SIGUSR1, which is told apart only
+    where it left trials unstarted). Nothing of the analysis is
+    written: the results file keeps what ``--results`` wrote as trials finished (marked
+    incomplete) and the analysis run is closed KILLED; ``--resume`` goes on."""
+
+    def __init__(self, experiment: str, finished: int, total: int) -> None:
+        super().__init__(f"sweep {experiment!r} stopped before its end, {finished} of {total} trials finished")
+        self.experiment, self.finished, self.total = experiment, finished, total
 
 
 def describe_validation_error(exc: ValidationError, prefix: str = "") -> str:

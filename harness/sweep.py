@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
+import signal
+import threading
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,7 +23,7 @@ from envs import get_setting
 from harness import console, paths
 from harness.analysis import config_labels, mean_curves, summarise
 from harness.config import Resources, SweepSpec, flatten, resolve_trial
-from harness.errors import UsageError
+from harness.errors import SweepStopped, UsageError
 from harness.localray import init_local
 from harness.plots import summary_figure
 from harness.provenance import dataset_summary, demonstrations_key, git_commit, provenance_tags
@@ -577,6 +581,46 @@ def _shown(value: Any) -> str:
     return "absent" if value is _ABSENT else repr(value)
 
 
+@contextlib.contextmanager
+def _ctrl_c_stops_gracefully() -> Iterator[threading.Event]:
+    """While Tune runs: the first Ctrl-C (SIGINT) sets the event it yields and asks Tune to stop
+    gracefully (its SIGUSR1: it checkpoints the experiment, stops the trials and returns from
+    ``fit``), a second one raises KeyboardInterrupt at once. Tune's own SIGINT handler does the
+    same but leaves no trace of it, and Tune marks the trials it stopped TERMINATED like the ones
+    that ended, so only this event tells a stopped sweep from an ended one."""
+    stopped = threading.Event()
+    if threading.current_thread() is not threading.main_thread():  # signals reach the main thread only
+        yield stopped
+        return
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGUSR1)}
+    disabled = os.environ.get(TUNE_OWN_SIGINT)
+
+    def on_ctrl_c(signum: int, frame: Any) -> None:
+        stopped.set()
+        signal.signal(signal.SIGINT, previous[signal.SIGINT])  # the next one stops at once
+        if signal.getsignal(signal.SIGUSR1) is not previous[signal.SIGUSR1]:  # Tune's, once its run began
+            signal.raise_signal(signal.SIGUSR1)
+        else:
+            raise KeyboardInterrupt
+
+    os.environ[TUNE_OWN_SIGINT] = "1"
+    signal.signal(signal.SIGINT, on_ctrl_c)
+    try:
+        yield stopped
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if disabled is None:
+            os.environ.pop(TUNE_OWN_SIGINT, None)
+        else:
+            os.environ[TUNE_OWN_SIGINT] = disabled
+
+
+TUNE_OWN_SIGINT = "TUNE_DISABLE_SIGINT_HANDLER"
+"""Set, Tune installs no SIGINT handler of its own (harness.sweep._ctrl_c_stops_gracefully's
+takes its place); its SIGUSR1 handler, the same graceful stop, it installs always."""
+
+
 def _run_sweep(
     spec: SweepSpec,
     trials: list[Any],
@@ -607,7 +651,8 @@ def _run_sweep(
                 spec, trials, experiment_id, parent, provenance, verbose, use_cache, resume, write_results
             )
         except BaseException as exc:  # the analysis run does not stay RUNNING (--resume finishes it later)
-            client().set_terminated(parent, "KILLED" if isinstance(exc, KeyboardInterrupt) else "FAILED")
+            stopped = isinstance(exc, (KeyboardInterrupt, SweepStopped))
+            client().set_terminated(parent, "KILLED" if stopped else "FAILED")
             raise
     finally:
         if started:  # here, while the libraries' output goes to the log: Ray prints the messages it
@@ -685,7 +730,14 @@ def _sweep_under(
                 verbose=1 if verbose >= console.VERBOSE else 0,  # below that, the progress lines
             ),
         )
-    grid = tuner.fit()
+    with _ctrl_c_stops_gracefully() as ctrl_c:
+        grid = tuner.fit()
+    # Tune returns from fit also when a signal stopped it (the running trials then TERMINATED
+    # like finished ones, the others PENDING; a search short of its samples): no end of the sweep
+    total = spec.search.num_samples if spec.search is not None else len(trials)
+    if ctrl_c.is_set() or grid.num_terminated + grid.num_errors < max(total, len(grid)):
+        done = sum(1 for i in range(len(grid)) if grid[i].error is None and is_final(grid[i].metrics))
+        raise SweepStopped(spec.experiment, done, total)
     finished: list[tuple[dict[str, Any], dict[str, Any]]] = []
     figures: list[tuple[str, str, dict[str, Any]]] = []
     stopped = 0

@@ -321,3 +321,66 @@ def test_a_stopped_sweep_closes_its_unfinished_trials_runs_killed(harness_home: 
     resumed = pickle.loads(pickle.dumps(logger))
     resumed.on_trial_start(0, [], trial)
     assert resumed.client.get_run(resumed.run_ids["t0"]).info.status == "RUNNING"
+
+
+@pytest.mark.expensive(minutes=1.5)
+def test_a_sweep_stopped_with_ctrl_c_is_not_taken_for_its_end(tmp_path: Path):
+    """SIGINT to a sweep's driver midway (Ctrl-C, or ``kill -INT``): Tune saves the experiment and
+    returns from its run, which is not the sweep's end. The results file keeps the finished trials
+    and stays incomplete, the analysis run is closed KILLED with no summary, the command says how
+    to go on and exits 130; ``--resume`` then ends the sweep as if it had never stopped."""
+    spec_file = tmp_path / "resume.yaml"
+    spec_file.write_text(yaml.safe_dump(SPEC))
+    client = MlflowClient(f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}")
+    driver_out = tmp_path / "driver.out"
+    driver = subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", "sweep", str(spec_file), "--results"],
+        env=cli_env(tmp_path),
+        stdout=driver_out.open("w"),
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 300
+        finished: set[int] = set()
+        while time.monotonic() < deadline and driver.poll() is None:
+            time.sleep(0.5)
+            try:
+                runs = _trial_runs(client)
+            except Exception:  # the database is being created
+                continue
+            done = [r for r in runs if r.info.status == "FINISHED"]
+            midway = [r for r in runs if r.info.status == "RUNNING" and _steps(client, r.info.run_id, "eval/return")]
+            if done and midway:
+                driver.send_signal(signal.SIGINT)
+                break
+        assert driver.poll() is None, "the sweep ended before it could be stopped midway"
+        assert driver.wait(timeout=120) == 128 + signal.SIGINT, driver_out.read_text()[-3000:]
+    finally:
+        if driver.poll() is None:
+            os.killpg(driver.pid, signal.SIGKILL)
+            driver.wait()
+    runs = _trial_runs(client)
+    finished = {int(r.data.params["seed"]) for r in runs if r.info.status == "FINISHED"}
+    assert finished and len(finished) < 3
+    assert not [r for r in runs if r.info.status == "RUNNING"]  # the unfinished ones closed KILLED
+    last = driver_out.read_text().strip().splitlines()[-1]
+    assert last == (
+        f"harness: sweep 'resume' stopped before its end, {len(finished)} of 3 trials finished; "
+        f"results/resume/trials.json holds the finished ones; "
+        f"`harness sweep {spec_file} --results --resume` goes on"
+    ), last
+    results = tmp_path / "results" / "resume" / "trials.json"
+    partial = json.loads(results.read_text())
+    assert partial["complete"] is False and {t["trial"]["seed"] for t in partial["trials"]} == finished
+    (parent,) = [r for r in client.search_runs([runs[0].info.experiment_id]) if r.data.tags.get("role") == "analysis"]
+    assert parent.info.status == "KILLED"
+    assert not [k for k in parent.data.metrics if k.startswith("summary/")]  # no analysis of a part
+
+    resumed = run_cli(["sweep", str(spec_file), "--resume", "--results"], tmp_path)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    final = json.loads(results.read_text())
+    assert final["complete"] is True and sorted(t["trial"]["seed"] for t in final["trials"]) == [0, 1, 2]
+    (parent,) = [r for r in client.search_runs([runs[0].info.experiment_id]) if r.data.tags.get("role") == "analysis"]
+    assert parent.info.status == "FINISHED" and parent.data.metrics["summary/trials_failed"] == 0
+    assert sorted(r.info.status for r in _trial_runs(client)) == ["FINISHED"] * 3
