@@ -57,6 +57,36 @@ def _steps(client: MlflowClient, run_id: str, key: str) -> list[int]:
     return [m.step for m in client.get_metric_history(run_id, key)]
 
 
+def _start_driver(spec_file: Path, home: Path) -> tuple[subprocess.Popen, Path]:
+    """``harness sweep SPEC --results`` in a session of its own, its output in ``driver.out``."""
+    out = home / "driver.out"
+    driver = subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", "sweep", str(spec_file), "--results"],
+        env=cli_env(home),
+        stdout=out.open("w"),
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    return driver, out
+
+
+def _midway(client: MlflowClient, driver: subprocess.Popen) -> bool:
+    """Wait (at most 5 min) until one trial has finished and another is midway, with evaluations;
+    False if the driver ended first."""
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and driver.poll() is None:
+        time.sleep(0.5)
+        try:
+            runs = _trial_runs(client)
+        except Exception:  # the database is being created
+            continue
+        finished = [r for r in runs if r.info.status == "FINISHED"]
+        midway = [r for r in runs if r.info.status == "RUNNING" and _steps(client, r.info.run_id, "eval/return")]
+        if finished and midway:
+            return True
+    return False
+
+
 @pytest.mark.expensive
 def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     spec_file = tmp_path / "resume.yaml"
@@ -77,34 +107,17 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     nothing = run_cli(["sweep", str(spec_file), "--resume"], tmp_path)
     assert nothing.returncode == 2 and "no interrupted sweep 'resume'" in nothing.stderr
 
-    driver_out = tmp_path / "driver.out"
-    driver = subprocess.Popen(
-        [sys.executable, "-m", "harness.cli", "sweep", str(spec_file), "--results"],
-        env=cli_env(tmp_path),
-        stdout=driver_out.open("w"),
-        stderr=subprocess.STDOUT,
-        start_new_session=True,
-    )
+    driver, driver_out = _start_driver(spec_file, tmp_path)
     # Kill the driver (and its local Ray) once one trial has finished and another is midway.
-    deadline = time.monotonic() + 300
     killed_at: dict[str, tuple[str, list[int]]] = {}
     unclosed: set[str] = set()  # held their final evaluation, but the driver died before closing them
-    while time.monotonic() < deadline and driver.poll() is None:
-        time.sleep(0.5)
-        try:
-            runs = _trial_runs(client)
-        except Exception:  # the database is being created
-            continue
-        finished = [r for r in runs if r.info.status == "FINISHED"]
-        midway = [r for r in runs if r.info.status == "RUNNING" and _steps(client, r.info.run_id, "eval/return")]
-        if finished and midway:
-            os.killpg(driver.pid, signal.SIGKILL)
-            driver.wait()
-            for r in client.search_runs([runs[0].info.experiment_id]):
-                killed_at[r.info.run_id] = (r.info.status, _steps(client, r.info.run_id, "eval/return"))
-                if r.info.status == "RUNNING" and "eval/final_return" in r.data.metrics:
-                    unclosed.add(r.info.run_id)
-            break
+    if _midway(client, driver):
+        os.killpg(driver.pid, signal.SIGKILL)
+        driver.wait()
+        for r in client.search_runs([_trial_runs(client)[0].info.experiment_id]):
+            killed_at[r.info.run_id] = (r.info.status, _steps(client, r.info.run_id, "eval/return"))
+            if r.info.status == "RUNNING" and "eval/final_return" in r.data.metrics:
+                unclosed.add(r.info.run_id)
     assert killed_at, "the sweep ended before it could be killed midway"
     finished_before = {k: v for k, v in killed_at.items() if v[0] == "FINISHED"}
     end_times = {k: client.get_run(k).info.end_time for k in finished_before}
@@ -332,29 +345,10 @@ def test_a_sweep_stopped_with_ctrl_c_is_not_taken_for_its_end(tmp_path: Path):
     spec_file = tmp_path / "resume.yaml"
     spec_file.write_text(yaml.safe_dump(SPEC))
     client = MlflowClient(f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}")
-    driver_out = tmp_path / "driver.out"
-    driver = subprocess.Popen(
-        [sys.executable, "-m", "harness.cli", "sweep", str(spec_file), "--results"],
-        env=cli_env(tmp_path),
-        stdout=driver_out.open("w"),
-        stderr=subprocess.STDOUT,
-        start_new_session=True,
-    )
+    driver, driver_out = _start_driver(spec_file, tmp_path)
     try:
-        deadline = time.monotonic() + 300
-        finished: set[int] = set()
-        while time.monotonic() < deadline and driver.poll() is None:
-            time.sleep(0.5)
-            try:
-                runs = _trial_runs(client)
-            except Exception:  # the database is being created
-                continue
-            done = [r for r in runs if r.info.status == "FINISHED"]
-            midway = [r for r in runs if r.info.status == "RUNNING" and _steps(client, r.info.run_id, "eval/return")]
-            if done and midway:
-                driver.send_signal(signal.SIGINT)
-                break
-        assert driver.poll() is None, "the sweep ended before it could be stopped midway"
+        assert _midway(client, driver), "the sweep ended before it could be stopped midway"
+        driver.send_signal(signal.SIGINT)
         assert driver.wait(timeout=120) == 128 + signal.SIGINT, driver_out.read_text()[-3000:]
     finally:
         if driver.poll() is None:
