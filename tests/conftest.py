@@ -1,8 +1,9 @@
-"""Shared fixtures: a real local Ray (2 CPUs, 127.0.0.1) per module, an isolated harness home."""
+"""Shared fixtures: a real local Ray (2 CPUs, 127.0.0.1) per test process, an isolated harness home."""
 
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -28,18 +29,21 @@ def _expected_minutes(item: pytest.Item) -> float:
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """The files with the longest tests first, each file's tests together and in their order: with
-    ``make test``'s two workers (pytest-xdist, a file per worker at a time) the long ones then run
-    beside the many short ones instead of last, and module fixtures (a local Ray) start once."""
+    """The files that take longest first (the sum of their tests' expected minutes), each file's
+    tests together and in their order: with ``make test``'s two workers (pytest-xdist, a file per
+    worker at a time) the long files then run beside the many short ones instead of last, and
+    module fixtures start once."""
     cost: dict[str, float] = {}
     for item in items:
-        cost[item.module.__name__] = max(cost.get(item.module.__name__, 0.0), _expected_minutes(item))
+        cost[item.module.__name__] = cost.get(item.module.__name__, 0.0) + _expected_minutes(item)
     order = {name: i for i, name in enumerate(dict.fromkeys(item.module.__name__ for item in items))}
     items.sort(key=lambda it: (-cost[it.module.__name__], order[it.module.__name__]))
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def ray_local():
+    """One local Ray per test process, started by the first test that asks (about 7 s of CPU each
+    start) and shut down at the end of the session."""
     import ray
 
     from harness.localray import init_local
@@ -72,10 +76,39 @@ def leaf_parsers(parser: argparse.ArgumentParser) -> Iterator[argparse.ArgumentP
         yield from leaf_parsers(child)
 
 
+@functools.cache
+def _empty_store() -> Path:
+    """An empty MLflow sqlite store, created by MLflow in this test process (removed at its exit)."""
+    import atexit
+    import shutil
+    import tempfile
+
+    from mlflow.tracking import MlflowClient
+
+    folder = Path(tempfile.mkdtemp(prefix="mlflow-store-"))
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    MlflowClient(f"sqlite:///{folder / 'mlflow.db'}").search_experiments()  # MLflow creates its tables
+    return folder / "mlflow.db"
+
+
+def seed_store(home: Path) -> Path:
+    """The empty MLflow store at ``home``/mlruns/mlflow.db that the harness's first run there would
+    create, copied from one that MLflow created once in this test process: a new store runs MLflow's
+    schema migrations, about 5 s of CPU, which every test that tracks would otherwise repeat.
+    Returns ``home``. Tests of a home without a store (or of nothing written) leave it out."""
+    import shutil
+
+    store = home / "mlruns" / "mlflow.db"
+    if not store.exists():
+        store.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(_empty_store(), store)
+    return home
+
+
 @pytest.fixture
 def harness_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    """Every harness path in tmp_path."""
-    return point_home_at(tmp_path, monkeypatch)
+    """Every harness path in tmp_path, with an empty MLflow store there (``seed_store``)."""
+    return seed_store(point_home_at(tmp_path, monkeypatch))
 
 
 def cli_env(home: Path) -> dict[str, str]:

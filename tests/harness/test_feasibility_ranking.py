@@ -16,7 +16,7 @@ from harness.stage1 import actors_for, score_all
 from tests.conftest import run_cli
 
 
-@pytest.mark.expensive
+@pytest.mark.expensive(minutes=1.5)
 @pytest.mark.parametrize("seed", [0])
 def test_feasible_demonstrators_outweigh_infeasible_ones(ray_local, harness_home, seed):
     """With raw D and with D / E. The demo's claim test checks raw D on three more seeds
@@ -42,6 +42,7 @@ def test_feasible_demonstrators_outweigh_infeasible_ones(ray_local, harness_home
     assert min(mean[n] for n in feasible) > max(mean[n] for n in infeasible), mean
 
 
+@pytest.mark.expensive(minutes=0.7)
 def test_same_seed_same_weights(ray_local, harness_home):
     """Also whichever actor trains which demonstrator: each in an actor of its own, or one actor
     for all four, one after another."""
@@ -57,6 +58,7 @@ def test_same_seed_same_weights(ray_local, harness_home):
     assert all(np.array_equal(wa[n], wb[n]) for n in wa)
 
 
+@pytest.mark.expensive(minutes=1.7)
 def test_cli_feasibility_json_format(tmp_path):
     proc = run_cli(["feasibility", "pointmass", "--steps", "2000", "--json"], tmp_path)
     assert proc.returncode == 0, proc.stderr

@@ -20,7 +20,7 @@ from mlflow.tracking import MlflowClient
 from envs import SETTINGS
 from harness.config import make_trial_config
 from harness.tracking import MlflowTrialLogger, ensure_experiment
-from tests.conftest import cli_env, run_cli
+from tests.conftest import cli_env, run_cli, seed_store
 
 SPEC = {
     "experiment": "resume",
@@ -87,7 +87,7 @@ def _midway(client: MlflowClient, driver: subprocess.Popen) -> bool:
     return False
 
 
-@pytest.mark.expensive
+@pytest.mark.expensive(minutes=3)
 def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     spec_file = tmp_path / "resume.yaml"
     spec_file.write_text(yaml.safe_dump(SPEC))
@@ -101,7 +101,7 @@ def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     assert all(Path(r["path"]).is_file() and r["path"].startswith(str(tmp_path)) for r in rows)
     # it starts Ray in a fresh process: Ray's notices go to the log file, not the terminal
     assert not WARNING_LINE.findall(built.stdout + built.stderr), built.stderr
-    client = MlflowClient(f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}")
+    client = MlflowClient(f"sqlite:///{seed_store(tmp_path) / 'mlruns' / 'mlflow.db'}")
 
     # Before anything ran there is nothing to resume: one error line, exit 2.
     nothing = run_cli(["sweep", str(spec_file), "--resume"], tmp_path)
@@ -267,7 +267,7 @@ def _trial_processes(session: int) -> list[int]:
     return pids
 
 
-@pytest.mark.expensive(minutes=1.5)
+@pytest.mark.expensive(minutes=1.2)
 def test_a_killed_trial_worker_is_retried_from_its_checkpoint_into_the_same_run(tmp_path: Path):
     """SIGKILL the trial's worker process (not the driver) midway through GAIfO: Tune retries
     the trial (``resources.max_failures``), it continues from its last progress checkpoint, and
@@ -281,7 +281,7 @@ def test_a_killed_trial_worker_is_retried_from_its_checkpoint_into_the_same_run(
     }
     spec_file = tmp_path / "kill.yaml"
     spec_file.write_text(yaml.safe_dump(spec))
-    client = MlflowClient(f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}")
+    client = MlflowClient(f"sqlite:///{seed_store(tmp_path) / 'mlruns' / 'mlflow.db'}")
     out = tmp_path / "driver.out"
     driver = subprocess.Popen(
         [sys.executable, "-m", "harness.cli", "sweep", str(spec_file), "--json"],
@@ -336,7 +336,7 @@ def test_a_stopped_sweep_closes_its_unfinished_trials_runs_killed(harness_home: 
     assert resumed.client.get_run(resumed.run_ids["t0"]).info.status == "RUNNING"
 
 
-@pytest.mark.expensive(minutes=1.5)
+@pytest.mark.expensive(minutes=2.5)
 def test_a_sweep_stopped_with_ctrl_c_is_not_taken_for_its_end(tmp_path: Path):
     """SIGINT to a sweep's driver midway (Ctrl-C, or ``kill -INT``): Tune saves the experiment and
     returns from its run, which is not the sweep's end. The results file keeps the finished trials
@@ -344,7 +344,7 @@ def test_a_sweep_stopped_with_ctrl_c_is_not_taken_for_its_end(tmp_path: Path):
     to go on and exits 130; ``--resume`` then ends the sweep as if it had never stopped."""
     spec_file = tmp_path / "resume.yaml"
     spec_file.write_text(yaml.safe_dump(SPEC))
-    client = MlflowClient(f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}")
+    client = MlflowClient(f"sqlite:///{seed_store(tmp_path) / 'mlruns' / 'mlflow.db'}")
     driver, driver_out = _start_driver(spec_file, tmp_path)
     try:
         assert _midway(client, driver), "the sweep ended before it could be stopped midway"

@@ -9,6 +9,7 @@ import pytest
 from tests.conftest import run_cli
 
 
+@pytest.mark.expensive(minutes=0.8)
 @pytest.mark.parametrize("method", ["ours", "id_feas", "ral"])
 def test_train_with_feasibility_weights(tmp_path, method):
     """ours trains its four f-MDPs on the CLI's local 2-CPU Ray (two actors of one CPU), at a
@@ -25,6 +26,7 @@ def test_train_with_feasibility_weights(tmp_path, method):
         assert min(w["rotated"], w["weak"]) > max(w["fast"], w["ghost"]), w
 
 
+@pytest.mark.expensive(minutes=0.35)
 def test_train_picks_a_backbone_and_reports_the_ceiling(tmp_path):
     """--backbone sac trains the off-policy generator; --json gives the backbone and the
     imitator's ceiling (the point mass's planner) beside the expected return. --draw 1 imitates
@@ -51,6 +53,7 @@ def test_an_unknown_backbone_is_one_line_and_exit_2(tmp_path):
     assert not (tmp_path / "mlruns").exists() and not (tmp_path / "data").exists()
 
 
+@pytest.mark.expensive(minutes=0.5)
 def test_train_with_the_goal_vae(tmp_path):
     """--imitation goal_vae: stage 2 is the goal VAE, its budget in iterations (--steps); the point
     mass defines no success, so the success rate is null."""
