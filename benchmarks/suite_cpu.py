@@ -2,10 +2,11 @@
 
 Runs COMMAND and, until it ends, reads /proc twice a second: every process's CPU time (user +
 system) and its name (Ray names its workers ``ray::IDLE``, then ``ray::ImplicitFunc.train`` for a
-Tune trial, ``ray::FmdpActor`` for an f-MDP actor; the rest by their command line). Prints each
-kind's CPU seconds, its number of processes and its share, beside the command's wall time and the
-machine's busy share over it. Every process on the machine is counted, also those that are not
-the command's (on a shared machine, a kernel thread or someone else's job shows as its own kind);
+Tune trial, ``ray::FmdpActor`` for an f-MDP actor, a title cut short counting as its full name;
+the rest by their command line). Prints each kind's CPU seconds, how many of its processes
+started while the command ran, and its share, beside the command's wall time and the machine's
+busy share over it. Every process on the machine is counted, also those that are not the
+command's (on a shared machine, a kernel thread or someone else's job shows as its own kind);
 a process that lives less than half a second may be missed. Linux only. Usage:
 
     .venv/bin/python benchmarks/suite_cpu.py [--json-out FILE] -- COMMAND [ARG ...]
@@ -29,8 +30,8 @@ from harness.provenance import write_benchmark_result
 TICK = os.sysconf("SC_CLK_TCK")
 KINDS = (
     ("exec(eval(sys.stdin.readline()))", "pytest-xdist worker"),
+    ("harness.cli", "harness (CLI subprocess)"),  # before pytest: its arguments name pytest's folders
     ("pytest", "pytest"),
-    ("harness.cli", "harness (CLI subprocess)"),
     ("gcs_server", "ray gcs_server"),
     ("raylet", "ray raylet"),
     ("log_monitor", "ray log_monitor"),
@@ -103,6 +104,12 @@ def main() -> int:
         used = cpu - before[key][1] if key in before else cpu
         per_kind[name][0] += used
         per_kind[name][1] += key not in before
+    for name in [n for n in per_kind if n.startswith("ray::")]:  # a title cut short: its full name's
+        longer = [n for n in per_kind if n != name and n.startswith(name)]
+        if longer:
+            cpu, n = per_kind.pop(name)
+            per_kind[max(longer, key=len)][0] += cpu
+            per_kind[max(longer, key=len)][1] += n
     total = sum(c for c, _ in per_kind.values())
     rows = [
         {"kind": name, "cpu_s": round(cpu, 1), "processes": int(n), "share": round(cpu / total, 3)}
