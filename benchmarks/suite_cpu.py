@@ -107,9 +107,9 @@ def main() -> int:
     for name in [n for n in per_kind if n.startswith("ray::")]:  # a title cut short: its full name's
         longer = [n for n in per_kind if n != name and n.startswith(name)]
         if longer:
+            full = per_kind[max(longer, key=len)]
             cpu, n = per_kind.pop(name)
-            per_kind[max(longer, key=len)][0] += cpu
-            per_kind[max(longer, key=len)][1] += n
+            full[0], full[1] = full[0] + cpu, full[1] + n
     total = sum(c for c, _ in per_kind.values())
     rows = [
         {"kind": name, "cpu_s": round(cpu, 1), "processes": int(n), "share": round(cpu / total, 3)}
