@@ -181,6 +181,14 @@ profiles:
       setting: [swimmer]
       seed: [0, 1, 2, 3, 4]
       method: [oracle, gail]
+  swimmer-sac-serial:
+    description: the trials of swimmer-sac one at a time (a trial reserves the 2 local CPUs), so that one core stays free for other work; about 50 min a trial, 8 h in all, resumable, and --results commits each trial as it finishes
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    resources: {trial_cpus: 1.5, actor_cpus: 0.125, max_actors: 4}
+    grid:
+      setting: [swimmer]
+      seed: [0, 1, 2, 3, 4]
+      method: [oracle, gail]
   hopper-decay:
     description: Hopper alone with the paper's backbone and step_decay 0.5 (its step size falls to zero over the second half; 0.5 set before any run, not tuned); seed by seed (10 trials, about 40 min on 2 cores)
     base: {gaifo: {backbone: paper, step_decay: 0.5}}
