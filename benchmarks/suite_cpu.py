@@ -63,8 +63,9 @@ def busy_ticks() -> tuple[int, int]:
     return sum(fields) - idle, sum(fields)
 
 
-def sample(seen: dict[tuple[str, str], tuple[str, float]]) -> None:
-    """Record every live process's kind and CPU seconds, keyed by (pid, start time)."""
+def sample(seen: dict[tuple[str, str], tuple[str, float]], parents: dict[str, str] | None = None) -> None:
+    """Record every live process's kind and CPU seconds, keyed by (pid, start time); with
+    ``parents``, also each process's parent pid (``descends``)."""
     for pid in os.listdir("/proc"):
         if not pid.isdigit():
             continue
@@ -77,6 +78,19 @@ def sample(seen: dict[tuple[str, str], tuple[str, float]]) -> None:
         fields = stat[stat.rindex(")") + 2 :].split()
         cpu = (int(fields[11]) + int(fields[12])) / TICK
         seen[(pid, fields[19])] = (kind(cmdline.strip(), comm), cpu)  # a worker's last name counts
+        if parents is not None:
+            parents[pid] = fields[1]
+
+
+def descends(pid: str, root: str, parents: dict[str, str]) -> bool:
+    """Whether process ``pid`` is ``root`` or was started under it (by the parents ``sample`` saw)."""
+    seen: set[str] = set()
+    while pid not in seen:
+        if pid == root:
+            return True
+        seen.add(pid)
+        pid = parents.get(pid, "0")
+    return False
 
 
 def main() -> int:
