@@ -75,17 +75,19 @@ def param_strings(config: dict[str, Any]) -> dict[str, str]:
 class Resources(BaseModel):
     """CPU shares of one trial: its own process plus one actor per concurrently trained f-MDP.
 
-    The local 2-core default runs two trials at once, each with 4 actors sharing half a core's
-    reservation; on a cluster give each actor a whole CPU (e.g. trial_cpus 1, actor_cpus 1).
+    The local 2-core default runs two trials at once, each training its f-MDPs one after another
+    in one actor (on 2 cores more actors only start more processes and time-share the cores:
+    BENCHMARKS.md, "Trial resources on 2 cores"); on a cluster give the trial and each actor a
+    whole CPU and an actor per demonstrator (e.g. trial_cpus 1, actor_cpus 1, max_actors 4).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     trial_cpus: float = Field(0.5, gt=0)
     """CPUs Ray reserves for the trial's own process (stage 2 runs there)."""
-    actor_cpus: float = Field(0.125, gt=0)
+    actor_cpus: float = Field(0.5, gt=0)
     """CPUs Ray reserves for each f-MDP actor of the trial."""
-    max_actors: int = Field(4, ge=1)
+    max_actors: int = Field(1, ge=1)
     """Actors per trial; demonstrators beyond this wait for a free actor."""
     max_failures: int = Field(0, ge=0)
     """Retries of a failed trial."""

@@ -343,7 +343,7 @@ def run_sweep(
     # the extended trials' sources, checked before anything is written; a resumed sweep's trials
     # have their checkpoints already, and its state the sources' records
     sources = {} if resume else extension_sources(spec, trials)
-    if not ray.is_initialized() and (address or os.environ.get("RAY_ADDRESS")):
+    if address or (not ray.is_initialized() and os.environ.get("RAY_ADDRESS")):  # a Ray it would join
         check_reachable(address or os.environ["RAY_ADDRESS"])
     paths.check_tracking_store()
     # Demonstrations are read (and refused where missing or corrupt) before anything is written;

@@ -105,10 +105,38 @@ def seed_store(home: Path) -> Path:
     return home
 
 
+@functools.cache
+def _pointmass_demos() -> Path:
+    """The point mass's demonstrations (draw 0), built once in this test process (removed at its exit)."""
+    import atexit
+    import shutil
+    import tempfile
+
+    from algos.pipeline import build_demonstrations
+    from envs import get_setting
+
+    folder = Path(tempfile.mkdtemp(prefix="pointmass-demos-"))
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    build_demonstrations(get_setting("pointmass"), folder)
+    return folder / "pointmass"
+
+
+def seed_pointmass_demos(data: Path) -> None:
+    """The point mass's demonstrations under ``data`` as its first use there would build them,
+    copied from one build in this test process (about 1.7 s of CPU a build)."""
+    import shutil
+
+    if not (data / "pointmass").exists():
+        shutil.copytree(_pointmass_demos(), data / "pointmass")
+
+
 @pytest.fixture
 def harness_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    """Every harness path in tmp_path, with an empty MLflow store there (``seed_store``)."""
-    return seed_store(point_home_at(tmp_path, monkeypatch))
+    """Every harness path in tmp_path, with an empty MLflow store there (``seed_store``) and the
+    point mass's demonstrations (``seed_pointmass_demos``)."""
+    home = seed_store(point_home_at(tmp_path, monkeypatch))
+    seed_pointmass_demos(home / "data")
+    return home
 
 
 def cli_env(home: Path) -> dict[str, str]:

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-from tests.conftest import leaf_parsers, point_home_at
+from tests.conftest import cli_env, leaf_parsers, point_home_at
 from tests.conftest import run_cli as _run_cli
 
 CASES = [
@@ -99,7 +101,12 @@ def test_every_command_refuses_bad_input_with_one_line_and_writes_nothing(
     env, args, needle, home, tmp_path, monkeypatch, capsys
 ):
     """One line naming the problem on stderr, exit code 2, and no file written: not in the
-    harness home, not in the working folder, not in the repository's committed folders."""
+    harness home, not in the working folder, not in the repository's committed folders.
+
+    In this process, except where the environment names a Ray cluster: a process that has Ray
+    already (another test's local Ray) uses the one it has, so that case runs in a new one."""
+    import ray
+
     from harness.cli import main
 
     for key, value in env.items():
@@ -108,11 +115,22 @@ def test_every_command_refuses_bad_input_with_one_line_and_writes_nothing(
     cwd.mkdir()
     monkeypatch.chdir(cwd)
     before = [_tree(folder) for folder in COMMITTED]
-    try:
-        code = main(args)
-    except SystemExit as stop:
-        code = stop.code
-    err = capsys.readouterr().err
+    if "RAY_ADDRESS" in env and ray.is_initialized():
+        proc = subprocess.run(
+            [sys.executable, "-m", "harness.cli", *args],
+            capture_output=True,
+            text=True,
+            env={**cli_env(home), **env},
+            cwd=cwd,
+            timeout=120,
+        )
+        code, err = proc.returncode, proc.stderr
+    else:
+        try:
+            code = main(args)
+        except SystemExit as stop:
+            code = stop.code
+        err = capsys.readouterr().err
     assert code == 2, err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err and needle in err, err
     assert not home.exists() and not any(cwd.iterdir())

@@ -1,4 +1,8 @@
-"""`harness train` with ours and the inverse-dynamics baselines: a real trial end to end on the point mass."""
+"""`harness train` with ours and the inverse-dynamics baselines: a real trial end to end on the point mass.
+
+The commands run in this test process (``harness.cli.main``), ours on the session's local 2-CPU
+Ray: what a separate process adds (its own Ray, exit codes) is tested by the CLI's other tests.
+"""
 
 from __future__ import annotations
 
@@ -6,19 +10,27 @@ import json
 
 import pytest
 
+from harness.cli import main
 from tests.conftest import run_cli
+
+
+def train_json(args: list[str], capsys: pytest.CaptureFixture[str]) -> dict:
+    """``harness train ARGS --json`` in this process: its JSON object."""
+    capsys.readouterr()
+    assert main(["train", *args, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
 
 
 @pytest.mark.expensive(minutes=0.8)
 @pytest.mark.parametrize("method", ["ours", "id_feas", "ral"])
-def test_train_with_feasibility_weights(tmp_path, method):
-    """ours trains its four f-MDPs on the CLI's local 2-CPU Ray (two actors of one CPU), at a
-    tenth of their budget: that they rank the demonstrators at the full budget is
+def test_train_with_feasibility_weights(request, harness_home, capsys, method):
+    """ours trains its four f-MDPs on a local 2-CPU Ray (two actors of one CPU), at a tenth of
+    their budget: that they rank the demonstrators at the full budget is
     test_feasibility_ranking's, and the demo claim's in its ours trials."""
     fmdp = ["--fmdp-steps", "3000"] if method == "ours" else []
-    proc = run_cli(["train", "pointmass", "--method", method, "--steps", "400", *fmdp, "--json"], tmp_path)
-    assert proc.returncode == 0, proc.stderr
-    out = json.loads(proc.stdout)
+    if method == "ours":
+        request.getfixturevalue("ray_local")
+    out = train_json(["pointmass", "--method", method, "--steps", "400", *fmdp], capsys)
     w = out["mean_weights"]
     assert set(w) == {"rotated", "weak", "fast", "ghost"} and out["env_steps"] >= 400
     assert all(0 <= v <= 1 for v in w.values()) and len(set(w.values())) > 1  # weighed, not uniform
@@ -27,21 +39,16 @@ def test_train_with_feasibility_weights(tmp_path, method):
 
 
 @pytest.mark.expensive(minutes=0.35)
-def test_train_picks_a_backbone_and_reports_the_ceiling(tmp_path):
+def test_train_picks_a_backbone_and_reports_the_ceiling(harness_home, capsys):
     """--backbone sac trains the off-policy generator; --json gives the backbone and the
     imitator's ceiling (the point mass's planner) beside the expected return. --draw 1 imitates
     another draw of demonstrations, which the point mass builds on first use."""
     from algos.experts import imitator_ceiling
     from envs import get_setting
 
-    proc = run_cli(
-        ["train", "pointmass", "--method", "oracle", "--backbone", "sac", "--steps", "400", "--draw", "1", "--json"],
-        tmp_path,
-    )
-    assert proc.returncode == 0, proc.stderr
-    out = json.loads(proc.stdout)
+    out = train_json(["pointmass", "--method", "oracle", "--backbone", "sac", "--steps", "400", "--draw", "1"], capsys)
     assert out["backbone"] == "sac" and out["env_steps"] >= 400 and out["demo_draw"] == 1
-    assert (tmp_path / "data" / "pointmass" / "ghost.draw1.npz").is_file()
+    assert (harness_home / "data" / "pointmass" / "ghost.draw1.npz").is_file()
     assert out["ceiling"] == pytest.approx(imitator_ceiling(get_setting("pointmass")))
     assert out["ceiling"] > 4.0 and out["expected_return"] < out["ceiling"]
 
@@ -54,14 +61,10 @@ def test_an_unknown_backbone_is_one_line_and_exit_2(tmp_path):
 
 
 @pytest.mark.expensive(minutes=0.5)
-def test_train_with_the_goal_vae(tmp_path):
+def test_train_with_the_goal_vae(harness_home, capsys):
     """--imitation goal_vae: stage 2 is the goal VAE, its budget in iterations (--steps); the point
     mass defines no success, so the success rate is null."""
-    proc = run_cli(
-        ["train", "pointmass", "--method", "oracle", "--imitation", "goal_vae", "--steps", "3", "--json"], tmp_path
-    )
-    assert proc.returncode == 0, proc.stderr
-    out = json.loads(proc.stdout)
+    out = train_json(["pointmass", "--method", "oracle", "--imitation", "goal_vae", "--steps", "3"], capsys)
     assert out["imitation"] == "goal_vae" and out["env_steps"] == 3 and out["success_rate"] is None
     assert [s for s, _ in out["curve"]] == [0, 3]
 
