@@ -57,7 +57,7 @@ def test_feasibility_spends_the_budget_on_the_feasible_demonstrators(ray_local, 
     send most of the budget to rotated and weak, whose dynamics the imitator can reproduce."""
     cfg = make_trial_config({"setting": "pointmass", "acquisition": {"initial": 2, "budget": 16}})
     full = load_demonstrations(get_setting("pointmass"), paths.data_dir())
-    estimate = _feasibility_estimate(cfg, ray_scorer(actor_cpus=0.5, max_actors=4))
+    estimate = _feasibility_estimate(cfg, ray_scorer())
     _, rec = acquire(full, cfg.acquisition, cfg.seed, estimate)
     est, extra = rec["estimate"], rec["acquired_extra"]
     assert min(est["rotated"], est["weak"]) > max(est["fast"], est["ghost"]), est

@@ -24,7 +24,7 @@ def test_feasible_demonstrators_outweigh_infeasible_ones(ray_local, harness_home
     cfg = make_trial_config({"setting": "pointmass", "seed": seed})
     setting = get_setting("pointmass")
     demos = load_demonstrations(setting, paths.data_dir(), seed=seed)
-    results = score_all("pointmass", demos, cfg.fmdp, seed, actor_cpus=0.5)
+    results = score_all("pointmass", demos, cfg.fmdp, seed)
     weights = demonstrator_weights({n: r.scores.distances for n, r in results.items()}, cfg.weights)
     mean = {n: float(np.mean(w)) for n, w in weights.items()}
     feasible = [d.name for d in setting.demonstrators if d.feasible]

@@ -54,10 +54,10 @@ def test_second_identical_request_trains_nothing(ray_local, harness_home):
     cfg = make_trial_config({"setting": "pointmass", "seed": 2, "fmdp": TINY_FMDP})
     demos = load_demonstrations(SETTING, paths.data_dir(), seed=2)
     cache = FmdpCache(paths.fmdp_cache_dir())
-    first = score_all("pointmass", demos, cfg.fmdp, 2, cache=cache, actor_cpus=0.5)
+    first = score_all("pointmass", demos, cfg.fmdp, 2, cache=cache)
     assert all(r.trained for r in first.values())
     assert len(cache.trainings()) == 4
-    second = score_all("pointmass", demos, cfg.fmdp, 2, cache=cache, actor_cpus=0.5)
+    second = score_all("pointmass", demos, cfg.fmdp, 2, cache=cache)
     assert not any(r.trained for r in second.values())
     assert len(cache.trainings()) == 4
     for n in first:
@@ -122,14 +122,14 @@ def test_percentage_subsets_train_their_own_fmdps_by_default(ray_local, harness_
     full = load_demonstrations(SETTING, paths.data_dir())
     cache = FmdpCache(paths.fmdp_cache_dir())
     for fraction in (0.5, 1.0, 0.5):
-        d, results = stage1("pointmass", full, fraction, 0, cfg.fmdp, ray_scorer(cache, actor_cpus=0.5))
+        d, results = stage1("pointmass", full, fraction, 0, cfg.fmdp, ray_scorer(cache))
         assert len(d["ghost"]) == (50 if fraction == 0.5 else 100)
         # trained on the subset alone: the entry's demonstrations are the subset's
         assert results["ghost"].scores.distances.shape == (len(d["ghost"]),)
     assert len(cache.trainings()) == 8  # 2 subsets x 4 demonstrators; the repeated 50% is cached
     all_cfg = cfg.fmdp.model_copy(update={"train_on": "all"})
-    d_all, _ = stage1("pointmass", full, 0.5, 0, all_cfg, ray_scorer(cache, actor_cpus=0.5))
-    d_full, _ = stage1("pointmass", full, 1.0, 0, all_cfg, ray_scorer(cache, actor_cpus=0.5))
+    d_all, _ = stage1("pointmass", full, 0.5, 0, all_cfg, ray_scorer(cache))
+    d_full, _ = stage1("pointmass", full, 1.0, 0, all_cfg, ray_scorer(cache))
     idx = full["ghost"].subset_indices(0.5, 0)
     assert np.array_equal(d_all["ghost"], d_full["ghost"][idx])  # the subset's scores, picked
     # the 100% set is the same for both values: train_on 'all' reused the subset rule's entries
