@@ -114,12 +114,16 @@ def parse_variant(text: str) -> tuple[str, dict[str, Any]]:
         resources = json.loads(body)
     except json.JSONDecodeError:
         raise UsageError(f"--variant {name!r}: its resources are not JSON") from None
+    from pydantic import ValidationError
+
     from harness.config import Resources
 
     try:
         Resources.model_validate(resources)
-    except ValueError as exc:
-        raise UsageError(f"--variant {name!r}: {str(exc).splitlines()[-1].strip()}") from None
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        field = ".".join(str(p) for p in first["loc"]) or "resources"
+        raise UsageError(f"--variant {name!r}: {field}: {first['msg']}") from None
     return name, resources
 
 
