@@ -34,23 +34,16 @@ from typing import Any
 import yaml
 from suite_cpu import descends, sample
 
+from algos.config import deep_merge
 from harness import paths
 from harness.config import sweep_spec_from_dict
-from harness.errors import UsageError
+from harness.errors import UsageError, describe_validation_error
 from harness.provenance import write_benchmark_result
 
 DEFAULT_VARIANTS = {
     "4 actors of 0.125 CPU": {"trial_cpus": 0.5, "actor_cpus": 0.125, "max_actors": 4},
     "1 actor of 0.5 CPU": {"trial_cpus": 0.5, "actor_cpus": 0.5, "max_actors": 1},
 }
-
-
-def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
-    """``over`` merged into ``base``, section by section (a dict value is merged, others replace)."""
-    out = dict(base)
-    for key, value in over.items():
-        out[key] = merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
-    return out
 
 
 def spec_dict(spec_path: str | None, profile: str | None, base: dict[str, Any]) -> dict[str, Any]:
@@ -62,7 +55,7 @@ def spec_dict(spec_path: str | None, profile: str | None, base: dict[str, Any]) 
     if profile:
         spec = spec.with_profile(profile)
     raw = spec.model_dump(mode="json", exclude={"profiles", "resources"}, exclude_none=True)
-    raw["base"] = merge(raw["base"], base)
+    raw["base"] = deep_merge(raw["base"], base)
     return raw
 
 
@@ -121,9 +114,7 @@ def parse_variant(text: str) -> tuple[str, dict[str, Any]]:
     try:
         Resources.model_validate(resources)
     except ValidationError as exc:
-        first = exc.errors()[0]
-        field = ".".join(str(p) for p in first["loc"]) or "resources"
-        raise UsageError(f"--variant {name!r}: {field}: {first['msg']}") from None
+        raise UsageError(f"--variant {name!r}: {describe_validation_error(exc, 'resources.')}") from None
     return name, resources
 
 

@@ -76,17 +76,23 @@ def leaf_parsers(parser: argparse.ArgumentParser) -> Iterator[argparse.ArgumentP
         yield from leaf_parsers(child)
 
 
-@functools.cache
-def _empty_store() -> Path:
-    """An empty MLflow sqlite store, created by MLflow in this test process (removed at its exit)."""
+def _process_folder(prefix: str) -> Path:
+    """A new temporary folder that this test process removes at its exit."""
     import atexit
     import shutil
     import tempfile
 
+    folder = Path(tempfile.mkdtemp(prefix=prefix))
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    return folder
+
+
+@functools.cache
+def _empty_store() -> Path:
+    """An empty MLflow sqlite store, created by MLflow in this test process (removed at its exit)."""
     from mlflow.tracking import MlflowClient
 
-    folder = Path(tempfile.mkdtemp(prefix="mlflow-store-"))
-    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    folder = _process_folder("mlflow-store-")
     MlflowClient(f"sqlite:///{folder / 'mlflow.db'}").search_experiments()  # MLflow creates its tables
     return folder / "mlflow.db"
 
@@ -108,15 +114,10 @@ def seed_store(home: Path) -> Path:
 @functools.cache
 def _pointmass_demos() -> Path:
     """The point mass's demonstrations (draw 0), built once in this test process (removed at its exit)."""
-    import atexit
-    import shutil
-    import tempfile
-
     from algos.pipeline import build_demonstrations
     from envs import get_setting
 
-    folder = Path(tempfile.mkdtemp(prefix="pointmass-demos-"))
-    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    folder = _process_folder("pointmass-demos-")
     build_demonstrations(get_setting("pointmass"), folder)
     return folder / "pointmass"
 
@@ -155,9 +156,11 @@ def cli_env(home: Path) -> dict[str, str]:
     return env
 
 
-def run_cli(args: list[str], home: Path, timeout: float = 600, env: dict[str, str] | None = None):
+def run_cli(
+    args: list[str], home: Path, timeout: float = 600, env: dict[str, str] | None = None, cwd: Path | None = None
+):
     """Run ``harness ARGS`` in a subprocess whose files all land under ``home`` (``env``: variables
-    set on top of that environment)."""
+    set on top of that environment; ``cwd``: its working folder, else this process's)."""
     import subprocess
     import sys
 
@@ -167,6 +170,7 @@ def run_cli(args: list[str], home: Path, timeout: float = 600, env: dict[str, st
         text=True,
         env={**cli_env(home), **(env or {})},
         timeout=timeout,
+        cwd=cwd,
     )
 
 

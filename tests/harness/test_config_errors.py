@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from tests.conftest import cli_env, leaf_parsers, point_home_at
+from tests.conftest import leaf_parsers, point_home_at
 from tests.conftest import run_cli as _run_cli
 
 CASES = [
@@ -116,14 +114,7 @@ def test_every_command_refuses_bad_input_with_one_line_and_writes_nothing(
     monkeypatch.chdir(cwd)
     before = [_tree(folder) for folder in COMMITTED]
     if "RAY_ADDRESS" in env and ray.is_initialized():
-        proc = subprocess.run(
-            [sys.executable, "-m", "harness.cli", *args],
-            capture_output=True,
-            text=True,
-            env={**cli_env(home), **env},
-            cwd=cwd,
-            timeout=120,
-        )
+        proc = _run_cli(args, home, timeout=120, env=env, cwd=cwd)
         code, err = proc.returncode, proc.stderr
     else:
         try:
