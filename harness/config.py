@@ -91,6 +91,10 @@ class Resources(BaseModel):
     """Actors per trial; demonstrators beyond this wait for a free actor."""
     max_failures: int = Field(0, ge=0)
     """Retries of a failed trial."""
+    reuse_processes: bool = True
+    """A finished trial's process runs the next pending trial of the same resources (Tune's
+    ``reuse_actors``), which saves each later trial the imports of a new process (about 4 s of
+    CPU); every trial seeds its own generators, so its outcome does not depend on it."""
 
 
 class Distribution(BaseModel):

@@ -678,7 +678,7 @@ def _sweep_under(
         "progress_dir": str(sweep_dir(spec.experiment) / PROGRESS_DIR),
         "resources": spec.resources.model_dump(),
     }
-    tune_config: dict[str, Any] = {}
+    tune_config: dict[str, Any] = {"reuse_actors": spec.resources.reuse_processes}
     labels: dict[str, str] = {}
     if spec.search is None:
         dumps = [t.model_dump(mode="json") for t in trials]
