@@ -93,8 +93,9 @@ class Resources(BaseModel):
     """Retries of a failed trial."""
     reuse_processes: bool = True
     """A finished trial's process runs the next pending trial of the same resources (Tune's
-    ``reuse_actors``), which saves each later trial the imports of a new process (about 4 s of
-    CPU); every trial seeds its own generators, so its outcome does not depend on it."""
+    ``reuse_actors``), and its f-MDP actors stay up, idle while stage 2 runs, for that trial's
+    stage 1: each later trial is spared the imports of new processes (about 6 s of CPU each).
+    Every trial seeds its own generators, so its outcome does not depend on it."""
 
 
 class Distribution(BaseModel):

@@ -75,6 +75,7 @@ def score_all(
     max_actors: int | None = None,
     progress: Callable[[str], None] | None = None,
     start_ray: Callable[[], object] | None = None,
+    keep_actors: bool = False,
 ) -> dict[str, Stage1Result]:
     """Stage 1 for every demonstrator, one actor per demonstrator up to ``max_actors`` at once.
 
@@ -85,7 +86,9 @@ def score_all(
     None fits them to its CPUs (``actors_for``). Demonstrator k trains with seed
     ``seeds.fmdp_seed(seed, k)`` whichever actor trains it. ``start_ray``, where given, is called
     before the first actor starts, and only if one must: a command whose f-MDPs are all in the
-    cache then answers without starting Ray.
+    cache then answers without starting Ray. ``keep_actors``, inside a placement group (a Tune
+    trial whose process runs the next trial too): the actors stay up, idle, once stage 1 is done,
+    and that next trial's stage 1 uses them instead of starting new ones.
     """
     s = get_setting(setting)
     names = list(demos)
@@ -103,8 +106,15 @@ def score_all(
         if start_ray is not None:
             start_ray()
         n_actors = actors_for(len(queue), actor_cpus, max_actors)
-        actors = [FmdpActor.options(num_cpus=actor_cpus).remote() for _ in range(n_actors)]  # type: ignore[attr-defined]
+        group = ray.util.get_current_placement_group() if keep_actors else None
+        kept = _take_kept(group, actor_cpus)
+        actors = kept[:n_actors] + [
+            FmdpActor.options(num_cpus=actor_cpus).remote()  # type: ignore[attr-defined]
+            for _ in range(n_actors - len(kept))
+        ]
+        spare = kept[n_actors:]
         root = str(cache.root) if cache else None
+        ok = False
         try:
             pending: dict[ray.ObjectRef, tuple[str, ray.actor.ActorHandle]] = {}
             free = list(actors)
@@ -112,7 +122,7 @@ def score_all(
                 while queue and free:
                     k, name = queue.pop(0)
                     actor = free.pop()
-                    ref = actor.score.remote(
+                    ref: ray.ObjectRef = actor.score.remote(
                         setting, demos[name], config, fmdp_seed(seed, k), root, keys[name], inputs[name]
                     )
                     pending[ref] = (name, actor)
@@ -123,10 +133,37 @@ def score_all(
                 free.append(actor)
                 if progress:
                     progress(name)
+            ok = True
         finally:
-            for a in actors:
-                ray.kill(a)
+            if ok and group is not None:
+                _KEPT[group.id.hex()] = (actor_cpus, actors + spare)
+            else:
+                for a in actors + spare:
+                    ray.kill(a)
     return {n: out[n] for n in names}
+
+
+_KEPT: dict[str, tuple[float, list[ray.actor.ActorHandle]]] = {}
+"""Inside a Tune trial: the f-MDP actors this process started in its placement group (by the
+group's id, with their CPUs), kept for the next trial that the process runs in the same group
+(``resources.reuse_processes``). They end with the process, which owns them."""
+
+
+def _take_kept(group: object | None, actor_cpus: float) -> list[ray.actor.ActorHandle]:
+    """The actors kept in ``group`` at ``actor_cpus`` (removed from the keep); those kept at other
+    CPUs or in another group are ended."""
+    if group is None:
+        return []
+    key = group.id.hex()  # type: ignore[attr-defined]
+    for other in [k for k in _KEPT if k != key]:
+        for a in _KEPT.pop(other)[1]:
+            ray.kill(a)
+    cpus, actors = _KEPT.pop(key, (actor_cpus, []))
+    if cpus != actor_cpus:
+        for a in actors:
+            ray.kill(a)
+        return []
+    return actors
 
 
 def ray_scorer(
@@ -135,6 +172,7 @@ def ray_scorer(
     max_actors: int | None = None,
     progress: Callable[[str], None] | None = None,
     start_ray: Callable[[], object] | None = None,
+    keep_actors: bool = False,
 ) -> Stage1Scorer:
     """``score_all`` with these options, as the stage-1 scorer of algos.trial."""
 
@@ -151,6 +189,7 @@ def ray_scorer(
             max_actors=max_actors,
             progress=progress,
             start_ray=start_ray,
+            keep_actors=keep_actors,
         )
 
     return score

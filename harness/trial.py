@@ -95,7 +95,12 @@ def run_trial(
     """
     setting = get_setting(cfg.setting)
     full = load_demonstrations(setting, data_dir, draw=cfg.demo_draw)
-    scorer = ray_scorer(FmdpCache(cache_dir) if cache_dir else None, resources.actor_cpus, resources.max_actors)
+    scorer = ray_scorer(
+        FmdpCache(cache_dir) if cache_dir else None,
+        resources.actor_cpus,
+        resources.max_actors,
+        keep_actors=resources.reuse_processes,
+    )
     acquisition: dict[str, Any] | None = None
     feas: dict[str, float] = {}
     if cfg.acquisition is not None:  # from here on the acquired sets are all the trial has

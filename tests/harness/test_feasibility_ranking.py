@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+import ray
 
 from algos.config import WeightConfig
 from algos.pipeline import demonstrator_weights, excursions_for, load_demonstrations
@@ -42,20 +43,46 @@ def test_feasible_demonstrators_outweigh_infeasible_ones(ray_local, harness_home
     assert min(mean[n] for n in feasible) > max(mean[n] for n in infeasible), mean
 
 
-@pytest.mark.expensive(minutes=0.7)
+@ray.remote(num_cpus=0.5)
+def _twice_in_a_trials_group(demos, fmdp, seed):
+    """Stage 1 twice in one placement group, as two trials that one reused trial process runs:
+    the results of each and the actors each used (the first starts one, the second gets it)."""
+    from harness import stage1
+
+    out = []
+    for _ in range(2):
+        results = score_all("pointmass", demos, fmdp, seed, actor_cpus=0.5, max_actors=1, keep_actors=True)
+        out.append((results, [a._actor_id.hex() for a in next(iter(stage1._KEPT.values()))[1]]))
+    return out
+
+
+@pytest.mark.expensive(minutes=0.8)
 def test_same_seed_same_weights(ray_local, harness_home):
     """Also whichever actor trains which demonstrator: each in an actor of its own, or one actor
-    for all four, one after another."""
+    for all four, one after another, or an actor that an earlier trial's stage 1 left up in the
+    trial's placement group (``keep_actors``, a reused trial process)."""
+    from ray.util.scheduling_strategies import PlacementGroupSchedulingStrategy
+
     cfg = make_trial_config({"setting": "pointmass", "seed": 4, "fmdp": {"steps": 1000}})
     demos = load_demonstrations(get_setting("pointmass"), paths.data_dir(), seed=4)
     a = score_all("pointmass", demos, cfg.fmdp, 4, actor_cpus=0.5, max_actors=4)
-    b = score_all("pointmass", demos, cfg.fmdp, 4, actor_cpus=2.0, max_actors=1)
+    group = ray.util.placement_group([{"CPU": 0.5}, {"CPU": 0.5}])
+    ray.get(group.ready())
+    try:
+        strategy = PlacementGroupSchedulingStrategy(group, placement_group_capture_child_tasks=True)
+        (b, first_actors), (c, second_actors) = ray.get(
+            _twice_in_a_trials_group.options(scheduling_strategy=strategy).remote(demos, cfg.fmdp, 4)
+        )
+    finally:
+        ray.util.remove_placement_group(group)
+    assert len(first_actors) == 1 and second_actors == first_actors  # the second started none
     for n in a:
-        assert a[n].trained and b[n].trained  # no cache: all trained from scratch
+        assert a[n].trained and b[n].trained and c[n].trained  # no cache: all trained from scratch
         assert np.array_equal(a[n].scores.distances, b[n].scores.distances)
+        assert np.array_equal(a[n].scores.distances, c[n].scores.distances)
     wa = demonstrator_weights({n: r.scores.distances for n, r in a.items()}, cfg.weights)
-    wb = demonstrator_weights({n: r.scores.distances for n, r in b.items()}, cfg.weights)
-    assert all(np.array_equal(wa[n], wb[n]) for n in wa)
+    wc = demonstrator_weights({n: r.scores.distances for n, r in c.items()}, cfg.weights)
+    assert all(np.array_equal(wa[n], wc[n]) for n in wa)
 
 
 @pytest.mark.expensive(minutes=1.7)
