@@ -51,7 +51,7 @@ def test_acquired_sets_hold_the_initial_ones_and_grow_with_the_budget(harness_ho
     )
 
 
-@pytest.mark.expensive(minutes=1.5)
+@pytest.mark.expensive(minutes=0.9)
 def test_feasibility_spends_the_budget_on_the_feasible_demonstrators(ray_local, harness_home):
     """Ours' estimate from 2 demonstrations each (30k f-MDP steps, the pointmass default) must
     send most of the budget to rotated and weak, whose dynamics the imitator can reproduce."""

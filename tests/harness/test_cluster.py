@@ -68,7 +68,7 @@ def _stop(proc: subprocess.Popen) -> None:
             proc.wait()
 
 
-@pytest.mark.expensive(minutes=2)
+@pytest.mark.expensive(minutes=2.6)
 def test_ray_job_submit_runs_a_spec_and_its_runs_reach_the_tracking_server(tmp_path: Path):
     assert run_cli(["demos", "build", "pointmass"], tmp_path).returncode == 0
     spec_file = tmp_path / "cluster.yaml"

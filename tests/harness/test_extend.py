@@ -55,7 +55,7 @@ def _longer(steps: int, **changes) -> dict:
     return spec
 
 
-@pytest.mark.expensive(minutes=1.5)
+@pytest.mark.expensive(minutes=0.4)
 def test_an_extended_trial_goes_on_from_the_shorter_trials_last_checkpoint(ray_local, harness_home):
     (short,), _, _ = run_sweep(sweep_spec_from_dict(SHORT), verbose=0)
     key = trial_key(_trial(SHORT))

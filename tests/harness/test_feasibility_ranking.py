@@ -17,7 +17,7 @@ from harness.stage1 import actors_for, score_all
 from tests.conftest import run_cli
 
 
-@pytest.mark.expensive(minutes=1.5)
+@pytest.mark.expensive(minutes=0.9)
 @pytest.mark.parametrize("seed", [0])
 def test_feasible_demonstrators_outweigh_infeasible_ones(ray_local, harness_home, seed):
     """With raw D and with D / E. The demo's claim test checks raw D on three more seeds
@@ -56,7 +56,7 @@ def _twice_in_a_trials_group(demos, fmdp, seed):
     return out
 
 
-@pytest.mark.expensive(minutes=0.8)
+@pytest.mark.expensive(minutes=0.45)
 def test_same_seed_same_weights(ray_local, harness_home):
     """Also whichever actor trains which demonstrator: each in an actor of its own, or one actor
     for all four, one after another, or an actor that an earlier trial's stage 1 left up in the
@@ -85,7 +85,7 @@ def test_same_seed_same_weights(ray_local, harness_home):
     assert all(np.array_equal(wa[n], wc[n]) for n in wa)
 
 
-@pytest.mark.expensive(minutes=1.7)
+@pytest.mark.expensive(minutes=0.65)
 def test_cli_feasibility_json_format(tmp_path):
     proc = run_cli(["feasibility", "pointmass", "--steps", "2000", "--json"], tmp_path)
     assert proc.returncode == 0, proc.stderr

@@ -49,7 +49,7 @@ def test_key_changes_with_what_determines_the_fmdp_only(harness_home):
     assert key_inputs(SETTING, "rotated", demos, cfg.model_copy(update={"windows": 3}), 0)["fmdp"]["windows"] == 3
 
 
-@pytest.mark.expensive(minutes=0.5)
+@pytest.mark.expensive(minutes=0.25)
 def test_second_identical_request_trains_nothing(ray_local, harness_home):
     cfg = make_trial_config({"setting": "pointmass", "seed": 2, "fmdp": TINY_FMDP})
     demos = load_demonstrations(SETTING, paths.data_dir(), seed=2)
@@ -70,7 +70,7 @@ def test_second_identical_request_trains_nothing(ray_local, harness_home):
     assert not [p for p in cache.root.iterdir() if p.name.startswith(".tmp")]
 
 
-@pytest.mark.expensive(minutes=0.3)
+@pytest.mark.expensive(minutes=0.2)
 def test_concurrent_requests_for_one_key_train_it_once(ray_local, harness_home):
     demos = load_demonstrations(SETTING, paths.data_dir())["weak"]
     cfg = FmdpConfig(**{**TINY_FMDP, "steps": 3000})
@@ -84,7 +84,7 @@ def test_concurrent_requests_for_one_key_train_it_once(ray_local, harness_home):
     assert [t["key"] for t in FmdpCache(paths.fmdp_cache_dir()).trainings()] == [key]
 
 
-@pytest.mark.expensive(minutes=1.5)
+@pytest.mark.expensive(minutes=0.6)
 def test_sweep_of_sigmas_and_percentages_trains_each_fmdp_once_with_train_on_all(ray_local, harness_home):
     spec = sweep_spec_from_dict(
         {
@@ -115,7 +115,7 @@ def test_sweep_of_sigmas_and_percentages_trains_each_fmdp_once_with_train_on_all
         assert len(art["weights"]["rotated"]) == len(art["distances"]["rotated"]) == n
 
 
-@pytest.mark.expensive(minutes=1.1)
+@pytest.mark.expensive(minutes=0.3)
 def test_percentage_subsets_train_their_own_fmdps_by_default(ray_local, harness_home):
     cfg = make_trial_config({"setting": "pointmass", "fmdp": TINY_FMDP})
     assert cfg.fmdp.train_on == "subset"

@@ -44,7 +44,7 @@ SPEC = {
 }
 
 
-@pytest.mark.expensive(minutes=2.5)
+@pytest.mark.expensive(minutes=1.5)
 def test_a_sweep_spreads_over_the_nodes_and_survives_losing_one(tmp_path: Path):
     assert run_cli(["demos", "build", "pointmass"], seed_store(tmp_path)).returncode == 0
     spec_file = tmp_path / "multinode.yaml"

@@ -87,7 +87,7 @@ def _midway(client: MlflowClient, driver: subprocess.Popen) -> bool:
     return False
 
 
-@pytest.mark.expensive(minutes=3)
+@pytest.mark.expensive(minutes=1.6)
 def test_killed_sweep_resumes_without_rerunning_or_duplicating(tmp_path: Path):
     spec_file = tmp_path / "resume.yaml"
     spec_file.write_text(yaml.safe_dump(SPEC))
@@ -267,7 +267,7 @@ def _trial_processes(session: int) -> list[int]:
     return pids
 
 
-@pytest.mark.expensive(minutes=1.2)
+@pytest.mark.expensive(minutes=0.7)
 def test_a_killed_trial_worker_is_retried_from_its_checkpoint_into_the_same_run(tmp_path: Path):
     """SIGKILL the trial's worker process (not the driver) midway through GAIfO: Tune retries
     the trial (``resources.max_failures``), it continues from its last progress checkpoint, and
@@ -336,7 +336,7 @@ def test_a_stopped_sweep_closes_its_unfinished_trials_runs_killed(harness_home: 
     assert resumed.client.get_run(resumed.run_ids["t0"]).info.status == "RUNNING"
 
 
-@pytest.mark.expensive(minutes=2.5)
+@pytest.mark.expensive(minutes=1.2)
 def test_a_sweep_stopped_with_ctrl_c_is_not_taken_for_its_end(tmp_path: Path):
     """SIGINT to a sweep's driver midway (Ctrl-C, or ``kill -INT``): Tune saves the experiment and
     returns from its run, which is not the sweep's end. The results file keeps the finished trials

@@ -22,7 +22,7 @@ def _trial_runs(name: str) -> list:
     return [r for r in client.search_runs([exp.experiment_id]) if r.data.tags.get("role") != "analysis"]
 
 
-@pytest.mark.expensive(minutes=1.5)
+@pytest.mark.expensive(minutes=0.45)
 def test_optuna_search_samples_the_knob_within_its_bounds(ray_local, harness_home):
     spec = sweep_spec_from_dict(
         {
@@ -45,7 +45,7 @@ def test_optuna_search_samples_the_knob_within_its_bounds(ray_local, harness_hom
     assert sum(r.data.metrics["feasibility/fmdp_trained"] for r in runs) == 4
 
 
-@pytest.mark.expensive(minutes=1.3)
+@pytest.mark.expensive(minutes=0.3)
 def test_asha_stops_trials_only_at_its_rungs(ray_local, harness_home):
     gaifo = {**TINY["gaifo"], "steps": 1600}
     spec = sweep_spec_from_dict(

@@ -125,7 +125,7 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
     assert "discriminator.png" in from_file.figures and "## The discriminator" in tables
 
 
-@pytest.mark.expensive(minutes=1.3)
+@pytest.mark.expensive(minutes=0.9)
 def test_eight_trials_at_once_log_every_evaluation_to_one_sqlite_store(ray_local, harness_home):
     """Eight trials run at the same time (fractional CPUs) and their results reach the one
     sqlite store through the driver: every run FINISHED with each evaluation once, no failure,

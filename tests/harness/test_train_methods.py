@@ -21,7 +21,7 @@ def train_json(args: list[str], capsys: pytest.CaptureFixture[str]) -> dict:
     return json.loads(capsys.readouterr().out)
 
 
-@pytest.mark.expensive(minutes=0.8)
+@pytest.mark.expensive(minutes=0.2)
 @pytest.mark.parametrize("method", ["ours", "id_feas", "ral"])
 def test_train_with_feasibility_weights(request, harness_home, capsys, method):
     """ours trains its four f-MDPs on a local 2-CPU Ray (two actors of one CPU), at a tenth of
@@ -38,7 +38,7 @@ def test_train_with_feasibility_weights(request, harness_home, capsys, method):
         assert min(w["rotated"], w["weak"]) > max(w["fast"], w["ghost"]), w
 
 
-@pytest.mark.expensive(minutes=0.35)
+@pytest.mark.expensive(minutes=0.15)
 def test_train_picks_a_backbone_and_reports_the_ceiling(harness_home, capsys):
     """--backbone sac trains the off-policy generator; --json gives the backbone and the
     imitator's ceiling (the point mass's planner) beside the expected return. --draw 1 imitates
@@ -60,7 +60,7 @@ def test_an_unknown_backbone_is_one_line_and_exit_2(tmp_path):
     assert not (tmp_path / "mlruns").exists() and not (tmp_path / "data").exists()
 
 
-@pytest.mark.expensive(minutes=0.5)
+@pytest.mark.expensive(minutes=0.1)
 def test_train_with_the_goal_vae(harness_home, capsys):
     """--imitation goal_vae: stage 2 is the goal VAE, its budget in iterations (--steps); the point
     mass defines no success, so the success rate is null."""
