@@ -22,7 +22,7 @@ import yaml
 from mlflow.tracking import MlflowClient
 
 from harness.localray import LOOPBACK_ENV
-from tests.conftest import cli_env, run_cli
+from tests.conftest import cli_env, seed_pointmass_demos
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -57,20 +57,27 @@ def _wait_http(url: str, timeout: float) -> None:
     raise TimeoutError(f"{url} did not answer in {timeout} s")
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    """SIGTERM to the process group (ray start --block stops its Ray processes on it), then KILL."""
+def _stop(proc: subprocess.Popen, group: bool = True) -> None:
+    """SIGTERM to the process group, or with ``group`` False to the leader alone, then KILL to the
+    group if it has not ended in 30 s. ``ray start --block`` stops its Ray processes in order on
+    a SIGTERM of its own in about 3 s; a SIGTERM to each of them at once leaves the GCS waiting
+    some 30 s for the raylet it lost."""
     if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGTERM)
+        (os.killpg if group else os.kill)(proc.pid, signal.SIGTERM)
         try:
             proc.wait(timeout=30)
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+    try:  # anything of the group still there
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
 
 
 @pytest.mark.expensive(minutes=2.6)
 def test_ray_job_submit_runs_a_spec_and_its_runs_reach_the_tracking_server(tmp_path: Path):
-    assert run_cli(["demos", "build", "pointmass"], tmp_path).returncode == 0
+    seed_pointmass_demos(tmp_path / "data")
     spec_file = tmp_path / "cluster.yaml"
     spec_file.write_text(yaml.safe_dump(SPEC))
     env = cli_env(tmp_path)
@@ -127,6 +134,6 @@ def test_ray_job_submit_runs_a_spec_and_its_runs_reach_the_tracking_server(tmp_p
         assert "feasibility.json" in {a.path for a in client.list_artifacts(ours.info.run_id)}
         assert any((tmp_path / "server-artifacts").rglob("feasibility.json"))
     finally:
-        _stop(head)
+        _stop(head, group=False)
         _stop(server)
         shutil.rmtree(ray_tmp, ignore_errors=True)

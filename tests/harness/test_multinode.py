@@ -16,7 +16,7 @@ import yaml
 from mlflow.tracking import MlflowClient
 
 from harness.cache import FmdpCache
-from tests.conftest import cli_env, run_cli, seed_store
+from tests.conftest import cli_env, seed_pointmass_demos, seed_store
 
 HERE = Path(__file__).resolve().parent
 UNSHARE = ["unshare", "--net", "--pid", "--fork", "--mount-proc", "--kill-child"]
@@ -46,7 +46,7 @@ SPEC = {
 
 @pytest.mark.expensive(minutes=1.5)
 def test_a_sweep_spreads_over_the_nodes_and_survives_losing_one(tmp_path: Path):
-    assert run_cli(["demos", "build", "pointmass"], seed_store(tmp_path)).returncode == 0
+    seed_pointmass_demos(seed_store(tmp_path) / "data")
     spec_file = tmp_path / "multinode.yaml"
     spec_file.write_text(yaml.safe_dump(SPEC))
     env = cli_env(tmp_path)
