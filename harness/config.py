@@ -94,7 +94,7 @@ class Resources(BaseModel):
     reuse_processes: bool = True
     """A finished trial's process runs the next pending trial of the same resources (Tune's
     ``reuse_actors``), and its f-MDP actors stay up, idle while stage 2 runs, for that trial's
-    stage 1: each later trial is spared the imports of new processes (about 6 s of CPU each).
+    stage 1: each later trial is spared the imports of new processes (about 5 s of CPU each).
     Every trial seeds its own generators, so its outcome does not depend on it."""
 
 
