@@ -76,6 +76,14 @@ profiles:
       setting: [halfcheetah-first]
       seed: [5, 6, 7, 8, 9]
       method: [gail]
+  halfcheetah-first-sac-gail-lead-serial:
+    description: the trials of halfcheetah-first-sac-gail-lead one at a time (a trial reserves the 2 local CPUs), so that one core stays free for other work; about 1 h a trial, 5 h in all, resumable, and --results commits each trial as it finishes
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    resources: {trial_cpus: 1.5, actor_cpus: 0.125, max_actors: 4}
+    grid:
+      setting: [halfcheetah-first]
+      seed: [5, 6, 7, 8, 9]
+      method: [gail]
   halfcheetah-first-sac-infeasible01:
     description: beside halfcheetah-first-sac, where gail ends level with the oracle in seed 0 and collapses late in seed 1; the diagnostic method infeasible (only the back-weak demonstrators) on the same backbone, budget and seeds 0 and 1, to measure whether those demonstrators alone also take the imitator to the ceiling (2 trials, about 1.5 h on 2 cores)
     base: {gaifo: {backbone: sac, steps: 400000}}
