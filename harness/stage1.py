@@ -136,34 +136,30 @@ def score_all(
             ok = True
         finally:
             if ok and group is not None:
-                _KEPT[group.id.hex()] = (actor_cpus, actors + spare)
+                _KEPT.append((group.id.hex(), actor_cpus, actors + spare))
             else:
                 for a in actors + spare:
                     ray.kill(a)
     return {n: out[n] for n in names}
 
 
-_KEPT: dict[str, tuple[float, list[ray.actor.ActorHandle]]] = {}
-"""Inside a Tune trial: the f-MDP actors this process started in its placement group (by the
-group's id, with their CPUs), kept for the next trial that the process runs in the same group
-(``resources.reuse_processes``). They end with the process, which owns them."""
+_KEPT: list[tuple[str, float, list[ray.actor.ActorHandle]]] = []
+"""Inside a Tune trial: at most one entry, the f-MDP actors this process started in its placement
+group (the group's id, their CPUs, the handles), kept for the next trial that the process runs in
+the same group (``resources.reuse_processes``). They end with the process, which owns them."""
 
 
 def _take_kept(group: object | None, actor_cpus: float) -> list[ray.actor.ActorHandle]:
-    """The actors kept in ``group`` at ``actor_cpus`` (removed from the keep); those kept at other
-    CPUs or in another group are ended."""
-    if group is None:
+    """The actors kept in ``group`` at ``actor_cpus`` (taken out of the keep); actors kept in
+    another group or at other CPUs are ended."""
+    if group is None or not _KEPT:
         return []
-    key = group.id.hex()  # type: ignore[attr-defined]
-    for other in [k for k in _KEPT if k != key]:
-        for a in _KEPT.pop(other)[1]:
-            ray.kill(a)
-    cpus, actors = _KEPT.pop(key, (actor_cpus, []))
-    if cpus != actor_cpus:
-        for a in actors:
-            ray.kill(a)
-        return []
-    return actors
+    key, cpus, actors = _KEPT.pop()
+    if key == group.id.hex() and cpus == actor_cpus:  # type: ignore[attr-defined]
+        return actors
+    for a in actors:
+        ray.kill(a)
+    return []
 
 
 def ray_scorer(

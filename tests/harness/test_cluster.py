@@ -67,12 +67,12 @@ def _stop(proc: subprocess.Popen, group: bool = True) -> None:
         try:
             proc.wait(timeout=30)
         except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-    try:  # anything of the group still there
+            pass
+    try:  # the leader if it is still there, and anything of its group that outlived it
         os.killpg(proc.pid, signal.SIGKILL)
     except ProcessLookupError:
         pass
+    proc.wait()
 
 
 @pytest.mark.expensive(minutes=2.6)

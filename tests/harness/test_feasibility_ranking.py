@@ -52,7 +52,7 @@ def _twice_in_a_trials_group(demos, fmdp, seed):
     out = []
     for _ in range(2):
         results = score_all("pointmass", demos, fmdp, seed, actor_cpus=0.5, max_actors=1, keep_actors=True)
-        out.append((results, [a._actor_id.hex() for a in next(iter(stage1._KEPT.values()))[1]]))
+        out.append((results, [a._actor_id.hex() for (_, _, actors) in stage1._KEPT for a in actors]))
     return out
 
 
