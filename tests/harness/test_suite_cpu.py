@@ -34,7 +34,9 @@ def test_the_childs_cpu_is_counted_under_its_kind_and_the_exit_code_passes_throu
     rows = {r["kind"]: r for r in body["rows"]}
     # read twice a second: the child's last half second before it exits may go unseen
     assert 1.4 <= rows["mlflow"]["cpu_s"] <= 3.0 and rows["mlflow"]["processes"] == 1, rows
-    assert body["rows"][0]["kind"] == "mlflow" and body["wall_s"] >= 2.0
+    # every process on the machine counts, so under a parallel suite another kind may lead the table
+    cpus = [r["cpu_s"] for r in body["rows"]]
+    assert cpus == sorted(cpus, reverse=True) and body["wall_s"] >= 2.0
     assert "mlflow" in proc.stdout and "exit 3" in proc.stdout
 
 
