@@ -15,6 +15,7 @@ from typing import Any
 
 import ray
 from filelock import FileLock, Timeout
+from pydantic import BaseModel
 from ray import tune
 
 from algos.pipeline import builds_own_demonstrations, demonstration_path, load_demonstrations
@@ -552,11 +553,35 @@ def seed_extensions(experiment: str, sources: dict[str, Extension]) -> None:
 
 def _same_spec(saved: dict[str, Any], spec: SweepSpec) -> bool:
     """Whether the spec an interrupted sweep saved is ``spec``; a field the saved one lacks (one
-    added to the spec format since) counts as unchanged where ``spec`` leaves it at its default."""
-    now = spec.model_dump(mode="json")
-    fields = SweepSpec.model_fields
-    added = {k for k in now.keys() - saved.keys() if k in fields and now[k] == fields[k].get_default()}
-    return saved == {k: v for k, v in now.items() if k not in added}
+    added to the spec format since, at the top or inside a section such as ``resources``) counts
+    as unchanged where ``spec`` leaves it at its default."""
+    return _same_fields(saved, spec.model_dump(mode="json"), SweepSpec)
+
+
+def _same_fields(saved: dict[str, Any], now: dict[str, Any], model: type[BaseModel]) -> bool:
+    """``_same_spec`` for one model's fields (``now`` is a dump of ``model``)."""
+    if saved.keys() - now.keys():
+        return False
+    for name, value in now.items():
+        field = model.model_fields.get(name)
+        if name not in saved:
+            if field is None:
+                return False
+            default = field.get_default(call_default_factory=True)
+            if value != (default.model_dump(mode="json") if isinstance(default, BaseModel) else default):
+                return False
+        elif (
+            isinstance(value, dict)
+            and isinstance(saved[name], dict)
+            and field is not None
+            and isinstance(field.annotation, type)
+            and issubclass(field.annotation, BaseModel)
+        ):
+            if not _same_fields(saved[name], value, field.annotation):
+                return False
+        elif saved[name] != value:
+            return False
+    return True
 
 
 def config_difference(before: list[dict[str, Any]], after: list[dict[str, Any]]) -> str:

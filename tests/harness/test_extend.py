@@ -146,6 +146,13 @@ def test_a_field_added_to_the_spec_at_its_default_leaves_an_interrupted_sweep_re
     assert _same_spec(saved, spec)
     assert not _same_spec(saved, sweep_spec_from_dict({**SHORT, "extends": ["other"]}))
     assert not _same_spec({**saved, "description": "another"}, spec)
+    # one added inside a section, likewise
+    inner = spec.model_dump(mode="json")
+    del inner["resources"]["reuse_processes"]
+    assert _same_spec(inner, spec)
+    assert not _same_spec(inner, sweep_spec_from_dict({**SHORT, "resources": {"reuse_processes": False}}))
+    assert not _same_spec({**inner, "resources": {**inner["resources"], "trial_cpus": 7.0}}, spec)
+    assert not _same_spec({**inner, "resources": {**inner["resources"], "gone": 1}}, spec)
 
 
 def test_extends_is_refused_in_a_search_and_on_its_own_experiment():
