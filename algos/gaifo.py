@@ -330,12 +330,17 @@ class ScaledRate:
 class _GaifoCallback(BaseCallback):
     """Ends an iteration after each on-policy rollout, or every ``batch_steps`` environment steps
     off-policy: the discriminator trains, and every ``eval_every`` iterations the policy is
-    evaluated (and checkpointed)."""
+    evaluated (and checkpointed) once the RL update that iteration's steps feed has run, at the
+    start of the next rollout (SB3 updates the policy between two rollouts), or at the end of
+    ``learn`` for the last one. So an evaluation at step N is of the policy trained on N steps,
+    the last one is of the policy ``learn`` returns, and a checkpoint holds no rollout whose
+    update is still to come."""
 
     def __init__(self, trainer: WeightedGaifo, on_eval: OnEval | None) -> None:
         super().__init__()
         self.trainer = trainer
         self.on_eval = on_eval
+        self.eval_due = False
 
     def _on_step(self) -> bool:
         t = self.trainer
@@ -350,12 +355,16 @@ class _GaifoCallback(BaseCallback):
             self.trainer.decay_step()  # before the update this rollout feeds
             self._end_iteration()
 
+    def _on_rollout_start(self) -> None:
+        if self.eval_due:
+            self.eval_due = False
+            self.trainer.record_eval(self.num_timesteps, self.on_eval)
+
     def _end_iteration(self) -> None:
         t = self.trainer
         t.result.disc_loss.append(t.update_discriminator())
         t.iteration += 1
-        if t.iteration % t.config.eval_every == 0:
-            t.record_eval(self.num_timesteps, self.on_eval)
+        self.eval_due = self.eval_due or t.iteration % t.config.eval_every == 0
 
 
 def _numpy_state_to_tensors(state: tuple[Any, ...]) -> dict[str, Any]:

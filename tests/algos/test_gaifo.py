@@ -371,6 +371,30 @@ def test_every_backbone_trains_checkpoints_and_resumes(tmp_path, name):
     assert [s for s, _ in result.curve] == sorted({s for s, _ in result.curve})
 
 
+@pytest.mark.parametrize("backbone", ["paper", "ppo", "sac"])
+def test_each_evaluation_is_of_the_policy_after_the_update_its_steps_feed(tmp_path, backbone):
+    """SB3 updates the policy between two rollouts: an evaluation at step N waits for the update
+    that N's rollout feeds, so each one sees a policy the one before did not, the last one is of
+    the policy ``learn`` returns, and the final checkpoint holds that policy."""
+    cfg = tiny(backbone)
+    pairs = pairs_of([np.ones(2), np.ones(2)], absorbing=cfg.absorbing)
+    g = WeightedGaifo(SETTING.imitator.make, pairs, cfg, seed=3, checkpoint_dir=tmp_path / "ck")
+    seen = []
+
+    def snapshot(steps, ret, success, training):
+        seen.append((steps, {k: v.clone() for k, v in g.model.policy.state_dict().items()}))
+
+    result = g.learn(on_eval=snapshot)
+    final = g.model.policy.state_dict()
+    assert [s for s, _ in seen] == [s for s, _ in result.curve] and len(seen) == 4
+    assert seen[-1][0] == g.model.num_timesteps >= cfg.steps
+    assert all(torch.equal(seen[-1][1][k], v) for k, v in final.items())
+    for (_, before), (_, after) in zip(seen, seen[1:]):
+        assert any(not torch.equal(before[k], after[k]) for k in before)
+    restored = WeightedGaifo(SETTING.imitator.make, pairs, cfg, seed=3, checkpoint_dir=tmp_path / "ck")
+    assert all(torch.equal(v, final[k]) for k, v in restored.model.policy.state_dict().items())
+
+
 def test_normalisation_statistics_are_what_the_evaluation_sees(tmp_path):
     """The policy is evaluated on observations standardised by the frozen running statistics: the
     restored statistics give the evaluation of before the stop, and other statistics another."""
