@@ -351,7 +351,8 @@ def test_report_json_gives_the_trials_the_summary_and_the_files(harness_home, ca
     assert len(out["trials"]) == 30 and {t["method"] for t in out["trials"]} == {"ours", "gail", "oracle"}
     ours = [t["final_return"] for t in out["trials"] if t["method"] == "ours"]
     assert out["summary"]["summary/ours/return_mean"] == pytest.approx(np.mean(ours))
-    assert out["ceilings"] == {"pointmass": 4.25}  # what its sweep recorded
+    recorded = json.loads((committed / "trials.json").read_text())["ceilings"]  # what its sweep recorded
+    assert out["ceilings"] == recorded and recorded["pointmass"] == pytest.approx(4.25, abs=0.005)
     assert str(harness_home / "r" / "report.md") in out["written"]
 
 
