@@ -50,8 +50,9 @@ METRIC_PREFIXES = ("eval/", "feasibility/", TRAIN_PREFIX)
 
 # Fields of a result that are not metrics.
 DETAIL = "weights_json"
-"""The final result's detail as a JSON string (TrialDetail): weights and D per demonstration,
-stage 1's cache keys and example rollouts, the acquisition and the learning curve."""
+"""The final result's detail as a JSON string: weights and D per demonstration, stage 1's cache
+keys and example rollouts, the acquisition, the learning curve and the commit of the code that
+finished the trial."""
 RESUMED_CURVE = "resumed_curve"
 """A resumed trial's first result: the evaluations its checkpoint holds (JSON [[step, return]])."""
 DONE = "done"
@@ -289,10 +290,14 @@ def results_dir(experiment: str) -> Path:
 
 def trial_entry(trial: Mapping[str, Any], metrics: Mapping[str, Any]) -> dict[str, Any]:
     """One finished trial as a results file holds it: ``trial`` its config, ``metrics`` its final
-    result."""
+    result; ``git_commit``, where the result has it, the commit of the code that finished the
+    trial (a sweep resumed with another version holds trials of both, the file's header names
+    the last)."""
     r = TrialResult.from_metrics(metrics)
+    commit = r.detail.get("git_commit")
     return {
         "trial": dict(trial),
+        **({"git_commit": commit} if commit else {}),
         "final_return": r.final_return,
         "best_return": r.best_return,
         "mean_weights": r.mean_weights,

@@ -23,6 +23,7 @@ from envs import get_setting
 from harness.acquisition import acquire
 from harness.cache import FmdpCache
 from harness.config import Resources, resolve_trial
+from harness.provenance import git_commit
 from harness.results import (
     BEST_RETURN,
     DETAIL,
@@ -150,6 +151,7 @@ def run_trial(
                 "curve": result.curve,
                 "success_curve": result.success,
                 "training": training_columns(result.training),
+                "git_commit": git_commit(),  # the code that finished it (a resumed sweep's may differ)
             }
         ),
         DONE: True,

@@ -109,6 +109,7 @@ def test_two_trial_sweep_gives_two_mlflow_runs_with_params_and_return(ray_local,
     assert set(body["demonstrations"]["pointmass"]) == {"rotated", "weak", "fast", "ghost"}
     assert inputs["pointmass/ghost"].digest == body["demonstrations"]["pointmass"]["ghost"][:32]
     assert [t["trial"]["method"] for t in body["trials"]] == ["gail", "ours"] and body["complete"] is True
+    assert [t["git_commit"] for t in body["trials"]] == [git_commit()] * 2  # the code that finished each
     from_mlflow, from_file = build_report("tiny"), build_report(str(results))
     assert from_file.parent_run_id is None and "commit" in from_file.markdown.splitlines()[2]
     tables = from_mlflow.markdown.split("## Returns", 1)[1]
