@@ -84,6 +84,14 @@ profiles:
       setting: [halfcheetah-first]
       seed: [5, 6, 7, 8, 9]
       method: [gail]
+  halfcheetah-first-sac-gail-lead-9:
+    description: gail of seed 9, the trial of halfcheetah-first-sac-gail-lead-serial that its folder lacks, for a machine without that sweep's Tune state; about 1 h
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    resources: {trial_cpus: 1.5, actor_cpus: 0.125, max_actors: 4}
+    grid:
+      setting: [halfcheetah-first]
+      seed: [9]
+      method: [gail]
   halfcheetah-first-sac-infeasible01:
     description: beside halfcheetah-first-sac, where gail ends level with the oracle in seed 0 and collapses late in seed 1; the diagnostic method infeasible (only the back-weak demonstrators) on the same backbone, budget and seeds 0 and 1, to measure whether those demonstrators alone also take the imitator to the ceiling (2 trials, about 1.5 h on 2 cores)
     base: {gaifo: {backbone: sac, steps: 400000}}
@@ -196,6 +204,14 @@ profiles:
     grid:
       setting: [swimmer]
       seed: [0, 1, 2, 3, 4]
+      method: [oracle, gail]
+  swimmer-sac-serial-34:
+    description: the trials of swimmer-sac-serial that its folder lacks (seeds 3 and 4), one at a time, for a machine without that sweep's Tune state; results/power-check-swimmer-sac-serial-34 joins the sac row beside it
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    resources: {trial_cpus: 1.5, actor_cpus: 0.125, max_actors: 4}
+    grid:
+      setting: [swimmer]
+      seed: [3, 4]
       method: [oracle, gail]
   hopper-decay:
     description: Hopper alone with the paper's backbone and step_decay 0.5 (its step size falls to zero over the second half; 0.5 set before any run, not tuned); seed by seed (10 trials, about 40 min on 2 cores)
