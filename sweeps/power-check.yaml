@@ -205,13 +205,21 @@ profiles:
       setting: [swimmer]
       seed: [0, 1, 2, 3, 4]
       method: [oracle, gail]
-  swimmer-sac-serial-34:
-    description: the trials of swimmer-sac-serial that its folder lacks (seeds 3 and 4), one at a time, for a machine without that sweep's Tune state; results/power-check-swimmer-sac-serial-34 joins the sac row beside it
+  swimmer-sac-serial-3:
+    description: the two trials of swimmer-sac-serial's seed 3 (oracle, then gail), which that sweep's folder lacks, for a machine without its Tune state; results/power-check-swimmer-sac-serial-3 joins the sac row beside it, and the profiles of seeds 3 and 4 can run side by side on one core each
     base: {gaifo: {backbone: sac, steps: 400000}}
     resources: {trial_cpus: 1.5, actor_cpus: 0.125, max_actors: 4}
     grid:
       setting: [swimmer]
-      seed: [3, 4]
+      seed: [3]
+      method: [oracle, gail]
+  swimmer-sac-serial-4:
+    description: the two trials of swimmer-sac-serial's seed 4 (oracle, then gail), which that sweep's folder lacks, for a machine without its Tune state; results/power-check-swimmer-sac-serial-4 joins the sac row beside it, and the profiles of seeds 3 and 4 can run side by side on one core each
+    base: {gaifo: {backbone: sac, steps: 400000}}
+    resources: {trial_cpus: 1.5, actor_cpus: 0.125, max_actors: 4}
+    grid:
+      setting: [swimmer]
+      seed: [4]
       method: [oracle, gail]
   hopper-decay:
     description: Hopper alone with the paper's backbone and step_decay 0.5 (its step size falls to zero over the second half; 0.5 set before any run, not tuned); seed by seed (10 trials, about 40 min on 2 cores)
