@@ -235,7 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument(
         "--resume",
         action="store_true",
-        help="continue this spec's interrupted sweep: finished trials are kept, the rest continue",
+        help="continue this spec's interrupted sweep: finished trials are kept, the rest continue "
+        "(a grid without Tune's state of it here goes on from its unfinished results file)",
     )
     w.add_argument(
         "--results",

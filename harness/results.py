@@ -75,6 +75,9 @@ TAG_RESUMED_AT = "resumed_at_step"
 TAG_EXTENDS = "extends"
 """A sweep with ``extends`` (harness.config.SweepSpec): on its analysis run, the experiments it
 extends; on a trial's run, the trial it went on from, as ``EXPERIMENT/TRIAL_KEY@STEPS``."""
+TAG_CARRIED = "carried_from_results"
+"""On the analysis run of a sweep resumed from its results file (no Tune state of it where it
+resumed): how many finished trials it took from the file, and the analysis run that wrote them."""
 TAG_TRIAL_CONFIG = "trial_config"
 """The trial's whole config as compact JSON (its params hold only the fields its method reads)."""
 
@@ -375,6 +378,38 @@ def unfinished_entries(experiment: str, analysis_run: str) -> list[dict[str, Any
     return [t for t in body.get("trials") or [] if isinstance(t, dict) and "trial" in t]
 
 
+def record_from_entry(entry: Mapping[str, Any], config: str = "default", run_id: str = "") -> TrialRecord:
+    """The record of a trial as a results file holds it (``trial_entry``)."""
+    return _record(
+        entry["trial"],
+        entry["final_return"],
+        entry["best_return"],
+        entry["mean_weights"],
+        entry.get("curve") or [],
+        config,
+        run_id=run_id,
+        final_success=entry.get("final_success"),
+        training=entry.get("training"),
+        extended_from=entry.get("extended_from"),
+    )
+
+
+def carried_entries(experiment: str) -> tuple[dict[str, Any], list[dict[str, Any]]] | None:
+    """The header and trials of ``experiment``'s results file if a sweep wrote it before it
+    ended (``complete`` false), each trial with its commit (the header's where the trial has
+    none); None where there is no such file. What a sweep resumed without Tune's state of it
+    keeps (harness.sweep.run_sweep)."""
+    try:
+        body = json.loads((results_dir(experiment) / "trials.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    if not isinstance(body, dict) or body.get("experiment") != experiment or body.get("complete", True):
+        return None
+    trials = [t for t in body.get("trials") or [] if isinstance(t, dict) and "trial" in t]
+    commit = body.get("git_commit")
+    return body, [{**t, "git_commit": t.get("git_commit") or commit} if commit else t for t in trials]
+
+
 def load_results(path: str | Path) -> tuple[dict[str, Any], list[TrialRecord]]:
     """The header (experiment, description, git commit, demonstration hashes, ceilings: from the
     analysis table in a file written before they were a field; complete: whether its sweep had
@@ -393,23 +428,10 @@ def load_results(path: str | Path) -> tuple[dict[str, Any], list[TrialRecord]]:
         ceilings = body["ceilings"] if "ceilings" in body else ceilings_in_table(body.get("table") or "")
         header["ceilings"] = {str(k): float(v) for k, v in ceilings.items()}
         header["complete"] = bool(body.get("complete", True))  # files from before the field: at the end
-        records = []
-        for t in body["trials"]:
-            cfg = t["trial"]
-            run_id = f"{body['experiment']}/{cfg['method']}-seed{cfg['seed']}"
-            records.append(
-                _record(
-                    cfg,
-                    t["final_return"],
-                    t["best_return"],
-                    t["mean_weights"],
-                    t.get("curve") or [],
-                    run_id=run_id,
-                    final_success=t.get("final_success"),
-                    training=t.get("training"),
-                    extended_from=t.get("extended_from"),
-                )
-            )
+        records = [
+            record_from_entry(t, run_id=f"{body['experiment']}/{t['trial']['method']}-seed{t['trial']['seed']}")
+            for t in body["trials"]
+        ]
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
         raise UsageError(f"{file} is not a results file of harness sweep --results ({exc})") from None
     if not records:

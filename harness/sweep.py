@@ -33,13 +33,17 @@ from harness.results import (
     ENV_STEPS,
     EVAL_RETURN,
     FINAL_RETURN,
+    TAG_CARRIED,
     TAG_EXTENDS,
     TrialRecord,
+    carried_entries,
     ceiling_key,
     ceiling_sentence,
     is_final,
     no_ceiling_sentence,
+    record_from_entry,
     record_from_result,
+    results_dir,
     trial_entry,
     unfinished_entries,
     write_results_file,
@@ -189,7 +193,8 @@ class ResultsWriter(tune.Callback):
     holds it. The trials already in the file count where this sweep (its ``analysis_run``, which
     a resumed sweep keeps) wrote them: a resumed grid's finished trials replay and replace their
     own, a resumed search's stay as Tune restores them; a new sweep of the experiment starts the
-    file afresh."""
+    file afresh. ``carried``: the trials a grid resumed from its results file took from it
+    (run_sweep), which stay in the file."""
 
     def __init__(
         self,
@@ -198,15 +203,18 @@ class ResultsWriter(tune.Callback):
         provenance: dict[str, Any],
         ceilings: dict[str, float],
         analysis_run: str,
+        carried: list[dict[str, Any]] | None = None,
     ) -> None:
         self.experiment, self.description = experiment, description
         self.provenance, self.ceilings, self.analysis_run = provenance, ceilings, analysis_run
+        self.carried = list(carried or [])
 
     def on_trial_complete(self, iteration: int, trials: list[Any], trial: Any, **info: Any) -> None:
         if not is_final(trial.last_result):  # stopped by the scheduler before its budget
             return
         config = resolve_trial(trial.config or {})
-        entries = {trial_key(e["trial"]): e for e in unfinished_entries(self.experiment, self.analysis_run)}
+        entries = {trial_key(e["trial"]): e for e in self.carried}
+        entries |= {trial_key(e["trial"]): e for e in unfinished_entries(self.experiment, self.analysis_run)}
         entries[trial_key(config)] = sweep_entry(config, trial.last_result, self.provenance)
         write_results_file(
             self.experiment,
@@ -282,7 +290,12 @@ def sweep_dir(experiment: str) -> Path:
 
 
 def _start_or_resume(
-    spec: SweepSpec, trials: list[Any], resume: bool, provenance: dict[str, Any], sources: dict[str, Extension]
+    spec: SweepSpec,
+    trials: list[Any],
+    resume: bool,
+    provenance: dict[str, Any],
+    sources: dict[str, Extension],
+    carried: Carried | None = None,
 ) -> tuple[str, str]:
     """(MLflow experiment id, parent run id): the interrupted sweep's on resume, else new ones.
 
@@ -299,6 +312,8 @@ def _start_or_resume(
         client().update_run(parent_run_id, status="RUNNING")  # it may have been closed FAILED or KILLED
         return experiment_id, parent_run_id
     tags = provenance_tags(provenance) | ({TAG_EXTENDS: ", ".join(spec.extends)} if spec.extends else {})
+    if carried is not None:
+        tags[TAG_CARRIED] = carried.tag()
     parent = start_parent_run(experiment_id, spec.experiment, {"n_trials": n_trials, "spec": spec.experiment}, tags)
     for stale in (DONE_DIR, PROGRESS_DIR):  # a fresh sweep reruns every trial from the start
         shutil.rmtree(folder / stale, ignore_errors=True)
@@ -311,6 +326,8 @@ def _start_or_resume(
         state["extends"] = provenance["extends"]
     if spec.search is None:
         state["trials"] = [t.model_dump(mode="json") for t in trials]
+    if carried is not None:  # a resume of this sweep keeps them as this one does
+        state["carried"] = carried.entries
     tmp.write_text(json.dumps(state))
     tmp.replace(state_file)
     return experiment_id, parent
@@ -339,11 +356,21 @@ def run_sweep(
     throughout, and a second one is refused (UsageError) before it writes anything else.
     """
     trials = spec.trials()
-    if resume:
+    carried: Carried | None = None
+    carried_file: dict[str, Any] | None = None  # the results file's header, where trials come from it now
+    state_file = sweep_dir(spec.experiment) / SWEEP_STATE
+    if resume and spec.search is None and not state_file.exists():  # Tune's state is elsewhere or lost
+        carried_file, carried = _carried_from_results(spec, trials)
+        resume = False  # a new sweep of the trials the file lacks
+    elif resume:
         _check_resumable(spec, trials)
+        saved = json.loads(state_file.read_text()).get("carried")
+        carried = Carried(saved, None) if saved else None
+    kept = set() if carried is None else carried.keys()
+    to_run = [t for t in trials if trial_key(t.model_dump(mode="json")) not in kept]
     # the extended trials' sources, checked before anything is written; a resumed sweep's trials
     # have their checkpoints already, and its state the sources' records
-    sources = {} if resume else extension_sources(spec, trials)
+    sources = {} if resume else extension_sources(spec, to_run)
     if address or (not ray.is_initialized() and os.environ.get("RAY_ADDRESS")):  # a Ray it would join
         check_reachable(address or os.environ["RAY_ADDRESS"])
     paths.check_tracking_store()
@@ -371,11 +398,23 @@ def run_sweep(
     try:
         for name, draw in deferred:
             demonstrations[demonstrations_key(name, draw)] = _summaries(name, draw)
+        if carried_file is not None:
+            _check_carried_demonstrations(spec.experiment, carried_file, demonstrations)
         level = console.verbosity() if verbose is None else verbose
         with console.library_output(f"sweep-{spec.experiment}", level) as (log, out):
             if log is not None and level >= console.NORMAL:
                 print(f"Ray's, Tune's and MLflow's output: {log}", file=out, flush=True)
-            return _run_sweep(spec, trials, demonstrations, address, level, use_cache, resume, write_results, sources)
+            if carried is not None and carried_file is not None and level >= console.NORMAL:
+                print(
+                    f"--resume: no Tune state of {spec.experiment!r} under {paths.tune_storage()}; "
+                    f"{len(carried.entries)} finished trials kept from {_results_file(spec.experiment)}, "
+                    f"{len(to_run)} to run",
+                    file=out,
+                    flush=True,
+                )
+            return _run_sweep(
+                spec, trials, demonstrations, address, level, use_cache, resume, write_results, sources, carried
+            )
     finally:
         lock.release()
 
@@ -385,6 +424,74 @@ def _summaries(setting: str, draw: int) -> dict[str, Any]:
     point mass's built on first use) and validated."""
     demos = load_demonstrations(get_setting(setting), paths.data_dir(), draw=draw)
     return {d: dataset_summary(ds) for d, ds in demos.items()}
+
+
+@dataclass(frozen=True)
+class Carried:
+    """The finished trials that a grid resumed from its results file takes from it (run_sweep:
+    ``--resume`` where Tune's state of the sweep is not, say on another machine): they stay in the
+    results file and the analysis, and only the others run."""
+
+    entries: list[dict[str, Any]]
+    """The trials as the results file holds them (harness.results.trial_entry)."""
+    analysis_run: str | None
+    """The analysis run of the sweep that wrote them (None once this sweep's state holds them)."""
+
+    def keys(self) -> set[str]:
+        return {trial_key(e["trial"]) for e in self.entries}
+
+    def tag(self) -> str:
+        n = len(self.entries)
+        return f"{n} trial{'' if n == 1 else 's'} of analysis run {self.analysis_run or 'unknown'}"
+
+
+def _results_file(experiment: str) -> Path:
+    return results_dir(experiment) / "trials.json"
+
+
+def _carried_from_results(spec: SweepSpec, trials: list[Any]) -> tuple[dict[str, Any], Carried]:
+    """``--resume`` of a grid without Tune's state of it: the finished trials of its unfinished
+    results file (harness.results.carried_entries) if they are trials of this very spec, else a
+    UsageError (no such file: nothing to resume)."""
+    file = _results_file(spec.experiment)
+    found = carried_entries(spec.experiment)
+    if found is None:
+        raise UsageError(
+            f"--resume: no interrupted sweep {spec.experiment!r} under {paths.tune_storage()}, "
+            f"nor an unfinished results file {file} (run it without --resume)"
+        )
+    body, entries = found
+    keys = {trial_key(t.model_dump(mode="json")) for t in trials}
+    strangers = [e["trial"] for e in entries if trial_key(e["trial"]) not in keys]
+    if strangers:
+        t = strangers[0]
+        raise UsageError(
+            f"--resume: {file} holds {len(strangers)} trials that are not this spec's as this version of the "
+            f"harness resolves it (the first: {t.get('method')} seed {t.get('seed')} on {t.get('setting')}); "
+            "run it without --resume to start over"
+        )
+    if not keys - {trial_key(e["trial"]) for e in entries}:
+        raise UsageError(f"--resume: {file} holds every trial of {spec.experiment!r} already; nothing is left to run")
+    return body, Carried(entries, body.get("analysis_run"))
+
+
+def _check_carried_demonstrations(
+    experiment: str, header: dict[str, Any], demonstrations: dict[str, dict[str, Any]]
+) -> None:
+    """A UsageError unless the demonstrations here are those the results file's trials trained
+    on (their content hashes)."""
+    now = {name: {d: s["sha256"] for d, s in demos.items()} for name, demos in demonstrations.items()}
+    if header.get("demonstrations") != now:
+        differ = sorted(
+            f"{name}/{d}"
+            for name in set(now) | set(header.get("demonstrations") or {})
+            for d in set(now.get(name, {})) | set((header.get("demonstrations") or {}).get(name, {}))
+            if now.get(name, {}).get(d) != (header.get("demonstrations") or {}).get(name, {}).get(d)
+        )
+        raise UsageError(
+            f"--resume: the demonstrations here are not those the trials of {_results_file(experiment)} "
+            f"trained on ({', '.join(differ)} differ); build those, or run it without --resume to start over"
+        )
 
 
 def _check_resumable(spec: SweepSpec, trials: list[Any]) -> None:
@@ -656,6 +763,7 @@ def _run_sweep(
     resume: bool,
     write_results: bool,
     sources: dict[str, Extension],
+    carried: Carried | None = None,
 ) -> tuple[list[TrialRecord], dict[str, float], str]:
     provenance: dict[str, Any] = {
         "git_commit": git_commit(),
@@ -670,10 +778,10 @@ def _run_sweep(
         )
     started = init_ray(address)  # an unreachable cluster stops the sweep before its MLflow runs exist
     try:
-        experiment_id, parent = _start_or_resume(spec, trials, resume, provenance, sources)
+        experiment_id, parent = _start_or_resume(spec, trials, resume, provenance, sources, carried)
         try:
             return _sweep_under(
-                spec, trials, experiment_id, parent, provenance, verbose, use_cache, resume, write_results
+                spec, trials, experiment_id, parent, provenance, verbose, use_cache, resume, write_results, carried
             )
         except BaseException as exc:  # the analysis run does not stay RUNNING (--resume finishes it later)
             stopped = isinstance(exc, (KeyboardInterrupt, SweepStopped))
@@ -694,8 +802,11 @@ def _sweep_under(
     use_cache: bool,
     resume: bool,
     write_results: bool,
+    carried: Carried | None = None,
 ) -> tuple[list[TrialRecord], dict[str, float], str]:
-    """The sweep's Tune run under its analysis run ``parent``, then the analysis."""
+    """The sweep's Tune run under its analysis run ``parent``, then the analysis; ``carried``:
+    the trials taken from the results file, which Tune does not run and the analysis counts."""
+    kept = [] if carried is None else carried.entries
     param_space: dict[str, Any] = {
         "data_dir": str(paths.data_dir()),
         "cache_dir": str(paths.fmdp_cache_dir()) if use_cache else None,
@@ -708,7 +819,8 @@ def _sweep_under(
     if spec.search is None:
         dumps = [t.model_dump(mode="json") for t in trials]
         labels = {trial_key(d): lab for d, lab in zip(dumps, config_labels([flatten(d) for d in dumps]))}
-        param_space["trial"] = tune.grid_search(dumps)
+        kept_keys = set() if carried is None else carried.keys()
+        param_space["trial"] = tune.grid_search([d for d in dumps if trial_key(d) not in kept_keys])
     else:  # Optuna samples the knobs; each trial is the base with them set (harness.config.resolve_trial)
         from ray.tune.search import ConcurrencyLimiter
         from ray.tune.search.optuna import OptunaSearch
@@ -724,7 +836,7 @@ def _sweep_under(
     ceilings, ceiling_lines = imitator_expert_returns(sorted({t.setting for t in trials}))
     callbacks: list[tune.Callback] = []
     if write_results:
-        callbacks.append(ResultsWriter(spec.experiment, spec.description, provenance, ceilings, parent))
+        callbacks.append(ResultsWriter(spec.experiment, spec.description, provenance, ceilings, parent, kept))
     callbacks += [
         MlflowTrialLogger(experiment_id, parent, labels, provenance),
         ProgressCallback(labels, PROGRESS_EVERY, verbose, len({t.setting for t in trials}) > 1),
@@ -759,10 +871,10 @@ def _sweep_under(
         grid = tuner.fit()
     # Tune returns from fit also when a signal stopped it (the running trials then TERMINATED
     # like finished ones, the others PENDING; a search short of its samples): no end of the sweep
-    total = spec.search.num_samples if spec.search is not None else len(trials)
+    total = spec.search.num_samples if spec.search is not None else len(trials) - len(kept)
     if ctrl_c.is_set() or grid.num_terminated + grid.num_errors < max(total, len(grid)):
         done = sum(1 for i in range(len(grid)) if grid[i].error is None and is_final(grid[i].metrics))
-        raise SweepStopped(spec.experiment, done, total)
+        raise SweepStopped(spec.experiment, done + len(kept), total + len(kept))
     finished: list[tuple[dict[str, Any], dict[str, Any]]] = []
     figures: list[tuple[str, str, dict[str, Any]]] = []
     stopped = 0
@@ -778,8 +890,10 @@ def _sweep_under(
     else:  # a search: what varies across the finished samples
         names = config_labels([flatten(t) for t, _ in finished])
     outcomes = [record_from_result(t, m, lab) for (t, m), lab in zip(finished, names)]
+    ran = len(outcomes)
+    outcomes += [record_from_entry(e, labels.get(trial_key(e["trial"]), "default")) for e in kept]
     metrics, table = summarise(outcomes)
-    metrics["summary/trials_failed"] = float(len(grid) - len(outcomes) - stopped)
+    metrics["summary/trials_failed"] = float(len(grid) - ran - stopped)
     metrics["summary/trials_stopped_early"] = float(stopped)
     for name, ret in ceilings.items():
         metrics[ceiling_key(name)] = ret
@@ -788,7 +902,7 @@ def _sweep_under(
     log_feasibility_figures(experiment_id, parent, figures)
     log_final_checkpoints(experiment_id, parent, sweep_dir(spec.experiment) / DONE_DIR, figures)
     log_analysis(parent, metrics, table, summary_figure(outcomes) if outcomes else None, mean_curves(outcomes))
-    if write_results and finished:  # a sweep stopped before any trial finished leaves an earlier file alone
-        entries = [sweep_entry(t, m, provenance) for t, m in finished]
+    if write_results and (finished or kept):  # a sweep whose every trial failed leaves an earlier file alone
+        entries = kept + [sweep_entry(t, m, provenance) for t, m in finished]
         write_results_file(spec.experiment, spec.description, entries, table, provenance, ceilings, True, parent)
     return outcomes, metrics, table

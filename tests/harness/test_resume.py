@@ -6,6 +6,7 @@ import json
 import os
 import pickle
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -378,3 +379,66 @@ def test_a_sweep_stopped_with_ctrl_c_is_not_taken_for_its_end(tmp_path: Path):
     (parent,) = [r for r in client.search_runs([runs[0].info.experiment_id]) if r.data.tags.get("role") == "analysis"]
     assert parent.info.status == "FINISHED" and parent.data.metrics["summary/trials_failed"] == 0
     assert sorted(r.info.status for r in _trial_runs(client)) == ["FINISHED"] * 3
+
+
+@pytest.mark.expensive(minutes=1)
+def test_a_grid_resumed_without_its_tune_state_runs_only_the_trials_its_results_file_lacks(
+    ray_local, harness_home, capsys
+):
+    """``--resume`` where Tune's state of the sweep is not (another machine, a lost head node),
+    only its results file: the trials the file holds are kept as they are, the others run, and the
+    file ends complete with all of them. A trial that runs again ends as it did (same config and
+    seed), so the resumed file holds what the sweep run through gave. A file that is not this
+    spec's, or demonstrations that are not its trials', are refused with one line, nothing written."""
+    from harness import paths
+    from harness.cli import main
+    from harness.config import sweep_spec_from_dict
+    from harness.results import TAG_CARRIED
+    from harness.sweep import run_sweep
+
+    spec = {**SPEC, "experiment": "carry", "grid": {"seed": [0, 1]}}
+    spec["base"] = {**SPEC["base"], "gaifo": {**SPEC["base"]["gaifo"], "steps": 800}}
+    spec_file = harness_home / "carry.yaml"
+    spec_file.write_text(yaml.safe_dump(spec))
+    run_sweep(sweep_spec_from_dict(spec), verbose=0, write_results=True)
+    results = harness_home / "results" / "carry" / "trials.json"
+    through = json.loads(results.read_text())
+    assert [t["trial"]["seed"] for t in through["trials"]] == [0, 1]
+
+    # what a sweep stopped after seed 0 leaves in the checkout, on a machine without its Tune folder
+    stopped = {**through, "complete": False, "trials": [dict(through["trials"][0])]}
+    del stopped["trials"][0]["git_commit"]  # a file from before trials had their commit: the header's
+    tune_folder = harness_home / "tune" / "carry"
+    shutil.rmtree(tune_folder)
+
+    def refused(body: dict, needle: str) -> None:
+        results.write_text(json.dumps(body))
+        assert main(["sweep", str(spec_file), "--resume", "--results"]) == 2
+        err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+        assert len(err) == 1 and needle in err[0], err
+        assert json.loads(results.read_text()) == body and not tune_folder.exists()
+
+    refused({**stopped, "complete": True}, "nor an unfinished results file")  # that sweep ended
+    stranger = {**through["trials"][1], "trial": {**through["trials"][1]["trial"], "seed": 7}}
+    refused({**stopped, "trials": [stopped["trials"][0], stranger]}, "not this spec's")
+    other = {"pointmass": {**stopped["demonstrations"]["pointmass"], "ghost": "0" * 64}}
+    refused({**stopped, "demonstrations": other}, "pointmass/ghost differ")
+    refused({**stopped, "trials": through["trials"]}, "nothing is left to run")
+
+    results.write_text(json.dumps(stopped))
+    assert main(["sweep", str(spec_file), "--resume", "--results", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert sorted(t["seed"] for t in out["trials"]) == [0, 1] and "| gail | 2 |" in out["table"]
+    final = json.loads(results.read_text())
+    assert final["complete"] is True and [t["trial"]["seed"] for t in final["trials"]] == [0, 1]
+    assert final["trials"][0] == {**stopped["trials"][0], "git_commit": stopped["git_commit"]}
+    again, before = final["trials"][1], through["trials"][1]
+    assert again["final_return"] == before["final_return"] and again["curve"] == before["curve"]
+
+    client = MlflowClient(paths.tracking_uri())
+    exp = client.get_experiment_by_name("carry")
+    parents = client.search_runs([exp.experiment_id], "tags.role = 'analysis'", order_by=["start_time DESC"])
+    assert parents[0].data.tags[TAG_CARRIED] == f"1 trial of analysis run {through['analysis_run']}"
+    assert parents[0].data.metrics["summary/trials_failed"] == 0
+    under = client.search_runs([exp.experiment_id], f"tags.mlflow.parentRunId = '{parents[0].info.run_id}'")
+    assert [r.data.params["seed"] for r in under] == ["1"]  # the one trial that ran
