@@ -9,6 +9,7 @@ results file carries the commit and its own command line (``write_benchmark_resu
 from __future__ import annotations
 
 import datetime
+import functools
 import hashlib
 import json
 import shlex
@@ -31,6 +32,15 @@ def git_commit() -> str | None:
         return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.CalledProcessError):
         return None
+
+
+@functools.cache
+def process_commit() -> str | None:
+    """The commit of the code this process runs: ``git_commit`` at its first call here, kept. A
+    process keeps the modules it imported, whatever is committed while it runs (a trial's
+    process, reused for the next trials, included), so a trial records this, not the checkout's
+    commit when it ends."""
+    return git_commit()
 
 
 def dataset_summary(demos: DemonstrationSet) -> dict[str, Any]:

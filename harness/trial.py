@@ -23,7 +23,7 @@ from envs import get_setting
 from harness.acquisition import acquire
 from harness.cache import FmdpCache
 from harness.config import Resources, resolve_trial
-from harness.provenance import git_commit
+from harness.provenance import process_commit
 from harness.results import (
     BEST_RETURN,
     DETAIL,
@@ -94,6 +94,7 @@ def run_trial(
     ``checkpoint_dir``: GAIfO's checkpoint, written after every evaluation (before ``report``)
     and resumed from if one is there; stage 1 is then read back from the cache.
     """
+    commit = process_commit()  # the code this process runs, whatever is committed before the trial ends
     setting = get_setting(cfg.setting)
     full = load_demonstrations(setting, data_dir, draw=cfg.demo_draw)
     scorer = ray_scorer(
@@ -151,7 +152,7 @@ def run_trial(
                 "curve": result.curve,
                 "success_curve": result.success,
                 "training": training_columns(result.training),
-                "git_commit": git_commit(),  # the code that finished it (a resumed sweep's may differ)
+                "git_commit": commit,  # the code of the process that finished it (a resumed sweep's may differ)
             }
         ),
         DONE: True,

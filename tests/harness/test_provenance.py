@@ -36,3 +36,33 @@ def test_rows_alone_are_kept_under_rows_and_a_script_outside_the_checkout_keeps_
     path = write_benchmark_result(tmp_path / "a" / "b.json", [{"k": 1}, {"k": 2}])
     body = json.loads(path.read_text())
     assert body["rows"] == [{"k": 1}, {"k": 2}] and body["command"].startswith("/elsewhere/probe.py")
+
+
+def test_a_process_records_the_commit_of_the_code_it_loaded_not_a_later_one(tmp_path, monkeypatch):
+    """A trial's process keeps the modules it imported: a commit made while it runs is not the
+    code that ran, so the commit it records is the one of its first call, with ``+dirty`` where
+    the tracked files had changes then."""
+    from harness.provenance import process_commit
+
+    def git(*args: str) -> str:
+        done = subprocess.run(["git", *args], cwd=tmp_path, capture_output=True, text=True, check=True)
+        return done.stdout.strip()
+
+    git("init", "-q")
+    git("config", "user.email", "t@example.invalid")
+    git("config", "user.name", "t")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    git("add", "code.py")
+    git("commit", "-qm", "first")
+    first = git("rev-parse", "HEAD")
+    monkeypatch.setattr(paths, "CHECKOUT", tmp_path)
+    process_commit.cache_clear()
+    try:
+        (tmp_path / "code.py").write_text("x = 2\n")  # uncommitted when the process starts
+        assert process_commit() == first + "+dirty"
+        git("commit", "-qam", "second")
+        assert git("rev-parse", "HEAD") != first
+        assert process_commit() == first + "+dirty"  # still the code it loaded
+        assert git_commit() == git("rev-parse", "HEAD")
+    finally:
+        process_commit.cache_clear()
