@@ -29,5 +29,6 @@ rows:
       - results/power-check-halfcheetah-first-sac-gail4
       - results/power-check-swimmer-sac-serial
       - results/power-check-swimmer-sac-serial-3
+      - results/power-check-swimmer-sac-serial-4
   - backbone: "`sac`, 1e6 steps"
     folders: [results/power-check-sac-probe-1e6, results/power-check-walker2d-first-sac-1e6-gail0, results/power-check-hopper-sac-1e6]
