@@ -466,7 +466,7 @@ def _carried_from_results(spec: SweepSpec, trials: list[Any]) -> tuple[dict[str,
     if strangers:
         t = strangers[0]
         raise UsageError(
-            f"--resume: {file} holds {len(strangers)} trials that are not this spec's as this version of the "
+            f"--resume: {file} holds {len(strangers)} trial(s) that are not this spec's as this version of the "
             f"harness resolves it (the first: {t.get('method')} seed {t.get('seed')} on {t.get('setting')}); "
             "run it without --resume to start over"
         )
@@ -481,12 +481,13 @@ def _check_carried_demonstrations(
     """A UsageError unless the demonstrations here are those the results file's trials trained
     on (their content hashes)."""
     now = {name: {d: s["sha256"] for d, s in demos.items()} for name, demos in demonstrations.items()}
-    if header.get("demonstrations") != now:
+    then: dict[str, dict[str, str]] = header.get("demonstrations") or {}
+    if then != now:
         differ = sorted(
             f"{name}/{d}"
-            for name in set(now) | set(header.get("demonstrations") or {})
-            for d in set(now.get(name, {})) | set((header.get("demonstrations") or {}).get(name, {}))
-            if now.get(name, {}).get(d) != (header.get("demonstrations") or {}).get(name, {}).get(d)
+            for name in set(now) | set(then)
+            for d in set(now.get(name, {})) | set(then.get(name, {}))
+            if now.get(name, {}).get(d) != then.get(name, {}).get(d)
         )
         raise UsageError(
             f"--resume: the demonstrations here are not those the trials of {_results_file(experiment)} "
