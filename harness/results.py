@@ -291,6 +291,11 @@ def results_dir(experiment: str) -> Path:
     return paths.ROOT / "results" / experiment
 
 
+def results_file(experiment: str) -> Path:
+    """``results/<experiment>/trials.json``, the sweep's results file."""
+    return results_dir(experiment) / "trials.json"
+
+
 def trial_entry(trial: Mapping[str, Any], metrics: Mapping[str, Any]) -> dict[str, Any]:
     """One finished trial as a results file holds it: ``trial`` its config, ``metrics`` its final
     result; ``git_commit``, where the result has it, the commit of the code that finished the
@@ -342,7 +347,7 @@ def write_results_file(
 ) -> Path:
     """``write_sweep_results`` of trials already in the file's form (``trial_entry``)."""
     demonstrations: dict[str, dict[str, dict[str, Any]]] = dict(provenance.get("demonstrations") or {})
-    out = results_dir(experiment) / "trials.json"
+    out = results_file(experiment)
     out.parent.mkdir(parents=True, exist_ok=True)
     body = {
         "experiment": experiment,
@@ -367,14 +372,24 @@ def unfinished_entries(experiment: str, analysis_run: str) -> list[dict[str, Any
     """The trials of ``experiment``'s results file if the sweep of ``analysis_run`` wrote it
     before it ended (the same sweep, resumed, goes on from them), else none (a new sweep of the
     experiment replaces the file)."""
+    body = _unfinished_file(experiment)
+    if body is None or body.get("analysis_run") != analysis_run:
+        return []
+    return _file_trials(body)
+
+
+def _unfinished_file(experiment: str) -> dict[str, Any] | None:
+    """``experiment``'s results file if a sweep wrote it before it ended, else None."""
     try:
-        body = json.loads((results_dir(experiment) / "trials.json").read_text())
+        body = json.loads(results_file(experiment).read_text())
     except (OSError, json.JSONDecodeError):
-        return []
+        return None
     if not isinstance(body, dict) or body.get("experiment") != experiment or body.get("complete", True):
-        return []
-    if body.get("analysis_run") != analysis_run:
-        return []
+        return None
+    return body
+
+
+def _file_trials(body: Mapping[str, Any]) -> list[dict[str, Any]]:
     return [t for t in body.get("trials") or [] if isinstance(t, dict) and "trial" in t]
 
 
@@ -399,15 +414,11 @@ def carried_entries(experiment: str) -> tuple[dict[str, Any], list[dict[str, Any
     ended (``complete`` false), each trial with its commit (the header's where the trial has
     none); None where there is no such file. What a sweep resumed without Tune's state of it
     keeps (harness.sweep.run_sweep)."""
-    try:
-        body = json.loads((results_dir(experiment) / "trials.json").read_text())
-    except (OSError, json.JSONDecodeError):
+    body = _unfinished_file(experiment)
+    if body is None:
         return None
-    if not isinstance(body, dict) or body.get("experiment") != experiment or body.get("complete", True):
-        return None
-    trials = [t for t in body.get("trials") or [] if isinstance(t, dict) and "trial" in t]
     commit = body.get("git_commit")
-    return body, [{**t, "git_commit": t.get("git_commit") or commit} if commit else t for t in trials]
+    return body, [{**t, "git_commit": t.get("git_commit") or commit} if commit else t for t in _file_trials(body)]
 
 
 def load_results(path: str | Path) -> tuple[dict[str, Any], list[TrialRecord]]:

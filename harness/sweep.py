@@ -43,7 +43,7 @@ from harness.results import (
     no_ceiling_sentence,
     record_from_entry,
     record_from_result,
-    results_dir,
+    results_file,
     trial_entry,
     unfinished_entries,
     write_results_file,
@@ -407,7 +407,7 @@ def run_sweep(
             if carried is not None and carried_file is not None and level >= console.NORMAL:
                 print(
                     f"--resume: no Tune state of {spec.experiment!r} under {paths.tune_storage()}; "
-                    f"{len(carried.entries)} finished trials kept from {_results_file(spec.experiment)}, "
+                    f"{len(carried.entries)} finished trials kept from {results_file(spec.experiment)}, "
                     f"{len(to_run)} to run",
                     file=out,
                     flush=True,
@@ -445,15 +445,11 @@ class Carried:
         return f"{n} trial{'' if n == 1 else 's'} of analysis run {self.analysis_run or 'unknown'}"
 
 
-def _results_file(experiment: str) -> Path:
-    return results_dir(experiment) / "trials.json"
-
-
 def _carried_from_results(spec: SweepSpec, trials: list[Any]) -> tuple[dict[str, Any], Carried]:
     """``--resume`` of a grid without Tune's state of it: the finished trials of its unfinished
     results file (harness.results.carried_entries) if they are trials of this very spec, else a
     UsageError (no such file: nothing to resume)."""
-    file = _results_file(spec.experiment)
+    file = results_file(spec.experiment)
     found = carried_entries(spec.experiment)
     if found is None:
         raise UsageError(
@@ -490,7 +486,7 @@ def _check_carried_demonstrations(
             if now.get(name, {}).get(d) != then.get(name, {}).get(d)
         )
         raise UsageError(
-            f"--resume: the demonstrations here are not those the trials of {_results_file(experiment)} "
+            f"--resume: the demonstrations here are not those the trials of {results_file(experiment)} "
             f"trained on ({', '.join(differ)} differ); build those, or run it without --resume to start over"
         )
 
