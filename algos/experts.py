@@ -1,5 +1,5 @@
 """Experts that produce demonstrations: a scripted waypoint follower for the point-mass world, and
-PPO experts trained by the project's own command for each MuJoCo dynamics variant.
+PPO or SAC experts trained by the project's own command for each MuJoCo dynamics variant.
 
 The scripted expert knows its own dynamics (rotation and gain of the actions), so every
 demonstrator is an expert for its own body, as in the paper: their demonstrations differ only
@@ -113,28 +113,61 @@ def imitator_ceiling(setting: Any, experts_root: Path | None = None) -> float | 
 
 # --- trained experts for MuJoCo dynamics ----------------------------------------------------------
 
-EXPERT_ALGORITHM = "ppo"
+EXPERT_ALGORITHMS = ("ppo", "sac")
 
 
 @dataclass(frozen=True)
 class ExpertConfig:
-    """PPO with observation and reward normalisation: the experts' recipe (one per dynamics)."""
+    """An expert's recipe: PPO with observation and reward normalisation (the default), or SAC.
+
+    Fields marked PPO or SAC are read by that algorithm only; the others by both."""
 
     steps: int = 1_000_000
     """Environment steps of this training call (added to any earlier budget when resuming)."""
+    algorithm: str = "ppo"
+    """'ppo' (on-policy; a committed expert can be trained further) or 'sac' (off-policy; trained
+    from scratch only, since its replay buffer and critics are not kept)."""
     n_envs: int = 8
     n_steps: int = 256
-    """Steps per env per update (2048 per update with 8 envs)."""
+    """PPO: steps per env per update (2048 per update with 8 envs)."""
     batch_size: int = 256
+    """PPO: minibatch of each epoch; SAC: batch of each gradient step."""
     n_epochs: int = 10
+    """PPO: epochs per update."""
     learning_rate: float = 3e-4
     gamma: float = 0.99
     """Discount (0.9999 for Swimmer, whose reward is slow to come)."""
     gae_lambda: float = 0.95
+    """PPO: GAE's lambda."""
+    learning_starts: int = 10_000
+    """SAC: uniformly random steps that fill the replay buffer before the first gradient step."""
+    buffer_size: int = 1_000_000
+    """SAC: replay buffer capacity in transitions."""
+    tau: float = 0.005
+    """SAC: Polyak step of the target critics."""
+    norm_obs: bool = True
+    """Standardise observations with running statistics (VecNormalize), frozen in the expert."""
     norm_reward: bool = True
     """Scale rewards by a running estimate of the discounted return's std (VecNormalize)."""
     hidden: tuple[int, ...] = (64, 64)
+    activation: str = "tanh"
+    """Hidden activation: 'tanh' or 'relu' (SAC's usual)."""
     eval_episodes: int = 10
+
+    def __post_init__(self) -> None:
+        if self.algorithm not in EXPERT_ALGORITHMS:
+            raise ValueError(f"unknown expert algorithm {self.algorithm!r} (known: {', '.join(EXPERT_ALGORITHMS)})")
+        if self.activation not in ACTIVATIONS:
+            raise ValueError(f"unknown activation {self.activation!r} (known: {', '.join(ACTIVATIONS)})")
+
+
+ACTIVATIONS = ("tanh", "relu")
+
+
+def _activation(name: str) -> Any:
+    import torch
+
+    return {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[name]
 
 
 POLICY_FILE = "policy.pt"
@@ -143,12 +176,13 @@ with torch's weights_only, so a crafted file in the experts folder runs no code)
 
 
 class ExpertPolicy:
-    """A committed expert: an SB3 actor-critic policy plus the observation normalisation it was
-    trained with.
+    """A committed expert: an SB3 policy (PPO's actor-critic or SAC's actor) plus the observation
+    normalisation it was trained with.
 
-    Files in its folder: ``policy.pt`` (the policy's state dict, the observation size and the
-    action bounds), ``obs_stats.npz`` (mean, var, clip, epsilon of VecNormalize) and
-    ``meta.json`` (budget, returns, recipe: the hidden sizes the policy is rebuilt with).
+    Files in its folder: ``policy.pt`` (the policy's state dict, SAC's actor's alone, the
+    observation size and the action bounds), ``obs_stats.npz`` (mean, var, clip, epsilon of
+    VecNormalize; the identity where observations were not normalised) and ``meta.json``
+    (algorithm, budget, returns, recipe: the layers the policy is rebuilt with).
     """
 
     def __init__(self, folder: Path) -> None:
@@ -156,7 +190,13 @@ class ExpertPolicy:
         if not (folder / POLICY_FILE).is_file():
             raise FileNotFoundError(f"no expert policy in {folder} (train it with `harness experts train`)")
         self.meta = json.loads((folder / "meta.json").read_text())
-        self.policy = load_policy(folder / POLICY_FILE, tuple(self.meta["recipe"]["hidden"]))
+        recipe = self.meta["recipe"]
+        self.policy = load_policy(
+            folder / POLICY_FILE,
+            tuple(recipe["hidden"]),
+            self.meta.get("algorithm", "ppo"),
+            recipe.get("activation", "tanh"),
+        )
         self._act = deterministic_act(self.policy)  # = the policy's deterministic predict
         with np.load(folder / "obs_stats.npz", allow_pickle=False) as f:
             self.mean, self.var = f["mean"], f["var"]
@@ -171,13 +211,16 @@ class ExpertPolicy:
 
 
 def save_policy(policy: Any, path: Path) -> None:
-    """An SB3 actor-critic policy as POLICY_FILE (its state dict and its spaces' shapes)."""
+    """An SB3 policy as POLICY_FILE: an actor-critic policy's state dict, or SAC's actor's alone
+    (its critics are not needed to act), and the spaces' shapes."""
     import torch
+    from stable_baselines3.sac.policies import SACPolicy
 
     space = policy.action_space
+    weights = policy.actor.state_dict() if isinstance(policy, SACPolicy) else policy.state_dict()
     torch.save(
         {
-            "state_dict": policy.state_dict(),
+            "state_dict": weights,
             "obs_dim": int(policy.observation_space.shape[0]),
             "action_low": torch.as_tensor(space.low),
             "action_high": torch.as_tensor(space.high),
@@ -186,24 +229,46 @@ def save_policy(policy: Any, path: Path) -> None:
     )
 
 
-def load_policy(path: Path, hidden: tuple[int, ...]) -> Any:
-    """The tanh actor-critic policy of ``hidden`` that ``save_policy`` wrote (no unpickling)."""
+def load_policy(path: Path, hidden: tuple[int, ...], algorithm: str = "ppo", activation: str = "tanh") -> Any:
+    """The policy of ``hidden`` layers that ``save_policy`` wrote (no unpickling): PPO's
+    actor-critic policy, or for 'sac' SAC's policy with the saved actor (its critics untrained:
+    it only acts)."""
     import torch
     from gymnasium import spaces
     from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.sac.policies import SACPolicy
 
     blob = torch.load(path, map_location="cpu", weights_only=True)
     low, high = blob["action_low"].numpy(), blob["action_high"].numpy()
-    policy = ActorCriticPolicy(
-        spaces.Box(-np.inf, np.inf, shape=(int(blob["obs_dim"]),), dtype=np.float32),
-        spaces.Box(low, high, dtype=low.dtype),
-        lambda _: 0.0,
-        net_arch=list(hidden),
-        activation_fn=torch.nn.Tanh,
-    )
+    obs_space = spaces.Box(-np.inf, np.inf, shape=(int(blob["obs_dim"]),), dtype=np.float32)
+    action_space = spaces.Box(low, high, dtype=low.dtype)
+    act_fn = _activation(activation)
+    if algorithm == "sac":
+        sac = SACPolicy(obs_space, action_space, lambda _: 0.0, net_arch=list(hidden), activation_fn=act_fn)
+        sac.actor.load_state_dict(blob["state_dict"])
+        sac.set_training_mode(False)
+        return sac
+    if algorithm != "ppo":
+        raise ValueError(f"unknown expert algorithm {algorithm!r} in {path}")
+    policy = ActorCriticPolicy(obs_space, action_space, lambda _: 0.0, net_arch=list(hidden), activation_fn=act_fn)
     policy.load_state_dict(blob["state_dict"])
     policy.set_training_mode(False)
     return policy
+
+
+def continuation_problem(folder: Path, algorithm: str) -> str | None:
+    """Why the expert in ``folder`` cannot be trained further with ``algorithm`` (None if it can,
+    or if there is none): a SAC expert keeps no replay buffer or critics, and one algorithm does
+    not continue another's policy."""
+    meta = Path(folder) / "meta.json"
+    if not (Path(folder) / POLICY_FILE).is_file() or not meta.is_file():
+        return None
+    committed = json.loads(meta.read_text()).get("algorithm", "ppo")
+    if committed != algorithm:
+        return f"the expert in {folder} was trained with {committed}, so {algorithm} cannot continue it: train afresh"
+    if algorithm == "sac":
+        return f"the expert in {folder} is a SAC expert, which is trained from scratch only (its replay buffer and critics are not kept): train afresh"
+    return None
 
 
 def train_expert(
@@ -213,56 +278,87 @@ def train_expert(
     seed: int,
     resume: bool = True,
 ) -> dict[str, Any]:
-    """Train (or continue training) the expert in ``folder``; writes its three files atomically."""
-    import torch
-    from stable_baselines3 import PPO
+    """Train (or continue training, PPO only) the expert in ``folder``; writes its three files
+    atomically. Raises ValueError before training where ``continuation_problem`` finds one."""
+    from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.running_mean_std import RunningMeanStd
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from algos.rl import quiet
 
     folder = Path(folder)
+    resume = resume and (folder / POLICY_FILE).is_file()
+    if resume and (problem := continuation_problem(folder, config.algorithm)):
+        raise ValueError(problem)
     venv = VecNormalize(
-        DummyVecEnv([make_env for _ in range(config.n_envs)]), gamma=config.gamma, norm_reward=config.norm_reward
+        DummyVecEnv([make_env for _ in range(config.n_envs)]),
+        gamma=config.gamma,
+        norm_obs=config.norm_obs,
+        norm_reward=config.norm_reward,
     )
     venv.seed(seed)
-    model = quiet(
-        PPO(
-            "MlpPolicy",
-            venv,
-            n_steps=config.n_steps,
-            batch_size=config.batch_size,
-            n_epochs=config.n_epochs,
-            learning_rate=config.learning_rate,
-            gamma=config.gamma,
-            gae_lambda=config.gae_lambda,
-            policy_kwargs={"net_arch": list(config.hidden), "activation_fn": torch.nn.Tanh},
-            seed=seed,
-            device="cpu",
-            verbose=0,
+    policy_kwargs = {"net_arch": list(config.hidden), "activation_fn": _activation(config.activation)}
+    if config.algorithm == "sac":
+        model = quiet(
+            SAC(
+                "MlpPolicy",
+                venv,
+                learning_rate=config.learning_rate,
+                buffer_size=config.buffer_size,
+                learning_starts=config.learning_starts,
+                batch_size=config.batch_size,
+                tau=config.tau,
+                gamma=config.gamma,
+                policy_kwargs=policy_kwargs,
+                seed=seed,
+                device="cpu",
+                verbose=0,
+            )
         )
-    )
+    else:
+        model = quiet(
+            PPO(
+                "MlpPolicy",
+                venv,
+                n_steps=config.n_steps,
+                batch_size=config.batch_size,
+                n_epochs=config.n_epochs,
+                learning_rate=config.learning_rate,
+                gamma=config.gamma,
+                gae_lambda=config.gae_lambda,
+                policy_kwargs=policy_kwargs,
+                seed=seed,
+                device="cpu",
+                verbose=0,
+            )
+        )
     previous = 0
-    if resume and (folder / POLICY_FILE).is_file():
+    if resume:
         old = ExpertPolicy(folder)
         model.policy.load_state_dict(old.policy.state_dict())
-        live = cast(RunningMeanStd, venv.obs_rms)
-        live.mean, live.var = old.mean.copy(), old.var.copy()
-        live.count = float(old.meta.get("obs_count", 1e4))
+        if config.norm_obs:
+            live = cast(RunningMeanStd, venv.obs_rms)
+            live.mean, live.var = old.mean.copy(), old.var.copy()
+            live.count = float(old.meta.get("obs_count", 1e4))
         previous = int(old.meta.get("steps", 0))
     started = time.perf_counter()
     model.learn(total_timesteps=config.steps)
     seconds = time.perf_counter() - started
-    rms = cast(RunningMeanStd, venv.obs_rms)
     tmp = folder.with_name(folder.name + ".tmp")
     tmp.mkdir(parents=True, exist_ok=True)
     save_policy(model.policy, tmp / POLICY_FILE)
-    np.savez(tmp / "obs_stats.npz", mean=rms.mean, var=rms.var, clip=venv.clip_obs, epsilon=venv.epsilon)
+    if config.norm_obs:
+        rms = cast(RunningMeanStd, venv.obs_rms)
+        mean, var, clip, epsilon, count = rms.mean, rms.var, venv.clip_obs, venv.epsilon, float(rms.count)
+    else:  # the identity: (obs - 0) / sqrt(1 + 0), unclipped
+        dim = int(np.prod(cast(tuple[int, ...], venv.observation_space.shape)))
+        mean, var, clip, epsilon, count = np.zeros(dim), np.ones(dim), np.inf, 0.0, 0.0
+    np.savez(tmp / "obs_stats.npz", mean=mean, var=var, clip=clip, epsilon=epsilon)
     meta = {
-        "algorithm": EXPERT_ALGORITHM,
+        "algorithm": config.algorithm,
         "steps": previous + config.steps,
         "seed": seed,
-        "obs_count": float(rms.count),
+        "obs_count": count,
         "recipe": asdict(config),
         "train_seconds_last_call": seconds,
     }

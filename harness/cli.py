@@ -157,7 +157,13 @@ def build_parser() -> argparse.ArgumentParser:
     esub = e.add_subparsers(dest="experts_command", required=True, parser_class=_Parser)
     et = esub.add_parser("train", help="train (or continue) experts on Ray, one task per variant")
     et.add_argument("settings", nargs="*", help="settings whose variants to train (default: all)")
-    et.add_argument("--steps", type=int, default=1_000_000, help="PPO steps per expert in this call")
+    et.add_argument("--steps", type=int, default=1_000_000, help="environment steps per expert in this call")
+    et.add_argument(
+        "--algorithm",
+        choices=("ppo", "sac"),
+        default="ppo",
+        help="the experts' algorithm and its recipe (sac trains from scratch only: add --fresh)",
+    )
     et.add_argument("--seed", type=int, default=0)
     et.add_argument(
         "--seeds",
@@ -407,7 +413,7 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
 
 
 def cmd_experts(args: argparse.Namespace) -> int:
-    from harness.expert_training import expert_rows, table, train_all, variants_of
+    from harness.expert_training import continuation_problems, expert_rows, table, train_all, variants_of
     from harness.sweep import init_ray
 
     for name in args.settings:
@@ -430,6 +436,9 @@ def cmd_experts(args: argparse.Namespace) -> int:
             raise UsageError(f"a seed must be in 0..{MAX_SEED}, got {seed}")
     if len(set(seeds)) < len(seeds):
         raise UsageError(f"--seeds repeats a seed ({' '.join(map(str, seeds))}): each candidate needs its own")
+    if not args.fresh and (problems := continuation_problems(vs, args.algorithm)):
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise UsageError(f"{problems[0]} with --fresh{more}")
     from tqdm import tqdm
 
     compare = args.seeds is not None  # --seeds: candidates, kept only if better, even for one seed
@@ -444,7 +453,15 @@ def cmd_experts(args: argparse.Namespace) -> int:
                     f"return {meta['return_mean']:.1f} +- {meta['return_std']:.1f}"
                 )
 
-            kept = train_all(vs, args.steps, resume=not args.fresh, on_done=done, seeds=seeds, candidates=compare)
+            kept = train_all(
+                vs,
+                args.steps,
+                resume=not args.fresh,
+                on_done=done,
+                seeds=seeds,
+                candidates=compare,
+                algorithm=args.algorithm,
+            )
     if args.json:
         rows = expert_rows(vs)
         if compare:

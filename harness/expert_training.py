@@ -1,8 +1,9 @@
 """Training the MuJoCo experts on Ray (one task per dynamics variant, both cores busy).
 
 Experts live in ``experts/<variant>/`` (committed: a small policy, its observation statistics and
-``meta.json`` with budget and returns). Training again continues from the committed expert, so a
-budget can be raised in steps; ``--fresh`` starts over. With several seeds, each seed trains a
+``meta.json`` with algorithm, budget and returns), trained with PPO (the default) or SAC
+(``--algorithm sac``). Training again continues from the committed PPO expert, so a budget can be
+raised in steps; ``--fresh`` starts over, and SAC always does (its replay buffer is not kept). With several seeds, each seed trains a
 candidate (from the same committed expert, in parallel) under ``experts/.candidates/`` and the one
 with the highest expected return replaces the committed expert only if it beats it: one PPO seed
 is a lottery on these bodies (docs/GUIDE.md), and this keeps the best ticket.
@@ -17,16 +18,37 @@ from typing import Any
 
 import ray
 
-from algos.experts import POLICY_FILE, ExpertConfig, train_expert
+from algos.experts import POLICY_FILE, ExpertConfig, continuation_problem, train_expert
 from envs import SETTINGS, Variant, get_setting
 from envs.settings import variants
 from harness import paths
 
-RECIPE_BY_ENV: dict[str, dict[str, Any]] = {
-    # its forward reward needs a long horizon, unscaled rewards and smaller minibatches (as in
-    # rl-zoo); benchmarks/expert_recipe.py measures the difference
-    "Swimmer": {"gamma": 0.9999, "norm_reward": False, "batch_size": 64},
+ALGORITHM_RECIPE: dict[str, dict[str, Any]] = {
+    "ppo": {},
+    # SB3's SAC defaults with rl-zoo's MuJoCo settings: 2x256 ReLU, one env, 1e4 random steps
+    # first, raw observations and rewards
+    "sac": {
+        "algorithm": "sac",
+        "n_envs": 1,
+        "hidden": (256, 256),
+        "activation": "relu",
+        "batch_size": 256,
+        "learning_starts": 10_000,
+        "norm_obs": False,
+        "norm_reward": False,
+    },
 }
+"""Each expert algorithm's recipe (fields of ``algos.experts.ExpertConfig`` over its defaults)."""
+
+RECIPE_BY_ENV: dict[str, dict[str, dict[str, Any]]] = {
+    "ppo": {
+        # its forward reward needs a long horizon, unscaled rewards and smaller minibatches (as in
+        # rl-zoo); benchmarks/expert_recipe.py measures the difference
+        "Swimmer": {"gamma": 0.9999, "norm_reward": False, "batch_size": 64},
+    },
+    "sac": {"Swimmer": {"gamma": 0.9999}},  # rl-zoo's Swimmer setting for SAC
+}
+"""Per algorithm, the fields an environment's recipe changes (keyed by the gym id's stem)."""
 
 
 def experts_dir() -> Path:
@@ -46,17 +68,27 @@ def variants_of(setting_names: list[str] | None) -> list[Variant]:
     return list(out.values())
 
 
-def recipe(variant: Variant, steps: int) -> ExpertConfig:
-    return ExpertConfig(steps=steps, **RECIPE_BY_ENV.get(variant.name.split("-")[0], {}))
+def recipe(variant: Variant, steps: int, algorithm: str = "ppo") -> ExpertConfig:
+    """The recipe of ``variant``'s expert with ``algorithm``: the algorithm's, then its env's."""
+    if algorithm not in ALGORITHM_RECIPE:
+        raise ValueError(f"unknown expert algorithm {algorithm!r} (known: {', '.join(ALGORITHM_RECIPE)})")
+    env_fields = RECIPE_BY_ENV[algorithm].get(variant.name.split("-")[0], {})
+    return ExpertConfig(steps=steps, **{**ALGORITHM_RECIPE[algorithm], **env_fields})
+
+
+def continuation_problems(vs: list[Variant], algorithm: str) -> list[str]:
+    """Why training these variants' committed experts further with ``algorithm`` cannot work
+    (``algos.experts.continuation_problem``), one line per expert that cannot be continued."""
+    return [p for v in vs if (p := continuation_problem(experts_dir() / v.name, algorithm))]
 
 
 @ray.remote(num_cpus=1)
-def _train(variant_name: str, folder: str, steps: int, seed: int, resume: bool) -> dict[str, Any]:
+def _train(variant_name: str, folder: str, steps: int, seed: int, resume: bool, algorithm: str) -> dict[str, Any]:
     import torch
 
     torch.set_num_threads(1)
     v = variants()[variant_name]
-    meta = train_expert(v.make, Path(folder), recipe(v, steps), seed=seed, resume=resume)
+    meta = train_expert(v.make, Path(folder), recipe(v, steps, algorithm), seed=seed, resume=resume)
     return {"variant": variant_name, **meta}
 
 
@@ -67,14 +99,16 @@ def train_all(
     on_done: Any = None,
     seeds: list[int] | tuple[int, ...] = (0,),
     candidates: bool | None = None,
+    algorithm: str = "ppo",
 ) -> list[dict[str, Any]]:
-    """Train every variant's expert (one Ray task each); ``on_done`` gets each task's meta.
+    """Train every variant's expert with ``algorithm``'s recipe (one Ray task each); ``on_done``
+    gets each task's meta.
 
     ``candidates`` (default: with two or more seeds): one candidate per seed and variant, the best
     kept only if it beats the committed expert (``keep_best``), and the kept experts' metas
     returned; otherwise the expert is trained in place and each trained expert's meta returned."""
     if not (len(seeds) >= 2 if candidates is None else candidates):
-        refs = [_train.remote(v.name, str(experts_dir() / v.name), steps, seeds[0], resume) for v in vs]
+        refs = [_train.remote(v.name, str(experts_dir() / v.name), steps, seeds[0], resume, algorithm) for v in vs]
         return _gather(refs, on_done)
     pool = experts_dir() / ".candidates"
     folders_of: dict[str, list[Path]] = {}
@@ -88,7 +122,7 @@ def train_all(
             if resume and (committed / POLICY_FILE).is_file():
                 shutil.copytree(committed, folder)  # every candidate continues the same committed expert
             folders_of.setdefault(v.name, []).append(folder)
-            refs.append(_train.remote(v.name, str(folder), steps, s, resume))
+            refs.append(_train.remote(v.name, str(folder), steps, s, resume, algorithm))
     _gather(refs, on_done)
     kept = [keep_best(experts_dir() / name, folders) for name, folders in folders_of.items()]
     if pool.exists() and not any(pool.iterdir()):
@@ -134,8 +168,8 @@ def keep_best(folder: Path, candidates: list[Path]) -> dict[str, Any]:
 
 
 def expert_rows(vs: list[Variant]) -> list[dict[str, Any]]:
-    """Each expert's roles in the settings, budget and expected return beside the paper's Table 4
-    (None where not trained)."""
+    """Each expert's roles in the settings, algorithm, budget and expected return beside the
+    paper's Table 4 (None where not trained)."""
     import json
 
     rows = []
@@ -155,6 +189,7 @@ def expert_rows(vs: list[Variant]) -> list[dict[str, Any]]:
             {
                 "variant": v.name,
                 "roles": roles,
+                "algorithm": m.get("algorithm"),
                 "steps": m.get("steps"),
                 "return_mean": m.get("return_mean"),
                 "return_std": m.get("return_std"),
@@ -165,14 +200,15 @@ def expert_rows(vs: list[Variant]) -> list[dict[str, Any]]:
 
 
 def table(vs: list[Variant]) -> str:
-    """Markdown: each expert's role, budget and expected return beside the paper's Table 4."""
+    """Markdown: each expert's role, budget (steps and algorithm) and expected return beside the
+    paper's Table 4."""
     rows = [
-        "| variant | role in settings | PPO steps | expected return (mean +- std, 10 episodes) | paper Table 4 |",
+        "| variant | role in settings | training steps | expected return (mean +- std, 10 episodes) | paper Table 4 |",
         "|---|---|---|---|---|",
     ]
     for r in expert_rows(vs):
         trained = (
-            f"{r['steps']:,} | {r['return_mean']:.1f} +- {r['return_std']:.1f}"
+            f"{r['steps']:,} {str(r['algorithm']).upper()} | {r['return_mean']:.1f} +- {r['return_std']:.1f}"
             if r["steps"] is not None
             else "not trained | "
         )

@@ -26,4 +26,4 @@ def test_committed_expert_loads_and_acts(name):
     assert action.shape == env.action_space.shape and np.all(np.isfinite(action))
     meta = json.loads((EXPERTS / name / "meta.json").read_text())
     assert meta["steps"] > 0 and len(meta["returns"]) == 10
-    assert sum(f.stat().st_size for f in (EXPERTS / name).iterdir()) < 300_000
+    assert sum(f.stat().st_size for f in (EXPERTS / name).iterdir()) < 400_000  # a SAC actor, 2x256: ~300 kB

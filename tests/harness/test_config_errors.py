@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -45,6 +46,7 @@ PARSER_CASES = [
     (["feasibility", "pointmass", "--rl", "dqn"], "argument --rl: invalid choice"),
     (["train", "pointmass", "--imitation", "bc"], "argument --imitation: invalid choice"),
     (["train", "pointmass", "--method", "magic"], "argument --method: invalid choice: 'magic'"),
+    (["experts", "train", "hopper", "--algorithm", "td3"], "argument --algorithm: invalid choice: 'td3'"),
     (["ui", "--port", "99999"], "argument --port: a port is 1..65535"),
     (["ui", "--port", "-1"], "argument --port: a port is 1..65535"),
     (["report", "demo", "--run-id", "x' OR '1"], "argument --run-id: an MLflow run id is letters and digits"),
@@ -390,3 +392,27 @@ def test_an_unreachable_cluster_is_refused_before_anything_is_written(tmp_path, 
     err = _refused(["sweep", str(spec), "--address", f"127.0.0.1:{closed}"], capsys)
     assert f"cannot reach the Ray cluster at 127.0.0.1:{closed}" in err
     assert not home.exists()
+
+
+def test_experts_train_refuses_to_continue_an_expert_another_algorithm_trained(home, capsys):
+    """A committed PPO expert is not continued by SAC, nor a SAC expert at all (its replay buffer
+    is not kept): one line that says to train afresh, before Ray starts or anything is written."""
+    import shutil
+
+    from harness import paths
+
+    folder = home / "experts" / "Swimmer-rot3_10"
+    shutil.copytree(paths.CHECKOUT / "experts" / "Swimmer-rot3_10", folder)
+    before = _tree(home)
+    argv = ["experts", "train", "swimmer", "--variant", "Swimmer-rot3_10", "--algorithm", "sac"]
+    err = _refused(argv, capsys)
+    assert f"the expert in {folder} was trained with ppo, so sac cannot continue it: train afresh with --fresh" in err
+    assert _tree(home) == before
+    meta = json.loads((folder / "meta.json").read_text())
+    (folder / "meta.json").write_text(json.dumps({**meta, "algorithm": "sac"}))
+    before = _tree(home)
+    err = _refused(argv, capsys)
+    assert "is a SAC expert, which is trained from scratch only" in err and "with --fresh" in err
+    err = _refused(argv[:-2], capsys)  # PPO, the default, does not continue it either
+    assert "was trained with sac, so ppo cannot continue it" in err
+    assert _tree(home) == before
