@@ -1,9 +1,10 @@
-"""Expert recipes side by side: dynamics variants' PPO experts trained from scratch under
-several recipes (and seeds), in parallel processes, one torch thread each.
+"""Expert recipes side by side: dynamics variants' experts trained from scratch under several
+recipes (and seeds), in parallel processes, one torch thread each.
 
-Each recipe is the variant's own (``harness.expert_training.recipe``) with the fields given
-overridden: ``LABEL={"field": value, ...}`` (fields of ``algos.experts.ExpertConfig``); a bare
-``LABEL`` (``committed``) is the recipe as it stands. Every (recipe, seed) trains ``--steps``
+Each recipe is the variant's own (``harness.expert_training.recipe``) for its algorithm (PPO
+unless the fields name ``"algorithm": "sac"``) with the fields given overridden:
+``LABEL={"field": value, ...}`` (fields of ``algos.experts.ExpertConfig``); a bare ``LABEL``
+(``committed``) is the PPO recipe as it stands. Every (recipe, seed) trains ``--steps``
 environment steps in a scratch folder and is scored like a committed expert (10 deterministic
 episodes in its own dynamics). Nothing under ``experts/`` changes; ``--keep DIR`` keeps every
 trained expert folder under DIR (a committed expert's three files, for ``keep_best``). Usage:
@@ -11,6 +12,8 @@ trained expert folder under DIR (a committed expert's three files, for ``keep_be
     .venv/bin/python benchmarks/expert_recipe.py --variants Swimmer-rot3_10 Swimmer-rot3_12 \\
         --steps 1000000 --recipes committed 'zoo={"norm_reward": false, "batch_size": 64}' \\
         --seeds 0 --json-out results/expert-recipe/swimmer.json
+    .venv/bin/python benchmarks/expert_recipe.py --variants Swimmer-rot3_10 --steps 300000 \
+        --recipes committed 'sac={"algorithm": "sac"}' --seeds 0
 """
 
 from __future__ import annotations
@@ -45,7 +48,7 @@ def train_one(variant_name: str, label: str, overrides: dict[str, Any], steps: i
 
     torch.set_num_threads(1)
     v = variants()[variant_name]
-    config = replace(recipe(v, steps), **overrides)
+    config = replace(recipe(v, steps, overrides.get("algorithm", "ppo")), **overrides)
     meta = train_expert(v.make, Path(scratch) / f"{variant_name}-{label}-seed{seed}", config, seed=seed, resume=False)
     return {
         "variant": variant_name,

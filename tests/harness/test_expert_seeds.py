@@ -70,3 +70,12 @@ def test_seeds_train_in_parallel_and_keep_the_best_real_expert(ray_local, harnes
     last = json.loads((folder / "meta.json").read_text())
     assert [c["seed"] for c in last["candidates"]] == [4]
     assert last["return_mean"] == max(best, last["candidates"][0]["return_mean"])
+
+    # a SAC candidate (from scratch: 600 steps, all of them before its first update) against the
+    # PPO expert there: kept only if it beats it, and whichever stays acts
+    train_all([v], steps=600, seeds=[5], resume=False, candidates=True, algorithm="sac")
+    sac = json.loads((folder / "meta.json").read_text())
+    assert [(c["seed"], c["steps"]) for c in sac["candidates"]] == [(5, 600)]
+    assert sac["algorithm"] == ("sac" if sac["kept"] == "seed 5" else "ppo")
+    assert sac["return_mean"] == max(last["return_mean"], sac["candidates"][0]["return_mean"])
+    assert ExpertPolicy(folder)(v.make().observation_space.sample()[None]).shape == (1, 3)
