@@ -3,10 +3,11 @@
 Experts live in ``experts/<variant>/`` (committed: a small policy, its observation statistics and
 ``meta.json`` with algorithm, budget and returns), trained with PPO (the default) or SAC
 (``--algorithm sac``). Training again continues from the committed PPO expert, so a budget can be
-raised in steps; ``--fresh`` starts over, and SAC always does (its replay buffer is not kept). With several seeds, each seed trains a
-candidate (from the same committed expert, in parallel) under ``experts/.candidates/`` and the one
-with the highest expected return replaces the committed expert only if it beats it: one PPO seed
-is a lottery on these bodies (docs/GUIDE.md), and this keeps the best ticket.
+raised in steps; ``--fresh`` starts over, and SAC always does (its replay buffer is not kept).
+With several seeds, each seed trains a candidate (from the same committed expert, in parallel)
+under ``experts/.candidates/`` and the one with the highest expected return replaces the
+committed expert only if it beats it: one PPO seed is a lottery on these bodies (docs/GUIDE.md),
+and this keeps the best ticket.
 """
 
 from __future__ import annotations
