@@ -15,6 +15,11 @@ row passes when its complete cells clear both bars, fails when its complete cell
 whatever the missing cells give, and is undecided otherwise. For a cell short of seeds the table
 gives what the missing oracle seeds would have to end at, on average, to bring it to 70%.
 
+A setting's ceiling is the best return its imitator is known to reach, by the rule of
+``harness report`` (``harness.report.ceilings_for``): what the row's results files recorded,
+unless the imitator's committed expert now beats it. The line under the table names the
+ceilings used and which came from an expert trained since the sweeps ran.
+
     .venv/bin/python benchmarks/power_check.py [--plan benchmarks/power_check.yaml] [--json-out FILE]
 """
 
@@ -32,6 +37,7 @@ from harness import paths
 from harness.analysis import welch_p_value
 from harness.errors import UsageError
 from harness.provenance import write_benchmark_result
+from harness.report import ceilings_for
 from harness.results import TrialRecord, load_results
 
 SETTINGS = ("hopper", "swimmer", "walker2d-first", "halfcheetah-first")
@@ -125,7 +131,10 @@ def analyse(plan: dict[str, Any], root: Path) -> dict[str, Any]:
                     f"row {row['backbone']!r}: {r.setting} {r.method} seed {r.seed} is in two results files"
                 )
             seen.add(key)
-        cells = {s: cell(records, s, seeds, ceilings.get(s)) for s in SETTINGS}
+        best, _ = ceilings_for(list(SETTINGS), [ceilings])
+        cells = {s: cell(records, s, seeds, best.get(s)) for s in SETTINGS}
+        for s, c in cells.items():
+            c["recorded_ceiling"] = ceilings.get(s)
         for s, text in (row.get("no_results_file") or {}).items():
             if s not in cells or cells[s]["status"] != "not run":
                 raise UsageError(f"row {row['backbone']!r}: no_results_file names {s}, which is not an empty cell")
@@ -167,13 +176,37 @@ def cell_text(c: dict[str, Any], n_seeds: int) -> str:
     return text
 
 
+NAMES = {
+    "hopper": "Hopper",
+    "swimmer": "Swimmer",
+    "walker2d-first": "Walker2d first",
+    "halfcheetah-first": "HalfCheetah first",
+}
+
+
+def ceiling_line(body: dict[str, Any]) -> str:
+    """The ceilings the cells used, per setting, and which came from an imitator's expert trained
+    since the results files recorded a lower one."""
+    parts = []
+    for s in SETTINGS:
+        cells = [r["cells"][s] for r in body["rows"] if r["cells"][s]["status"] != "not run"]
+        if not cells:
+            continue
+        shown = list(dict.fromkeys(f"{c:.4g}" for c in sorted({c["ceiling"] for c in cells})))
+        recorded = sorted(c["recorded_ceiling"] for c in cells if c["recorded_ceiling"] is not None)
+        lower = [x for x in dict.fromkeys(f"{r:.4g}" for r in recorded) if x not in shown]
+        text = f"{NAMES[s]} {' / '.join(shown)}"
+        if lower:
+            text += f" (the imitator's expert now; the results files recorded {' / '.join(lower)})"
+        parts.append(text)
+    return (
+        "Ceilings, the best return each imitator is known to reach (what the results files recorded, "
+        "unless the imitator's committed expert now beats it): " + ", ".join(parts) + "."
+    )
+
+
 def table(body: dict[str, Any]) -> str:
-    names = {
-        "hopper": "Hopper",
-        "swimmer": "Swimmer",
-        "walker2d-first": "Walker2d first",
-        "halfcheetah-first": "HalfCheetah first",
-    }
+    names = NAMES
     lines = [
         "| backbone | " + " | ".join(names[s] for s in SETTINGS) + " | the check |",
         "|---" * (len(SETTINGS) + 2) + "|",
@@ -181,7 +214,7 @@ def table(body: dict[str, Any]) -> str:
     for row in body["rows"]:
         cells = [cell_text(row["cells"][s], len(body["seeds"])) for s in SETTINGS]
         lines.append(f"| {row['backbone']} | " + " | ".join(cells) + f" | {row['verdict']} |")
-    return "\n".join(lines)
+    return "\n".join(lines) + "\n\n" + ceiling_line(body)
 
 
 def main() -> None:

@@ -236,12 +236,24 @@ def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, l
 
 def ceilings_for(settings: list[str], recorded: list[dict[str, float]]) -> tuple[dict[str, float], str]:
     """Each setting's ceiling, the best return its imitator is known to reach: the one its sweep
-    recorded (the first of ``recorded``, one mapping per sweep, that has it), else the imitator's
-    expert as committed now (algos.experts.imitator_ceiling); and the sentence that says which
-    is which, and names a setting that has neither."""
+    recorded (the first of ``recorded``, one mapping per sweep, that has it), unless the
+    imitator's expert as committed now (algos.experts.imitator_ceiling) is higher, which then
+    replaces it (an expert trained since the sweep ran); the committed expert where no sweep
+    recorded one; and the sentence that says which is which, and names a setting that has
+    neither. A scripted imitator's planner (the point mass's) is computed only where no sweep
+    recorded it."""
     from algos.experts import imitator_ceiling
     from envs.settings import get_setting
     from harness.expert_training import experts_dir
+
+    def expert_now(setting: str, scripted_too: bool) -> float | None:
+        try:
+            s = get_setting(setting)
+        except KeyError:  # a setting this version does not know
+            return None
+        if "route" in s.imitator_expert and not scripted_too:
+            return None
+        return imitator_ceiling(s, experts_dir())
 
     values: dict[str, float] = {}
     parts, now, missing = [], [], []
@@ -251,12 +263,17 @@ def ceilings_for(settings: list[str], recorded: list[dict[str, float]]) -> tuple
             values[setting] = seen[0]
             others = sorted({_fmt(x) for x in seen} - {_fmt(seen[0])})
             differ = f", the pooled sweeps also recorded {', '.join(others)}" if others else ""
-            parts.append(f"{setting} {_fmt(seen[0])} (recorded by its sweep{differ})")
+            raised = expert_now(setting, scripted_too=False)
+            if raised is not None and _fmt(raised) != _fmt(max(seen)) and raised > max(seen):
+                values[setting] = raised
+                lower = ", ".join(sorted({_fmt(x) for x in seen}))
+                parts.append(
+                    f"{setting} {_fmt(raised)} (the imitator's expert now, above the {lower} its sweep recorded)"
+                )
+            else:
+                parts.append(f"{setting} {_fmt(seen[0])} (recorded by its sweep{differ})")
             continue
-        try:
-            ceiling = imitator_ceiling(get_setting(setting), experts_dir())
-        except KeyError:  # a setting this version does not know
-            ceiling = None
+        ceiling = expert_now(setting, scripted_too=True)
         if ceiling is None:
             missing.append(setting)
         else:

@@ -12,7 +12,7 @@ import yaml
 from scipy import stats
 
 from harness import paths
-from tests.conftest import write_results_folder
+from tests.conftest import point_home_at, write_results_folder
 
 SCRIPT = paths.CHECKOUT / "benchmarks" / "power_check.py"
 spec = importlib.util.spec_from_file_location("power_check", SCRIPT)
@@ -47,13 +47,19 @@ HIGH = [800.0, 820.0, 760.0, 790.0, 810.0]  # 79.6% of the ceiling
 LOW = [300.0, 420.0, 260.0, 350.0, 310.0]
 
 
+@pytest.fixture
+def no_experts(tmp_path, monkeypatch):
+    """A harness home without experts: the ceilings are the results files' alone."""
+    return point_home_at(tmp_path / "home", monkeypatch)
+
+
 def run(tmp_path, rows, seeds=(0, 1, 2, 3, 4)):
     plan = tmp_path / "plan.yaml"
     plan.write_text(yaml.safe_dump({"seeds": list(seeds), "rows": rows}))
     return check.analyse(check.load_plan(plan), tmp_path)
 
 
-def test_three_settings_at_the_share_and_two_above_gail_pass(tmp_path):
+def test_three_settings_at_the_share_and_two_above_gail_pass(tmp_path, no_experts):
     folder = write_results(
         tmp_path / "a",
         pair("hopper", HIGH, LOW)  # both bars
@@ -70,7 +76,7 @@ def test_three_settings_at_the_share_and_two_above_gail_pass(tmp_path):
     assert row["verdict"].startswith("passes: 70% on 3, p < 0.05 on 2")
 
 
-def test_complete_cells_that_cannot_reach_the_bars_fail_and_open_ones_leave_it_undecided(tmp_path):
+def test_complete_cells_that_cannot_reach_the_bars_fail_and_open_ones_leave_it_undecided(tmp_path, no_experts):
     low = write_results(tmp_path / "low", pair("hopper", LOW, LOW) + pair("swimmer", LOW, LOW))
     (row,) = run(tmp_path, [{"backbone": "b", "folders": [low]}])["rows"]
     assert row["verdict"].startswith("fails: 70% on 0")  # two open cells cannot make 3 at 70%
@@ -90,7 +96,7 @@ def test_complete_cells_that_cannot_reach_the_bars_fail_and_open_ones_leave_it_u
     )
 
 
-def test_seeds_outside_the_plan_are_left_out_and_folders_pool(tmp_path):
+def test_seeds_outside_the_plan_are_left_out_and_folders_pool(tmp_path, no_experts):
     a = write_results(tmp_path / "a", pair("hopper", HIGH[:3], LOW[:3], seeds=range(3)))
     b = write_results(
         tmp_path / "b", pair("hopper", HIGH[3:], LOW[3:], seeds=range(3, 5)) + pair("hopper", [0.0], [999.0], seeds=[7])
@@ -99,6 +105,25 @@ def test_seeds_outside_the_plan_are_left_out_and_folders_pool(tmp_path):
     assert row["cells"]["hopper"]["complete"] and row["cells"]["hopper"]["oracle"] == {
         str(s): v for s, v in enumerate(HIGH)
     }
+
+
+def test_an_expert_trained_since_the_sweeps_raises_the_ceiling_and_the_table_says_so(tmp_path, no_experts):
+    """A ceiling recorded by the results files (1000) that the imitator's committed expert now
+    beats (1250): the shares are of 1250, so HIGH (79.6% of 1000) no longer meets the 70% bar; a
+    lower expert (900) leaves the recorded ceiling."""
+    import json
+
+    for variant, ret in (("Hopper-gravity12", 1250.0), ("Swimmer-rot3_10", 900.0)):
+        (no_experts / "experts" / variant).mkdir(parents=True)
+        (no_experts / "experts" / variant / "meta.json").write_text(json.dumps({"return_mean": ret}))
+    folder = write_results(tmp_path / "a", pair("hopper", HIGH, LOW) + pair("swimmer", HIGH, LOW))
+    body = run(tmp_path, [{"backbone": "b", "folders": [folder]}])
+    hopper, swimmer = body["rows"][0]["cells"]["hopper"], body["rows"][0]["cells"]["swimmer"]
+    assert hopper["ceiling"] == 1250.0 and hopper["recorded_ceiling"] == CEILING
+    assert hopper["oracle_share"] == pytest.approx(sum(HIGH) / 5 / 1250.0) and not hopper["meets_share"]
+    assert swimmer["ceiling"] == CEILING and swimmer["meets_share"]
+    line = check.table(body).splitlines()[-1]
+    assert "Hopper 1250 (the imitator's expert now; the results files recorded 1000), Swimmer 1000." in line
 
 
 def test_bad_plans_and_a_trial_in_two_files_are_one_line_and_exit_2(tmp_path):

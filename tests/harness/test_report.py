@@ -159,6 +159,23 @@ def test_the_returns_table_gives_each_methods_share_of_the_ceiling_its_sweep_rec
     )
 
 
+def test_an_imitator_expert_trained_since_the_sweep_raises_its_recorded_ceiling(harness_home):
+    """The ceiling is the best return the imitator is known to reach: where its committed expert
+    now beats what the sweep recorded, the expert's return replaces it and the sentence says so;
+    a lower expert leaves the recorded one."""
+    from harness.report import ceilings_for
+
+    folder = harness_home / "experts" / "Swimmer-rot3_10"
+    folder.mkdir(parents=True)
+    (folder / "meta.json").write_text(json.dumps({"return_mean": 120.0}))
+    values, sentence = ceilings_for(["swimmer"], [{"swimmer": 58.27}])
+    assert values == {"swimmer": 120.0}
+    assert "swimmer 120.00 (the imitator's expert now, above the 58.27 its sweep recorded)" in sentence
+    (folder / "meta.json").write_text(json.dumps({"return_mean": 50.0}))
+    values, sentence = ceilings_for(["swimmer"], [{"swimmer": 58.27}])
+    assert values == {"swimmer": 58.27} and "swimmer 58.27 (recorded by its sweep)" in sentence
+
+
 def test_a_results_file_keeps_the_ceilings_and_an_older_one_gives_them_from_its_table(harness_home):
     from harness.results import ceiling_sentence, load_results, write_sweep_results
 
