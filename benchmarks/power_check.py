@@ -37,7 +37,6 @@ from harness import paths
 from harness.analysis import welch_p_value
 from harness.errors import UsageError
 from harness.provenance import write_benchmark_result
-from harness.report import ceilings_for
 from harness.results import TrialRecord, load_results
 
 SETTINGS = ("hopper", "swimmer", "walker2d-first", "halfcheetah-first")
@@ -131,6 +130,8 @@ def analyse(plan: dict[str, Any], root: Path) -> dict[str, Any]:
                     f"row {row['backbone']!r}: {r.setting} {r.method} seed {r.seed} is in two results files"
                 )
             seen.add(key)
+        from harness.report import ceilings_for  # here: importing the report costs seconds
+
         best, _ = ceilings_for(list(SETTINGS), [ceilings])
         cells = {s: cell(records, s, seeds, best.get(s)) for s in SETTINGS}
         for s, c in cells.items():
