@@ -297,41 +297,23 @@ def train_expert(
         norm_reward=config.norm_reward,
     )
     venv.seed(seed)
-    policy_kwargs = {"net_arch": list(config.hidden), "activation_fn": _activation(config.activation)}
+    common: dict[str, Any] = {
+        "policy": "MlpPolicy",
+        "env": venv,
+        "learning_rate": config.learning_rate,
+        "batch_size": config.batch_size,
+        "gamma": config.gamma,
+        "policy_kwargs": {"net_arch": list(config.hidden), "activation_fn": _activation(config.activation)},
+        "seed": seed,
+        "device": "cpu",
+        "verbose": 0,
+    }
     if config.algorithm == "sac":
         model = quiet(
-            SAC(
-                "MlpPolicy",
-                venv,
-                learning_rate=config.learning_rate,
-                buffer_size=config.buffer_size,
-                learning_starts=config.learning_starts,
-                batch_size=config.batch_size,
-                tau=config.tau,
-                gamma=config.gamma,
-                policy_kwargs=policy_kwargs,
-                seed=seed,
-                device="cpu",
-                verbose=0,
-            )
+            SAC(**common, buffer_size=config.buffer_size, learning_starts=config.learning_starts, tau=config.tau)
         )
     else:
-        model = quiet(
-            PPO(
-                "MlpPolicy",
-                venv,
-                n_steps=config.n_steps,
-                batch_size=config.batch_size,
-                n_epochs=config.n_epochs,
-                learning_rate=config.learning_rate,
-                gamma=config.gamma,
-                gae_lambda=config.gae_lambda,
-                policy_kwargs=policy_kwargs,
-                seed=seed,
-                device="cpu",
-                verbose=0,
-            )
-        )
+        model = quiet(PPO(**common, n_steps=config.n_steps, n_epochs=config.n_epochs, gae_lambda=config.gae_lambda))
     previous = 0
     if resume:
         old = ExpertPolicy(folder)
