@@ -114,6 +114,8 @@ def imitator_ceiling(setting: Any, experts_root: Path | None = None) -> float | 
 # --- trained experts for MuJoCo dynamics ----------------------------------------------------------
 
 EXPERT_ALGORITHMS = ("ppo", "sac")
+ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU"}
+"""The hidden activations an expert's recipe may name, with their torch.nn classes."""
 
 
 @dataclass(frozen=True)
@@ -161,13 +163,10 @@ class ExpertConfig:
             raise ValueError(f"unknown activation {self.activation!r} (known: {', '.join(ACTIVATIONS)})")
 
 
-ACTIVATIONS = ("tanh", "relu")
-
-
 def _activation(name: str) -> Any:
     import torch
 
-    return {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[name]
+    return getattr(torch.nn, ACTIVATIONS[name])
 
 
 POLICY_FILE = "policy.pt"

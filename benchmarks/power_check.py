@@ -207,9 +207,8 @@ def ceiling_line(body: dict[str, Any]) -> str:
 
 
 def table(body: dict[str, Any]) -> str:
-    names = NAMES
     lines = [
-        "| backbone | " + " | ".join(names[s] for s in SETTINGS) + " | the check |",
+        "| backbone | " + " | ".join(NAMES[s] for s in SETTINGS) + " | the check |",
         "|---" * (len(SETTINGS) + 2) + "|",
     ]
     for row in body["rows"]:
