@@ -115,7 +115,7 @@ class FmdpConfig(RLConfig):
     prediscount: bool = True
     """Multiply the f-MDP reward by gamma_f^t, as the paper's code does."""
     rl: Literal["trpo", "ppo", "sac"] = "trpo"
-    """RL algorithm for the f-MDP policy (appendix C.1: TRPO); SAC trains one gradient step per env step."""
+    """RL algorithm for the f-MDP policy (appendix C.1: TRPO); SAC, one gradient step per ``n_envs`` environment steps (``SacOptions``)."""
     horizon: int | Literal["auto", "full"] = "auto"
     """f-MDP episodes and the sum D end after this many steps (or the demonstration's end). 'auto':
     the first t with gamma_f^t <= 1e-3, so the dropped tail weighs under 0.1% of the discount mass
@@ -214,9 +214,19 @@ class SacOptions(_Strict):
     tau: float = Field(0.005, gt=0, le=1)
     """Polyak coefficient of the target critics [tau]."""
     train_freq: int = Field(1, ge=1)
-    """Environment steps between training phases [train_freq]."""
-    gradient_steps: int = Field(1, ge=1)
-    """Gradient steps per training phase [gradient_steps]."""
+    """Steps of the vectorised environment between training phases [train_freq]; each such step
+    is ``n_envs`` environment steps."""
+    gradient_steps: int = Field(1, ge=-1)
+    """Gradient steps per training phase [gradient_steps]: with the defaults, one per ``n_envs``
+    environment steps (a quarter of one per step on the MuJoCo settings, whose ``n_envs`` is 4);
+    -1: one per environment step of the phase, the ratio of DAC and rl-zoo."""
+
+    @field_validator("gradient_steps")
+    @classmethod
+    def _some_gradient_steps(cls, v: int) -> int:
+        if v == 0:
+            raise ValueError("gradient_steps must be at least 1, or -1 for one per environment step")
+        return v
 
 
 BACKBONES: dict[str, dict[str, Any]] = {
@@ -265,7 +275,9 @@ given explicitly (by a setting's defaults, a sweep or the command line) override
   with MuJoCo-style settings (lr 3e-4, gamma 0.99, GAE 0.95, clip 0.2, 10 epochs of minibatch
   64); the paper's -log(1 - D) reward, no absorbing states (on Hopper both the AIRL reward and
   absorbing states led this on-policy learner to end its episodes at once: BENCHMARKS.md).
-- ``sac``: the off-policy generator (DAC / OPOLO style): SAC with 256-256 ReLU networks, the
+- ``sac``: the off-policy generator (DAC / OPOLO style): SAC with 256-256 ReLU networks and one
+  gradient step per step of its ``n_envs`` environments (one per 4 environment steps on the MuJoCo
+  settings; ``sac: {gradient_steps: -1}`` gives DAC's one per environment step), the
   discriminator trained every ``batch_steps`` environment steps on pairs drawn from the replay
   buffer against expert pairs from p_w, rewards recomputed by the current discriminator whenever
   SAC samples a batch; the AIRL reward log D - log(1 - D) with absorbing states at terminations

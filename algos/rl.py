@@ -1,8 +1,9 @@
 """The RL algorithms both stages use, built from one set of options (SB3 / sb3-contrib).
 
 TRPO and PPO are on-policy (``batch_steps`` per update); SAC is off-policy: by default one
-gradient step of batch 256 per environment step after ``min(learning_starts, steps // 10)``
-random steps.
+gradient step of batch 256 per step of the vectorised environment (``n_envs`` environment steps)
+after ``min(learning_starts, steps // 10)`` random steps; ``gradient_steps`` -1 makes it one per
+environment step.
 """
 
 from __future__ import annotations

@@ -216,6 +216,19 @@ def pairs_of(weights, absorbing: bool = False):
     return ExpertPairs.from_demonstrations(sets(), weights, horizon)
 
 
+@pytest.mark.parametrize("gradient_steps", [1, -1])
+def test_sac_takes_the_gradient_steps_its_options_name(gradient_steps):
+    """SAC trains after each step of its vectorised environment: by default one gradient step per
+    ``n_envs`` environment steps, with -1 one per environment step, once the random steps are
+    done."""
+    cfg = tiny("sac", n_envs=4, steps=800, sac={"learning_starts": 100, "gradient_steps": gradient_steps})
+    g = WeightedGaifo(SETTING.imitator.make, pairs_of([np.ones(2), np.ones(2)], absorbing=cfg.absorbing), cfg, seed=0)
+    g.learn()
+    learning = g.model.num_timesteps - g.model.learning_starts  # at most a tenth of the budget
+    per_update = cfg.n_envs if gradient_steps == 1 else 1
+    assert abs(g.model._n_updates * per_update - learning) <= cfg.n_envs, (g.model._n_updates, learning)
+
+
 def test_the_reward_forms_are_the_functions_of_d_they_name():
     """With D = P(expert) = sigmoid(-logit): gail -log(1 - D) > 0, log_d log D < 0, airl their sum."""
     torch.manual_seed(0)

@@ -214,6 +214,7 @@ MEANINGLESS = [
     ("fmdp: {hidden: [0]}", "fmdp", "hidden must be one or more layer sizes"),
     ("fmdp: {hidden: [-5]}", "fmdp", "hidden must be one or more layer sizes"),
     ("gaifo: {n_envs: 1000000}", "gaifo.n_envs", "less than or equal to 256"),
+    ("gaifo: {sac: {gradient_steps: 0}}", "gaifo.sac.gradient_steps", "or -1 for one per environment step"),
     ("seed: true", "seed", "valid integer"),
     ("seed: 18446744073709551616", "seed", "less than or equal to 4294967295"),
     ("demo_draw: -1", "demo_draw", "greater than or equal to 0"),
