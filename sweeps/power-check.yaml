@@ -190,6 +190,20 @@ profiles:
       setting: [walker2d-first]
       seed: [0]
       method: [gail]
+  halfcheetah-first-sac-1e6:
+    description: HalfCheetah first alone with the sac backbone at 1e6 steps, the check's budget (the sac probe's oracle, seed 0, ended at 104% of the ceiling there; at 4e5 the oracle of seeds 0-4 at 101%, gail collapsing late in 4 of 5 seeds); seeds 1-4, oracle and gail, seed by seed (8 trials, about 2.5 h a seed on 2 cores); seed 0's oracle is the sac-probe-1e6 trial and its gail halfcheetah-first-sac-1e6-gail0, so report the three results folders together
+    base: {gaifo: {backbone: sac, steps: 1000000}}
+    grid:
+      setting: [halfcheetah-first]
+      seed: [1, 2, 3, 4]
+      method: [oracle, gail]
+  halfcheetah-first-sac-1e6-gail0:
+    description: gail of seed 0 of halfcheetah-first-sac-1e6 (the same trial), beside the sac-probe-1e6 oracle of that seed; about 2.5 h on one core
+    base: {gaifo: {backbone: sac, steps: 1000000}}
+    grid:
+      setting: [halfcheetah-first]
+      seed: [0]
+      method: [gail]
   swimmer-sac:
     description: Swimmer alone with the sac backbone at 4e5 steps, the budget of the other sac cells (10 trials, about 4 h on 2 cores; seed by seed, so that a stopped run holds pairs, and --results commits them as they finish)
     base: {gaifo: {backbone: sac, steps: 400000}}
