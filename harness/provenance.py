@@ -43,6 +43,9 @@ def process_commit() -> str | None:
     return git_commit()
 
 
+process_commit()  # at import: the commit of the code this process loads, not of a later checkout
+
+
 def dataset_summary(demos: DemonstrationSet) -> dict[str, Any]:
     """One demonstrator's demonstrations: content hash (sha256), count, transitions, mean return."""
     return {
@@ -89,11 +92,12 @@ def benchmark_command(argv: Sequence[str] | None = None) -> str:
 
 def write_benchmark_result(path: str | Path, body: Mapping[str, Any] | Sequence[Any]) -> Path:
     """Write a benchmark's results file: ``body`` (a mapping, or its rows) with the command that
-    made it, the checkout's commit and the UTC time as it is written, creating the folder (commit
-    the code before a long benchmark, so that the commit is the one it ran)."""
+    made it, the commit of the code the process loaded (``process_commit``: a commit made while a
+    long benchmark runs is not the code that ran) and the UTC time as it is written, creating the
+    folder."""
     record: dict[str, Any] = {
         "command": benchmark_command(),
-        "git_commit": git_commit(),
+        "git_commit": process_commit(),
         "written_utc": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
     }
     record.update(body if isinstance(body, Mapping) else {"rows": list(body)})

@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 from harness import paths
-from harness.provenance import benchmark_command, git_commit, write_benchmark_result
+from harness.provenance import benchmark_command, git_commit, process_commit, write_benchmark_result
 from tests.conftest import cli_env
 
 
@@ -24,7 +24,7 @@ def test_a_benchmark_script_writes_its_command_and_commit_beside_its_rows(tmp_pa
     body = json.loads(out.read_text())
     # the command as BENCHMARKS.md gives it: the script relative to the checkout, then its arguments
     assert shlex.split(body["command"]) == ["benchmarks/scoring_throughput.py", *args]
-    assert body["git_commit"] == git_commit() and body["written_utc"].endswith("+00:00")
+    assert body["git_commit"] == process_commit() and body["written_utc"].endswith("+00:00")
     (row,) = body["rows"]
     assert body["demonstrations"] == 4 and row["repeat"] == 0
     assert row["score_batch_4_ratio"] == row["score_batch_4_steps_per_s"] / row["raw_steps_per_s"]
@@ -39,10 +39,9 @@ def test_rows_alone_are_kept_under_rows_and_a_script_outside_the_checkout_keeps_
 
 
 def test_a_process_records_the_commit_of_the_code_it_loaded_not_a_later_one(tmp_path, monkeypatch):
-    """A trial's process keeps the modules it imported: a commit made while it runs is not the
-    code that ran, so the commit it records is the one of its first call, with ``+dirty`` where
-    the tracked files had changes then."""
-    from harness.provenance import process_commit
+    """A trial's or a benchmark's process keeps the modules it imported: a commit made while it
+    runs is not the code that ran, so the commit it records is the one of its first call, with
+    ``+dirty`` where the tracked files had changes then."""
 
     def git(*args: str) -> str:
         done = subprocess.run(["git", *args], cwd=tmp_path, capture_output=True, text=True, check=True)
@@ -63,6 +62,8 @@ def test_a_process_records_the_commit_of_the_code_it_loaded_not_a_later_one(tmp_
         git("commit", "-qam", "second")
         assert git("rev-parse", "HEAD") != first
         assert process_commit() == first + "+dirty"  # still the code it loaded
+        # a benchmark's results file, written after that commit, names the code that ran
+        assert json.loads(write_benchmark_result(tmp_path / "r.json", []).read_text())["git_commit"] == first + "+dirty"
         assert git_commit() == git("rev-parse", "HEAD")
     finally:
         process_commit.cache_clear()
