@@ -115,7 +115,8 @@ class FmdpConfig(RLConfig):
     prediscount: bool = True
     """Multiply the f-MDP reward by gamma_f^t, as the paper's code does."""
     rl: Literal["trpo", "ppo", "sac"] = "trpo"
-    """RL algorithm for the f-MDP policy (appendix C.1: TRPO); SAC, one gradient step per ``n_envs`` environment steps (``SacOptions``)."""
+    """RL algorithm for the f-MDP policy (appendix C.1: TRPO); SAC, one gradient step per
+    ``n_envs`` environment steps (``SacOptions``)."""
     horizon: int | Literal["auto", "full"] = "auto"
     """f-MDP episodes and the sum D end after this many steps (or the demonstration's end). 'auto':
     the first t with gamma_f^t <= 1e-3, so the dropped tail weighs under 0.1% of the discount mass
