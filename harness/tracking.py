@@ -214,6 +214,8 @@ class MlflowTrialLogger(Callback):
                 # checkpoint starts over from step 0)
                 history = self.client.get_metric_history(existing.info.run_id, EVAL_RETURN)
                 self.logged_until[trial.trial_id] = max((m.step for m in history), default=-1)
+            if not existing.data.params:  # the driver died between creating the run and its params
+                self._log_params(existing.info.run_id, TrialConfig.model_validate(resolved))
             return
         cfg = TrialConfig.model_validate(resolved)
         label = search_label(trial.config) or self.labels.get(trial_key(resolved), "default")
@@ -233,14 +235,19 @@ class MlflowTrialLogger(Callback):
         if source is not None:  # logged like a resumed run's (its first result carries its source's
             self.logged_until[trial.trial_id] = -1  # evaluations), but without a resumed_at_step tag
             self.resumed_at[trial.trial_id] = 0
-        # the params: only the fields this trial's method reads (the whole config is the tag)
+        self._log_params(run.info.run_id, cfg)
+
+    def _log_params(self, run_id: str, cfg: TrialConfig) -> None:
+        """The params (only the fields this trial's method reads: the whole config is a tag) and
+        the demonstrations as dataset inputs."""
+        full = cfg.model_dump(mode="json")
         in_use = cfg.sections_in_use()
         params = [Param(k, v) for k, v in param_strings({k: v for k, v in full.items() if k in in_use}).items()]
         for i in range(0, len(params), 100):  # one call per hundred (MLflow's limit per batch)
-            self.client.log_batch(run.info.run_id, params=params[i : i + 100])
-        demos = self.provenance.get("demonstrations", {}).get(demo_key)
+            self.client.log_batch(run_id, params=params[i : i + 100])
+        demos = self.provenance.get("demonstrations", {}).get(demonstrations_key(cfg.setting, cfg.demo_draw))
         if demos:
-            self.client.log_inputs(run.info.run_id, datasets=demonstration_inputs(cfg.setting, demos, cfg.demo_draw))
+            self.client.log_inputs(run_id, datasets=demonstration_inputs(cfg.setting, demos, cfg.demo_draw))
 
     def on_trial_recover(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
         """A failed trial that Tune retries: from its checkpoint, like a resumed one."""
