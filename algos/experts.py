@@ -19,7 +19,7 @@ from typing import Any, cast
 import numpy as np
 
 from algos.demonstrations import DemonstrationSet, Trajectory, episode_returns, rollout
-from algos.rl import deterministic_act
+from algos.rl import ACTIVATIONS, deterministic_act
 from algos.seeds import EVAL_SEED_OFFSET, EXPERT_EVAL_SEED
 from envs.physics import get_state
 
@@ -114,8 +114,6 @@ def imitator_ceiling(setting: Any, experts_root: Path | None = None) -> float | 
 # --- trained experts for MuJoCo dynamics ----------------------------------------------------------
 
 EXPERT_ALGORITHMS = ("ppo", "sac")
-ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU"}
-"""The hidden activations an expert's recipe may name, with their torch.nn classes."""
 
 
 @dataclass(frozen=True)
@@ -161,12 +159,6 @@ class ExpertConfig:
             raise ValueError(f"unknown expert algorithm {self.algorithm!r} (known: {', '.join(EXPERT_ALGORITHMS)})")
         if self.activation not in ACTIVATIONS:
             raise ValueError(f"unknown activation {self.activation!r} (known: {', '.join(ACTIVATIONS)})")
-
-
-def _activation(name: str) -> Any:
-    import torch
-
-    return getattr(torch.nn, ACTIVATIONS[name])
 
 
 POLICY_FILE = "policy.pt"
@@ -241,7 +233,7 @@ def load_policy(path: Path, hidden: tuple[int, ...], algorithm: str = "ppo", act
     low, high = blob["action_low"].numpy(), blob["action_high"].numpy()
     obs_space = spaces.Box(-np.inf, np.inf, shape=(int(blob["obs_dim"]),), dtype=np.float32)
     action_space = spaces.Box(low, high, dtype=low.dtype)
-    act_fn = _activation(activation)
+    act_fn = ACTIVATIONS[activation]
     if algorithm == "sac":
         sac = SACPolicy(obs_space, action_space, lambda _: 0.0, net_arch=list(hidden), activation_fn=act_fn)
         sac.actor.load_state_dict(blob["state_dict"])
@@ -302,7 +294,7 @@ def train_expert(
         "learning_rate": config.learning_rate,
         "batch_size": config.batch_size,
         "gamma": config.gamma,
-        "policy_kwargs": {"net_arch": list(config.hidden), "activation_fn": _activation(config.activation)},
+        "policy_kwargs": {"net_arch": list(config.hidden), "activation_fn": ACTIVATIONS[config.activation]},
         "seed": seed,
         "device": "cpu",
         "verbose": 0,
