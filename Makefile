@@ -41,10 +41,10 @@ demo: $(STAMP)
 	$(BIN)/harness demo
 
 test: $(DEV_STAMP)
-	$(BIN)/python -m pytest -q -n 2 --dist loadfile
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
 
 test-fast: $(DEV_STAMP)
-	$(BIN)/python -m pytest -q -n 2 --dist loadfile -m "not expensive"
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder -m "not expensive"
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/feasibility_parallelism.py

@@ -11,7 +11,8 @@ a process that lives less than half a second may be missed. Linux only. Usage:
 
     .venv/bin/python benchmarks/suite_cpu.py [--json-out FILE] -- COMMAND [ARG ...]
 
-for instance ``-- .venv/bin/python -m pytest -q -n 2 --dist loadfile`` (``make test``'s command).
+for instance ``-- .venv/bin/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder``
+(``make test``'s command).
 Exits with the command's exit code.
 """
 

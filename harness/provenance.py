@@ -12,6 +12,7 @@ import datetime
 import functools
 import hashlib
 import json
+import os
 import shlex
 import subprocess
 import sys
@@ -82,11 +83,17 @@ def provenance_tags(provenance: Mapping[str, Any], setting: str | None = None) -
 
 def benchmark_command(argv: Sequence[str] | None = None) -> str:
     """The command line that ran a benchmark script, its path relative to the checkout (as
-    BENCHMARKS.md gives it), so that a results file says how to remake itself."""
+    BENCHMARKS.md gives it), so that a results file says how to remake itself; an argument that
+    is an absolute path inside the checkout (``-- /.../.venv/bin/python``) is written relative to
+    it too, so that the file names no folder of the machine it ran on."""
     argv = list(sys.argv if argv is None else argv)
     script = Path(argv[0]).resolve()
     if script.is_relative_to(paths.CHECKOUT):
         argv[0] = str(script.relative_to(paths.CHECKOUT))
+    for i, arg in enumerate(argv[1:], 1):
+        path = Path(os.path.abspath(arg))  # not resolved: a venv's python is a link out of the checkout
+        if os.path.isabs(arg) and path.is_relative_to(paths.CHECKOUT):
+            argv[i] = str(path.relative_to(paths.CHECKOUT))
     return shlex.join(argv)
 
 

@@ -32,7 +32,9 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     """The files that take longest first (the sum of their tests' expected minutes), each file's
     tests together and in their order: with ``make test``'s two workers (pytest-xdist, a file per
     worker at a time) the long files then run beside the many short ones instead of last, and
-    module fixtures start once."""
+    module fixtures start once. xdist keeps this order only with ``--no-loadscope-reorder``; by
+    default it hands out the files with the most tests first, which left the demo's claim test
+    (one test, the longest) to run near the end."""
     cost: dict[str, float] = {}
     for item in items:
         cost[item.module.__name__] = cost.get(item.module.__name__, 0.0) + _expected_minutes(item)

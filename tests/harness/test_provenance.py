@@ -38,6 +38,16 @@ def test_rows_alone_are_kept_under_rows_and_a_script_outside_the_checkout_keeps_
     assert body["rows"] == [{"k": 1}, {"k": 2}] and body["command"].startswith("/elsewhere/probe.py")
 
 
+def test_a_benchmark_command_names_the_checkouts_paths_relative_to_it():
+    """The command a results file records names no folder of the machine that ran it: an
+    absolute path inside the checkout, as script or as argument, is written relative to it."""
+    root = paths.CHECKOUT
+    argv = [str(root / "benchmarks" / "suite_cpu.py"), "--", str(root / ".venv" / "bin" / "python"), "-m", "pytest"]
+    assert benchmark_command([*argv, "/elsewhere/f", "rel/f"]) == (
+        "benchmarks/suite_cpu.py -- .venv/bin/python -m pytest /elsewhere/f rel/f"
+    )
+
+
 def test_a_process_records_the_commit_of_the_code_it_loaded_not_a_later_one(tmp_path, monkeypatch):
     """A trial's or a benchmark's process keeps the modules it imported: a commit made while it
     runs is not the code that ran, so the commit it records is the one of its first call, with
