@@ -111,6 +111,12 @@ profiles:
       setting: [swimmer]
       seed: [0, 1, 2, 3, 4]
       method: [oracle, gail]
+  swimmer-paper-rebuilt:
+    description: the swimmer profile's trials on the demonstrations rebuilt after the rot3_12 expert was retrained (the swimmer profile ran on an earlier build; each results file names its digests); seed by seed (10 trials, about 50 min on 2 cores)
+    grid:
+      setting: [swimmer]
+      seed: [0, 1, 2, 3, 4]
+      method: [oracle, gail]
   hopper-ppo:
     description: Hopper alone with the ppo backbone (10 trials, about an hour on 2 cores)
     base: {gaifo: {backbone: ppo}}
