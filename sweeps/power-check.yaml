@@ -262,6 +262,13 @@ profiles:
       setting: [swimmer]
       seed: [0, 1, 2, 3, 4]
       method: [oracle, gail]
+  swimmer-decay-length-rebuilt:
+    description: the swimmer-decay-length profile's trials on the demonstrations rebuilt after the rot3_12 expert was retrained (swimmer-decay-length ran on an earlier build); seed by seed (10 trials, about 50 min on 2 cores)
+    base: {gaifo: {backbone: paper, step_decay: 0.5, step_decay_of: length}}
+    grid:
+      setting: [swimmer]
+      seed: [0, 1, 2, 3, 4]
+      method: [oracle, gail]
   walker2d-first-decay:
     description: Walker2d first alone with the paper-decay backbone (the KL bound falling linearly over the second half, as hopper-decay; set before the run, not tuned), so that paper-decay is measured on all four settings; seed by seed (10 trials, about 2.5 h on 2 cores)
     base: {gaifo: {backbone: paper-decay}}
