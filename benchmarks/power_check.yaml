@@ -4,7 +4,7 @@
 seeds: [0, 1, 2, 3, 4]
 rows:
   - backbone: "`paper` (TRPO GAIfO, constant step), 1e6 steps"
-    folders: [results/power-check-hopper, results/power-check-swimmer]
+    folders: [results/power-check-hopper, results/power-check-swimmer-paper-rebuilt]
     no_results_file:
       walker2d-first: 22%, p = 0.036 at 1e6, in BENCHMARKS.md "Stage 2 on Walker2d first"
       halfcheetah-first: -3%, p = 0.46 at 1e6, in BENCHMARKS.md "Stage 2 on HalfCheetah first"
