@@ -91,8 +91,8 @@ def benchmark_command(argv: Sequence[str] | None = None) -> str:
     if script.is_relative_to(paths.CHECKOUT):
         argv[0] = str(script.relative_to(paths.CHECKOUT))
     for i, arg in enumerate(argv[1:], 1):
-        path = Path(os.path.abspath(arg))  # not resolved: a venv's python is a link out of the checkout
-        if os.path.isabs(arg) and path.is_relative_to(paths.CHECKOUT):
+        path = Path(os.path.normpath(arg))  # not resolved: a venv's python links out of the checkout
+        if path.is_absolute() and path.is_relative_to(paths.CHECKOUT):
             argv[i] = str(path.relative_to(paths.CHECKOUT))
     return shlex.join(argv)
 
