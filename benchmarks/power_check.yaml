@@ -11,7 +11,7 @@ rows:
   - backbone: "`paper-decay` (KL bound decaying over the second half), 1e6 steps"
     folders: [results/power-check-hopper-decay, results/power-check-swimmer-decay, results/power-check-walker2d-first-decay]
   - backbone: "`paper` with the step's length decaying (`step_decay_of: length`), 1e6 steps"
-    folders: [results/power-check-swimmer-decay-length]
+    folders: [results/power-check-swimmer-decay-length-rebuilt]
   - backbone: "`ppo`, 1e6 steps"
     folders: [results/power-check-hopper-ppo]
   - backbone: "`sac`, 4e5 steps"
