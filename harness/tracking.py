@@ -218,7 +218,7 @@ class MlflowTrialLogger(Callback):
                 self._log_params(existing.info.run_id, TrialConfig.model_validate(resolved))
             return
         cfg = TrialConfig.model_validate(resolved)
-        label = search_label(trial.config) or self.labels.get(trial_key(resolved), "default")
+        label = search_label(trial.config) or self.labels.get(key, "default")
         full = cfg.model_dump(mode="json")
         tags = {TAG_TRIAL_ID: trial.trial_id, TAG_TRIAL_KEY: key, TAG_SETTING: cfg.setting}
         tags.update({TAG_METHOD: cfg.method, TAG_CONFIG: label})
