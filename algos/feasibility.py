@@ -141,18 +141,48 @@ def control_position(weights: Mapping[str, np.ndarray], control: str) -> tuple[i
     return int(rank), float(np.mean(np.concatenate(others) > np.median(own)))
 
 
+def demonstrator_consistency(distances: Mapping[str, np.ndarray]) -> float:
+    """How much of the spread of log D lies between demonstrators rather than within one: the
+    one-way intraclass correlation ICC(1) of log D grouped by demonstrator (the control counts as
+    one). Every demonstration of a demonstrator comes from one robot, so its feasibility is one
+    value; a score whose demonstrations of one robot scatter as widely as those of different robots
+    measures the demonstration, not the dynamics. 1: every demonstrator's D is one value; about 0
+    or below: the grouping explains nothing. On log D, so a common scale of D (the metric, which
+    coordinates f_dis compares) does not change it. Uses no feasibility label, only which robot
+    each demonstration came from."""
+    groups = [np.log(np.maximum(np.asarray(d, dtype=np.float64), 1e-12)) for d in distances.values()]
+    if len(groups) < 2 or any(len(g) < 1 for g in groups):
+        raise ValueError("the consistency needs at least two demonstrators with a demonstration each")
+    n = np.array([len(g) for g in groups], dtype=np.float64)
+    total, k = float(n.sum()), len(groups)
+    if total <= k:
+        raise ValueError("the consistency needs a demonstrator with more than one demonstration")
+    grand = float(np.concatenate(groups).mean())
+    between = float(sum(len(g) * (g.mean() - grand) ** 2 for g in groups)) / (k - 1)
+    within = float(sum(((g - g.mean()) ** 2).sum() for g in groups)) / (total - k)
+    n0 = (total - float((n**2).sum()) / total) / (k - 1)
+    denominator = between + (n0 - 1) * within
+    return float((between - within) / denominator) if denominator > 0 else 0.0
+
+
 def choose_by_control(rows: Sequence[Mapping[str, Any]], candidates: Sequence[str]) -> str:
     """The label-free rule over candidate stage-1 options: the candidate whose rows (one per
-    seed: ``candidate``, ``control_rank``, ``control_share_above``) give the lowest mean rank,
-    then the lowest mean share; a tie keeps the one listed first (the paper's options)."""
-
-    def key(label: str) -> tuple[float, float, int]:
-        mine = [r for r in rows if r["candidate"] == label]
+    seed: ``candidate``, ``control_rank``, ``control_share_above`` and, where recorded,
+    ``consistency``) give the lowest mean rank, then the lowest mean share, then the highest mean
+    consistency (``demonstrator_consistency``; compared only when every candidate's rows have it);
+    a tie keeps the one listed first (the paper's options)."""
+    by_label = {label: [r for r in rows if r["candidate"] == label] for label in candidates}
+    for label, mine in by_label.items():
         if not mine:
             raise ValueError(f"candidate {label!r} has no rows")
+    consistent = all("consistency" in r for mine in by_label.values() for r in mine)
+
+    def key(label: str) -> tuple[float, float, float, int]:
+        mine = by_label[label]
         return (
             float(np.mean([r["control_rank"] for r in mine])),
             float(np.mean([r["control_share_above"] for r in mine])),
+            -float(np.mean([r["consistency"] for r in mine])) if consistent else 0.0,
             list(candidates).index(label),
         )
 

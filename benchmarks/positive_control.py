@@ -4,10 +4,12 @@ The imitator's own expert, rolled out in the imitator's own dynamics, makes traj
 feasible by construction. A feasibility score worth trusting must weigh them at least as high as
 the best demonstrators, so each candidate set of stage-1 options is scored by where this control
 lands among the demonstrators: its rank (how many demonstrators have a higher mean weight than
-the control; 0 is best) and, to break ties, the share of all demonstrations weighted above the
-control's median weight. No demonstrator's feasibility label is read. The rule: the candidate with
-the lowest mean rank over the seeds, then the lowest mean share; a tie keeps the first candidate
-listed (the paper's options). Run it on seeds that no result reports (the default, 0-4: the
+the control; 0 is best), then the share of all demonstrations weighted above the control's median
+weight, then how consistently each demonstrator's demonstrations score (the intraclass correlation
+of log D grouped by demonstrator: one robot, one feasibility). No demonstrator's feasibility label
+is read. The rule: the candidate with the lowest mean rank over the seeds, then the lowest mean
+share, then the highest mean consistency; a tie keeps the first candidate listed (the paper's
+options). Run it on seeds that no result reports (the default, 0-4: the
 choosing seeds; stage-2 results report 100 and up), then freeze the winner as the setting's
 ``label_free`` options (``algos/presets.py``) before evaluating it.
 
@@ -31,7 +33,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from algos.feasibility import choose_by_control, control_position
+from algos.feasibility import choose_by_control, control_position, demonstrator_consistency
 from algos.pipeline import CONTROL, demonstrator_weights, excursions_for, imitator_demonstrations, load_demonstrations
 from envs import get_setting
 from harness import paths
@@ -62,6 +64,7 @@ def run(setting_name: str, label: str, options: dict[str, Any], seed: int, contr
         "seed": seed,
         "control_rank": rank,
         "control_share_above": share,
+        "consistency": demonstrator_consistency(distances),
         "mean_weight": {n: float(np.mean(w)) for n, w in weights.items()},
         "mean_distance": {n: float(np.mean(d)) for n, d in distances.items()},
         "seconds": time.perf_counter() - t0,
@@ -73,19 +76,29 @@ def table(rows: list[dict[str, Any]], chosen: str) -> str:
     names = [d.name for d in setting.demonstrators] + [CONTROL]
     star = {d.name: "*" if d.feasible else "" for d in setting.demonstrators} | {CONTROL: " (control)"}
     lines = [
-        "| candidate | seed | control rank | share above the control | mean weight per demonstrator "
-        "(* labelled feasible: shown, not used) |",
-        "|---|---|---|---|---|",
+        "| candidate | seed | control rank | share above the control | consistency | mean weight per "
+        "demonstrator (* labelled feasible: shown, not used) |",
+        "|---|---|---|---|---|---|",
     ]
     for r in rows:
         w = " / ".join(f"{n}{star[n]} {r['mean_weight'][n]:.3g}" for n in names)
-        lines.append(f"| {r['candidate']} | {r['seed']} | {r['control_rank']} | {r['control_share_above']:.2f} | {w} |")
+        consistency = f"{r['consistency']:.3f}" if "consistency" in r else "-"
+        lines.append(
+            f"| {r['candidate']} | {r['seed']} | {r['control_rank']} | {r['control_share_above']:.2f} | "
+            f"{consistency} | {w} |"
+        )
     lines.append("")
     for label in dict.fromkeys(r["candidate"] for r in rows):
         mine = [r for r in rows if r["candidate"] == label]
         lines.append(
             f"- {label}: mean rank {np.mean([r['control_rank'] for r in mine]):.2f}, mean share above "
-            f"{np.mean([r['control_share_above'] for r in mine]):.3f}" + (" **(chosen)**" if label == chosen else "")
+            f"{np.mean([r['control_share_above'] for r in mine]):.3f}"
+            + (
+                f", mean consistency {np.mean([r['consistency'] for r in mine]):.3f}"
+                if "consistency" in mine[0]
+                else ""
+            )
+            + (" **(chosen)**" if label == chosen else "")
         )
     return "\n".join(lines)
 

@@ -171,6 +171,46 @@ def test_the_rule_prefers_the_control_on_top_and_ties_keep_the_first_candidate()
     assert choose_by_control(closer, ["paper", "other"]) == "other"  # the share breaks a tied rank
 
 
+def test_consistency_breaks_a_tie_of_the_control_and_only_a_tie():
+    from algos.feasibility import choose_by_control
+
+    def rows(label, shares, consistency=None):
+        out = [{"candidate": label, "control_rank": 0, "control_share_above": s} for s in shares]
+        if consistency is not None:
+            for r, c in zip(out, consistency):
+                r["consistency"] = c
+        return out
+
+    tie = rows("paper", [0.0, 0.0], [0.2, 0.4]) + rows("other", [0.0, 0.0], [0.8, 0.6])
+    assert choose_by_control(tie, ["paper", "other"]) == "other"
+    # a lower share still wins over a higher consistency
+    share = rows("paper", [0.0, 0.0], [0.2, 0.4]) + rows("other", [0.1, 0.1], [0.9, 0.9])
+    assert choose_by_control(share, ["paper", "other"]) == "paper"
+    # rows that do not record it (files of before) leave the tie to the first candidate
+    old = rows("paper", [0.0, 0.0]) + rows("other", [0.0, 0.0], [0.8, 0.6])
+    assert choose_by_control(old, ["paper", "other"]) == "paper"
+
+
+def test_consistency_is_high_when_each_demonstrator_scores_as_one_and_low_when_the_grouping_says_nothing():
+    from algos.feasibility import demonstrator_consistency
+
+    rng = np.random.default_rng(0)
+    apart = {name: np.exp(mu + 0.05 * rng.standard_normal(20)) for name, mu in (("a", 0.0), ("b", 1.0), ("c", 2.5))}
+    assert demonstrator_consistency(apart) > 0.95
+    # the same scores shuffled across the demonstrators: the grouping no longer explains them
+    pooled = rng.permutation(np.concatenate(list(apart.values())))
+    mixed = {"a": pooled[:20], "b": pooled[20:40], "c": pooled[40:]}
+    assert abs(demonstrator_consistency(mixed)) < 0.2
+    # a common scale of D (another metric's units) changes nothing; unequal counts are allowed
+    scaled = {n: 7.0 * d for n, d in apart.items()}
+    assert demonstrator_consistency(scaled) == pytest.approx(demonstrator_consistency(apart))
+    assert demonstrator_consistency({"a": apart["a"][:3], "b": apart["b"]}) > 0.95
+    with pytest.raises(ValueError, match="two demonstrators"):
+        demonstrator_consistency({"a": apart["a"]})
+    with pytest.raises(ValueError, match="more than one"):
+        demonstrator_consistency({"a": apart["a"][:1], "b": apart["b"][:1]})
+
+
 def test_split_pooled_gives_each_demonstrator_its_own_values_back():
     from algos.feasibility import split_pooled
 
