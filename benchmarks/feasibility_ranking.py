@@ -108,13 +108,15 @@ def run_one(
 
 
 def report(path: str) -> str:
-    """Markdown: per setting and f-MDP options, mean weight (and D) of each demonstrator over seeds."""
+    """Markdown: per setting, method, demonstration draw and f-MDP options, mean weight (and D) of
+    each demonstrator over seeds (rows written before the method and the draw were recorded: '-')."""
     rows = [json.loads(line) for line in open(path) if line.strip()]
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    groups: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
     for r in rows:
-        groups.setdefault((r["setting"], json.dumps(r["fmdp"], sort_keys=True)), []).append(r)
+        key = (r["setting"], str(r.get("method", "-")), str(r.get("draw", "-")), json.dumps(r["fmdp"], sort_keys=True))
+        groups.setdefault(key, []).append(r)
     out = []
-    for (setting, fmdp), rs in groups.items():
+    for (setting, method, draw, fmdp), rs in groups.items():
         names = list(rs[0]["demonstrators"])
         ok = sum(r["ranked_by_weight"] for r in rs)
         cells = []
@@ -140,13 +142,13 @@ def report(path: str) -> str:
         else:  # rows written before D / E was recorded
             rel = "-"
         out.append(
-            f"| {setting} | {opts} | {' / '.join(cells)} | {ok} of {len(rs)} ({', '.join(str(r['seed']) for r in rs)}) "
+            f"| {setting} | {method} | {draw} | {opts} | {' / '.join(cells)} | {ok} of {len(rs)} ({', '.join(str(r['seed']) for r in rs)}) "
             f"| {share} | {rel} |"
         )
     head = (
-        "| setting | f-MDP options | mean weight (mean D) per demonstrator, * = i, ii | seeds ranked i, ii > iii, iv "
-        "| p_w on i, ii: sigma 5 / adaptive | mean D / E per demonstrator: seeds ranked, p_w on i, ii "
-        "(adaptive sigma) |\n|---|---|---|---|---|---|"
+        "| setting | method | draw | f-MDP options | mean weight (mean D) per demonstrator, * = i, ii | seeds ranked "
+        "i, ii > iii, iv | p_w on i, ii: sigma 5 / adaptive | mean D / E per demonstrator: seeds ranked, p_w on i, ii "
+        "(adaptive sigma) |\n|---|---|---|---|---|---|---|---|"
     )
     return head + "\n" + "\n".join(out)
 

@@ -121,3 +121,27 @@ def test_actors_fit_the_cpus_unless_a_trial_says_how_many(ray_local):
     assert actors_for(4, 4.0, None) == 1  # at least one, even when it must wait for CPUs
     assert actors_for(4, 0.125, 2) == 2  # a trial's max_actors is taken as it is
     assert actors_for(1, 0.125, 4) == 1
+
+
+def test_the_ranking_reports_each_method_and_draw_of_a_file_in_a_row_of_its_own(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("ranking", paths.CHECKOUT / "benchmarks" / "feasibility_ranking.py")
+    assert spec is not None and spec.loader is not None
+    ranking = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ranking)
+
+    def row(method, draw, seed, w_feasible):
+        demonstrators = {
+            "a": {"feasible": True, "mean_weight": w_feasible, "mean_distance": 1.0},
+            "b": {"feasible": False, "mean_weight": 0.5, "mean_distance": 2.0},
+        }
+        return {"setting": "s", "method": method, "draw": draw, "seed": seed, "fmdp": {"steps": 10},
+                "demonstrators": demonstrators, "ranked_by_weight": w_feasible > 0.5}  # fmt: skip
+
+    rows = [row("ours", 1, 100, 0.9), row("ours", 1, 101, 0.8), row("ours-tuned", 1, 100, 0.1), row("ours", 0, 0, 0.2)]
+    path = tmp_path / "ranking.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    body = ranking.report(str(path)).splitlines()[2:]
+    assert [line.split(" | ")[1:3] for line in body] == [["ours", "1"], ["ours-tuned", "1"], ["ours", "0"]]
+    assert "2 of 2 (100, 101)" in body[0] and "0 of 1 (100)" in body[1] and "a* 0.85" in body[0]
