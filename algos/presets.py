@@ -164,6 +164,12 @@ OPTIONS: dict[str, SettingOptions] = {
     ),
     "swimmer": SettingOptions(
         _MUJOCO_BUDGET,
+        label_free=Fragment(
+            reason="the paper's options, which the positive-control rule kept: the control first in every seed "
+            "under them, while the other candidate (the tuned options) weighs rot3_12 above it in one",
+            evidence="BENCHMARKS.md, Stage 1 without labels: the positive control; "
+            "results/positive-control/swimmer-rebuilt.json",
+        ),
         tuned=Fragment(
             reason="positions only with 8 windows: the default demonstrator's wide mid-stroke swings are out "
             "of the imitator's +-10 deg",
