@@ -141,6 +141,21 @@ def control_position(weights: Mapping[str, np.ndarray], control: str) -> tuple[i
     return int(rank), float(np.mean(np.concatenate(others) > np.median(own)))
 
 
+def negative_position(scores: Mapping[str, np.ndarray], negative: str) -> tuple[int, float]:
+    """Where a negative control (trajectories a feasibility score should find infeasible, e.g.
+    ``algos.pipeline.paced_demonstrations``) lands among the demonstrators, by the score the
+    weights decrease with (D, or D / E): (rank, share), the demonstrators whose mean score is above
+    the negative's (harder to track than it), and the share of all their demonstrations scored above
+    the negative's median. 0 and 0.0: every demonstration looks more feasible than the negative.
+    Uses no feasibility label."""
+    own = np.asarray(scores[negative], dtype=np.float64)
+    others = [np.asarray(d, dtype=np.float64) for n, d in scores.items() if n != negative]
+    if not others:
+        raise ValueError("the negative control needs demonstrators to be compared with")
+    rank = sum(float(d.mean()) > float(own.mean()) for d in others)
+    return int(rank), float(np.mean(np.concatenate(others) > np.median(own)))
+
+
 def demonstrator_consistency(distances: Mapping[str, np.ndarray]) -> float:
     """How much of the spread of log D lies between demonstrators rather than within one: the
     one-way intraclass correlation ICC(1) of log D grouped by demonstrator (the control counts as

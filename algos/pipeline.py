@@ -15,7 +15,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 from algos.baselines import id_feas_weights
 from algos.config import DccConfig, FmdpConfig, GaifoConfig, GoalVaeConfig, IdFeasConfig, SailConfig, WeightConfig
-from algos.demonstrations import DemonstrationError, DemonstrationSet
+from algos.demonstrations import DemonstrationError, DemonstrationSet, Trajectory
 from algos.experts import ExpertPolicy, expert_demonstrations, scripted_demonstrations
 from algos.feasibility import adaptive_sigma, distance_weights, split_pooled
 from algos.fmdp import Scores, excursions, score_demonstrations, train_fmdp
@@ -23,6 +23,7 @@ from algos.gaifo import ExpertPairs, WeightedGaifo
 from algos.imitation import ImitationResult, OnEval
 from algos.seeds import demonstration_seed
 from envs import Setting
+from envs.physics import velocity_dims
 
 
 def demonstration_path(root: Path, setting: str, demonstrator: str, draw: int = 0) -> Path:
@@ -88,6 +89,41 @@ def imitator_demonstrations(
         raise ValueError(f"setting {setting.name!r} needs its imitator's trained expert: give experts_root")
     expert = ExpertPolicy(Path(experts_root) / setting.imitator.name)
     return expert_demonstrations(setting.imitator.make, expert, setting.name, CONTROL, count, seed=seed)
+
+
+PACED = "imitator-x2"
+"""Name of the negative control: the positive control's trajectories at twice their pace."""
+
+
+def paced_demonstrations(control: DemonstrationSet, setting: Setting, factor: int = 2) -> DemonstrationSet:
+    """``control``'s trajectories played ``factor`` times as fast, under the name ``PACED``: every
+    ``factor``-th step, the velocities (MuJoCo's qvel, in the observation and in the state) times
+    ``factor``, the rewards of the steps merged summed, the action of each merged step's first.
+
+    The imitator's own motion, faster than its expert makes it: where the expert moves about as
+    fast as the robot can (the locomotion settings' rewards ask for speed; the point mass's planner
+    at its top speed), it is beyond what the imitator can do, so a feasibility score worth trusting
+    weighs it below the demonstrators (a negative control). It is not infeasible by construction
+    where the expert moves slower than its robot allows."""
+    if factor < 2:
+        raise ValueError(f"the pace factor must be an integer >= 2, got {factor}")
+    env = setting.imitator.make()
+    vel = np.array(velocity_dims(env), dtype=np.int64)
+    nq = int(vel[0]) if len(vel) else None  # qvel follows qpos, in the observation as in the state
+    env.close()
+    out = []
+    for tr in control.trajectories:
+        steps = len(tr) // factor
+        if steps < 1:
+            raise ValueError(f"a control trajectory of {len(tr)} steps is too short for pace {factor}")
+        obs = tr.observations[: steps * factor + 1 : factor].copy()
+        states = tr.states[: steps * factor + 1 : factor].copy()
+        if nq is not None:
+            obs[:, vel] *= factor
+            states[:, nq:] *= factor
+        rewards = tr.rewards[: steps * factor].reshape(steps, factor).sum(axis=1)
+        out.append(Trajectory(obs, states, tr.actions[: steps * factor : factor].copy(), rewards))
+    return DemonstrationSet(control.setting, PACED, control.gym_id, tuple(out), control.seed)
 
 
 def build_demonstrations(

@@ -15,7 +15,12 @@ choosing seeds; stage-2 results report 100 and up), then freeze the winner as th
 
     .venv/bin/python benchmarks/positive_control.py --setting pointmass \\
         [--candidates paper='{}' gamma0.99='{"fmdp": {"gamma_f": 0.99}}'] [--seeds 0 1 2 3 4]
-        [--control-count N] [--json-out FILE]
+        [--control-count N] [--negative-control] [--json-out FILE]
+
+With ``--negative-control`` the imitator's own trajectories at twice their pace
+(``algos.pipeline.paced_demonstrations``) are scored too, and each row records where they land
+(``negative_rank``: how many demonstrators score a higher D, 0 best): a diagnostic beside the rule,
+which it does not enter (the rule's weights are computed without it).
 
 A candidate is ``LABEL=JSON``: ``fmdp`` and ``weights`` sections over the setting's defaults and
 the paper's stage-1 options. The control is an extra "demonstrator" with its own f-MDP, trained
@@ -33,8 +38,17 @@ from typing import Any
 import numpy as np
 import torch
 
-from algos.feasibility import choose_by_control, control_position, demonstrator_consistency
-from algos.pipeline import CONTROL, demonstrator_weights, excursions_for, imitator_demonstrations, load_demonstrations
+from algos.feasibility import choose_by_control, control_position, demonstrator_consistency, negative_position
+from algos.pipeline import (
+    CONTROL,
+    PACED,
+    demonstrator_weights,
+    excursions_for,
+    imitator_demonstrations,
+    load_demonstrations,
+    paced_demonstrations,
+    relative_distances,
+)
 from envs import get_setting
 from harness import paths
 from harness.cache import FmdpCache
@@ -45,19 +59,26 @@ from harness.stage1 import score_all
 from harness.sweep import init_ray
 
 
-def run(setting_name: str, label: str, options: dict[str, Any], seed: int, control_count: int) -> dict[str, Any]:
+def run(
+    setting_name: str, label: str, options: dict[str, Any], seed: int, control_count: int, negative: bool = False
+) -> dict[str, Any]:
     setting = get_setting(setting_name)
     cfg = make_trial_config({"setting": setting_name, "method": "ours-paper", "seed": seed, **options})
     demos = dict(load_demonstrations(setting, paths.data_dir()))
     demos[CONTROL] = imitator_demonstrations(setting, control_count, experts_dir())
+    scored = dict(demos)
+    if negative:
+        scored[PACED] = paced_demonstrations(demos[CONTROL], setting)
     t0 = time.perf_counter()
     results = score_all(
-        setting_name, demos, cfg.fmdp, seed, cache=FmdpCache(paths.fmdp_cache_dir()), start_ray=lambda: init_ray(None)
+        setting_name, scored, cfg.fmdp, seed, cache=FmdpCache(paths.fmdp_cache_dir()), start_ray=lambda: init_ray(None)
     )
-    distances = {n: r.scores.distances for n, r in results.items()}
+    # the rule's numbers come from the demonstrators and the positive control alone, so that the
+    # negative control (a diagnostic) changes neither C, nor the adaptive sigma, nor the choice
+    distances = {n: results[n].scores.distances for n in demos}
     weights = demonstrator_weights(distances, cfg.weights, excursions_for(setting, demos, cfg.fmdp, cfg.weights))
     rank, share = control_position(weights, CONTROL)
-    return {
+    row: dict[str, Any] = {
         "setting": setting_name,
         "candidate": label,
         "options": options,
@@ -67,8 +88,17 @@ def run(setting_name: str, label: str, options: dict[str, Any], seed: int, contr
         "consistency": demonstrator_consistency(distances),
         "mean_weight": {n: float(np.mean(w)) for n, w in weights.items()},
         "mean_distance": {n: float(np.mean(d)) for n, d in distances.items()},
-        "seconds": time.perf_counter() - t0,
     }
+    if negative:
+        # by the score the weights decrease with (D, or D / E), over the demonstrators and the negative
+        others = {n: results[n].scores.distances for n in scored if n != CONTROL}
+        excursions = excursions_for(setting, {n: scored[n] for n in others}, cfg.fmdp, cfg.weights)
+        if excursions is not None:
+            others = relative_distances(others, excursions)
+        row["negative_rank"], row["negative_share_above"] = negative_position(others, PACED)
+        row["mean_distance"][PACED] = float(np.mean(results[PACED].scores.distances))
+    row["seconds"] = time.perf_counter() - t0
+    return row
 
 
 def table(rows: list[dict[str, Any]], chosen: str) -> str:
@@ -76,16 +106,17 @@ def table(rows: list[dict[str, Any]], chosen: str) -> str:
     names = [d.name for d in setting.demonstrators] + [CONTROL]
     star = {d.name: "*" if d.feasible else "" for d in setting.demonstrators} | {CONTROL: " (control)"}
     lines = [
-        "| candidate | seed | control rank | share above the control | consistency | mean weight per "
-        "demonstrator (* labelled feasible: shown, not used) |",
-        "|---|---|---|---|---|---|",
+        "| candidate | seed | control rank | share above the control | consistency | negative control: rank, "
+        "share above it | mean weight per demonstrator (* labelled feasible: shown, not used) |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         w = " / ".join(f"{n}{star[n]} {r['mean_weight'][n]:.3g}" for n in names)
         consistency = f"{r['consistency']:.3f}" if "consistency" in r else "-"
+        negative = f"{r['negative_rank']}, {r['negative_share_above']:.2f}" if "negative_rank" in r else "-"
         lines.append(
             f"| {r['candidate']} | {r['seed']} | {r['control_rank']} | {r['control_share_above']:.2f} | "
-            f"{consistency} | {w} |"
+            f"{consistency} | {negative} | {w} |"
         )
     lines.append("")
     for label in dict.fromkeys(r["candidate"] for r in rows):
@@ -96,6 +127,11 @@ def table(rows: list[dict[str, Any]], chosen: str) -> str:
             + (
                 f", mean consistency {np.mean([r['consistency'] for r in mine]):.3f}"
                 if "consistency" in mine[0]
+                else ""
+            )
+            + (
+                f", negative control's mean rank {np.mean([r['negative_rank'] for r in mine]):.2f} (not in the rule)"
+                if "negative_rank" in mine[0]
                 else ""
             )
             + (" **(chosen)**" if label == chosen else "")
@@ -116,6 +152,11 @@ def main() -> None:
     ap.add_argument(
         "--control-count", type=int, help="control trajectories (default: the scarcest demonstrator's count)"
     )
+    ap.add_argument(
+        "--negative-control",
+        action="store_true",
+        help="also score the imitator's own trajectories at twice their pace (a diagnostic: not in the rule)",
+    )
     ap.add_argument("--json-out", help="also write the rows and the choice to this file")
     args = ap.parse_args()
     torch.set_num_threads(1)
@@ -128,7 +169,7 @@ def main() -> None:
     rows = []
     for label, options in candidates.items():
         for seed in args.seeds:
-            row = run(args.setting, label, options, seed, count)
+            row = run(args.setting, label, options, seed, count, args.negative_control)
             rows.append(row)
             print(json.dumps(row), flush=True)
     chosen = choose_by_control(rows, list(candidates))

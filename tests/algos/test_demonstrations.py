@@ -95,6 +95,35 @@ def test_the_imitators_own_trajectories_are_made_in_its_dynamics_by_its_planner(
     env.close()
 
 
+@pytest.mark.parametrize("name", ["pointmass", "swimmer"])
+def test_the_paced_control_is_the_imitators_own_motion_at_twice_its_speed(name):
+    from algos.pipeline import PACED, imitator_demonstrations, paced_demonstrations
+    from envs.physics import set_state, velocity_dims
+    from harness.expert_training import experts_dir
+
+    setting = get_setting(name)
+    control = imitator_demonstrations(setting, 2, experts_dir())
+    paced = paced_demonstrations(control, setting)
+    assert (paced.demonstrator, len(paced), paced.gym_id) == (PACED, 2, control.gym_id)
+    env = setting.imitator.make()
+    env.reset(seed=0)
+    vel = list(velocity_dims(env))
+    pos = [i for i in range(control.obs_dim) if i not in vel]
+    for tr, fast in zip(control.trajectories, paced.trajectories):
+        assert len(fast) == len(tr) // 2
+        # where the imitator was at steps 0, 2, 4, ..., reached at steps 0, 1, 2, ..., twice as fast
+        assert np.array_equal(fast.observations[:, pos], tr.observations[: 2 * len(fast) + 1 : 2, pos])
+        assert np.allclose(fast.observations[:, vel], 2 * tr.observations[: 2 * len(fast) + 1 : 2, vel])
+        assert fast.ret == pytest.approx(float(tr.rewards[: 2 * len(fast)].sum()))
+        # its states and observations agree: the f-MDP starts from a state it can be put onto
+        for k in (0, len(fast) // 2, len(fast)):
+            assert np.allclose(set_state(env, fast.states[k]), fast.observations[k])
+    env.close()
+    assert vel if name == "swimmer" else not vel  # the point mass has no velocity in its state
+    with pytest.raises(ValueError, match="pace factor"):
+        paced_demonstrations(control, setting, factor=1)
+
+
 def test_another_draw_holds_other_episodes_of_the_same_experts(tmp_path):
     from algos.pipeline import demonstration_path, load_demonstrations
 

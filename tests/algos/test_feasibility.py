@@ -171,6 +171,16 @@ def test_the_rule_prefers_the_control_on_top_and_ties_keep_the_first_candidate()
     assert choose_by_control(closer, ["paper", "other"]) == "other"  # the share breaks a tied rank
 
 
+def test_the_negative_controls_position_counts_who_looks_less_feasible_than_it():
+    from algos.feasibility import negative_position
+
+    d = {"a": np.array([1.0, 2.0]), "b": np.array([9.0, 11.0]), "fast": np.array([8.0, 9.5])}
+    assert negative_position(d, "fast") == (1, 0.5)  # b's mean D is above it; 2 of 4 above D 8.75
+    assert negative_position({"a": d["a"], "fast": d["fast"]}, "fast") == (0, 0.0)
+    with pytest.raises(ValueError, match="demonstrators"):
+        negative_position({"fast": d["fast"]}, "fast")
+
+
 def test_consistency_breaks_a_tie_of_the_control_and_only_a_tie():
     from algos.feasibility import choose_by_control
 
