@@ -133,11 +133,17 @@ def control_position(weights: Mapping[str, np.ndarray], control: str) -> tuple[i
     control's, and the share of all their demonstrations weighted above the control's median
     weight. 0 and 0.0: no demonstration looks more feasible than the imitator itself. Uses no
     feasibility label."""
-    own = np.asarray(weights[control], dtype=np.float64)
-    others = [np.asarray(w, dtype=np.float64) for n, w in weights.items() if n != control]
+    return _how_many_above(weights, control, "the control")
+
+
+def _how_many_above(values: Mapping[str, np.ndarray], name: str, what: str) -> tuple[int, float]:
+    """(how many of the other demonstrators' mean values exceed ``name``'s, the share of all their
+    values above ``name``'s median)."""
+    own = np.asarray(values[name], dtype=np.float64)
+    others = [np.asarray(v, dtype=np.float64) for n, v in values.items() if n != name]
     if not others:
-        raise ValueError("the control needs demonstrators to be compared with")
-    rank = sum(float(w.mean()) > float(own.mean()) for w in others)
+        raise ValueError(f"{what} needs demonstrators to be compared with")
+    rank = sum(float(v.mean()) > float(own.mean()) for v in others)
     return int(rank), float(np.mean(np.concatenate(others) > np.median(own)))
 
 
@@ -148,12 +154,7 @@ def negative_position(scores: Mapping[str, np.ndarray], negative: str) -> tuple[
     the negative's (harder to track than it), and the share of all their demonstrations scored above
     the negative's median. 0 and 0.0: every demonstration looks more feasible than the negative.
     Uses no feasibility label."""
-    own = np.asarray(scores[negative], dtype=np.float64)
-    others = [np.asarray(d, dtype=np.float64) for n, d in scores.items() if n != negative]
-    if not others:
-        raise ValueError("the negative control needs demonstrators to be compared with")
-    rank = sum(float(d.mean()) > float(own.mean()) for d in others)
-    return int(rank), float(np.mean(np.concatenate(others) > np.median(own)))
+    return _how_many_above(scores, negative, "the negative control")
 
 
 def demonstrator_consistency(distances: Mapping[str, np.ndarray]) -> float:

@@ -101,10 +101,12 @@ def paced_demonstrations(control: DemonstrationSet, setting: Setting, factor: in
     ``factor``, the rewards of the steps merged summed, the action of each merged step's first.
 
     The imitator's own motion, faster than its expert makes it: where the expert moves about as
-    fast as the robot can (the locomotion settings' rewards ask for speed; the point mass's planner
-    at its top speed), it is beyond what the imitator can do, so a feasibility score worth trusting
-    weighs it below the demonstrators (a negative control). It is not infeasible by construction
-    where the expert moves slower than its robot allows."""
+    fast as the robot can (the locomotion settings' rewards ask for speed), it is beyond what the
+    imitator can do, so a feasibility score worth trusting weighs it below the demonstrators (a
+    negative control). It is not infeasible by construction where the expert moves slower than its
+    robot allows. The paced trajectories are 1/``factor`` as long: where D's horizon reaches past
+    their end (the point mass's 50-step episodes), D sums fewer steps and is smaller for that alone
+    (``FmdpConfig.unequal_lengths``)."""
     if factor < 2:
         raise ValueError(f"the pace factor must be an integer >= 2, got {factor}")
     env = setting.imitator.make()
