@@ -76,7 +76,9 @@ def run(
     # the rule's numbers come from the demonstrators and the positive control alone, so that the
     # negative control (a diagnostic) changes neither C, nor the adaptive sigma, nor the choice
     distances = {n: results[n].scores.distances for n in demos}
-    weights = demonstrator_weights(distances, cfg.weights, excursions_for(setting, demos, cfg.fmdp, cfg.weights))
+    excursions = excursions_for(setting, scored, cfg.fmdp, cfg.weights)  # None unless D / E is weighed
+    mine = None if excursions is None else {n: excursions[n] for n in demos}
+    weights = demonstrator_weights(distances, cfg.weights, mine)
     rank, share = control_position(weights, CONTROL)
     row: dict[str, Any] = {
         "setting": setting_name,
@@ -92,9 +94,8 @@ def run(
     if negative:
         # by the score the weights decrease with (D, or D / E), over the demonstrators and the negative
         others = {n: results[n].scores.distances for n in scored if n != CONTROL}
-        excursions = excursions_for(setting, {n: scored[n] for n in others}, cfg.fmdp, cfg.weights)
         if excursions is not None:
-            others = relative_distances(others, excursions)
+            others = relative_distances(others, {n: excursions[n] for n in others})
         row["negative_rank"], row["negative_share_above"] = negative_position(others, PACED)
         row["mean_distance"][PACED] = float(np.mean(results[PACED].scores.distances))
     row["seconds"] = time.perf_counter() - t0
