@@ -117,6 +117,18 @@ profiles:
       setting: [swimmer]
       seed: [0, 1, 2, 3, 4]
       method: [oracle, gail]
+  walker2d-first-paper:
+    description: Walker2d first alone with the paper's backbone, so that the check's paper cell of this setting has a results file (the figure in BENCHMARKS.md's Stage 2 section ran before results files were kept); seed by seed (10 trials, about 45 min on 2 cores)
+    grid:
+      setting: [walker2d-first]
+      seed: [0, 1, 2, 3, 4]
+      method: [oracle, gail]
+  halfcheetah-first-paper:
+    description: HalfCheetah first alone with the paper's backbone, as walker2d-first-paper (10 trials, about 55 min on 2 cores)
+    grid:
+      setting: [halfcheetah-first]
+      seed: [0, 1, 2, 3, 4]
+      method: [oracle, gail]
   hopper-ppo:
     description: Hopper alone with the ppo backbone (10 trials, about an hour on 2 cores)
     base: {gaifo: {backbone: ppo}}
