@@ -142,6 +142,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="another draw of episodes from the same experts (K > 0: <demonstrator>.drawK.npz; trials pick it with demo_draw)",
     )
     b.add_argument("--json", action="store_true", help="print JSON (one object per demonstrator built)")
+    dl = dsub.add_parser(
+        "list",
+        help="the built demonstrations: count, return, share of the imitator's ceiling, content hash",
+    )
+    dl.add_argument("settings", nargs="*", metavar="SETTING", help="setting names, or 'all' (default: all)")
+    dl.add_argument("--draw", type=int, default=0, help="the draw to list (0: the first)")
+    dl.add_argument("--json", action="store_true", help="print JSON (one object per demonstrator)")
     im = dsub.add_parser("import", help="import a Minari dataset as one demonstrator's demonstrations")
     im.add_argument("setting")
     im.add_argument("demonstrator")
@@ -323,7 +330,32 @@ def cmd_settings(args: argparse.Namespace) -> int:
 
 
 def cmd_demos(args: argparse.Namespace) -> int:
-    return cmd_demos_import(args) if args.demos_command == "import" else cmd_demos_build(args)
+    commands = {"import": cmd_demos_import, "list": cmd_demos_list, "build": cmd_demos_build}
+    return commands[args.demos_command](args)
+
+
+def cmd_demos_list(args: argparse.Namespace) -> int:
+    from envs import SETTINGS
+    from harness import paths
+    from harness.demos import return_rows, return_table
+    from harness.expert_training import experts_dir
+
+    names = list(SETTINGS) if args.settings in ([], ["all"]) else args.settings
+    settings = [_setting(n) for n in names]
+    if args.draw < 0:
+        raise UsageError(f"--draw must be >= 0, got {args.draw}")
+    rows = return_rows(settings, paths.data_dir(), args.draw, experts_dir())
+    if not any(r["built"] for r in rows):
+        draw = f" (draw {args.draw})" if args.draw else ""
+        raise UsageError(
+            f"no demonstrations{draw} of {', '.join(names)} in {paths.data_dir()} "
+            f"(run `harness demos build {' '.join(names)}`)"
+        )
+    if args.json:  # each file relative to the data folder, so that the rows can be committed as they are
+        print(json.dumps([{k: v for k, v in r.items() if k != "path"} for r in rows], indent=1))
+    else:
+        print(return_table(rows))
+    return 0
 
 
 def cmd_demos_import(args: argparse.Namespace) -> int:
@@ -405,10 +437,8 @@ def cmd_demos_build(args: argparse.Namespace) -> int:
 
             build_many(settings, paths.data_dir(), experts_dir(), args.count, on_done=done, draw=args.draw)
         console.info(f"\nbuilt {total} demonstrators in {time.perf_counter() - started:.0f} s\n")
-    if args.json:
-        print(json.dumps(return_rows(settings, paths.data_dir(), args.draw)))
-    else:
-        print(return_table(settings, paths.data_dir(), args.draw))
+    rows = return_rows(settings, paths.data_dir(), args.draw, experts_dir())
+    print(json.dumps(rows) if args.json else return_table(rows))
     return 0
 
 

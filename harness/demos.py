@@ -49,46 +49,72 @@ def build_many(
     return out
 
 
-def return_rows(settings: list[Setting], root: Path, draw: int = 0) -> list[dict[str, Any]]:
-    """Each built demonstrator's demonstrations: count, mean and std of their return, the paper's
-    Table 4 return of the setting, its feasibility label and its file."""
+def return_rows(
+    settings: list[Setting], root: Path, draw: int = 0, experts_root: Path | None = None
+) -> list[dict[str, Any]]:
+    """Each demonstrator's demonstrations: count, how many end before the setting's horizon (a
+    fall, or a goal reached), mean and std of their return, that mean as a share of the
+    imitator's ceiling (``algos.experts.imitator_ceiling``: its planner, or its committed expert
+    under ``experts_root``; none without either), the paper's Table 4 return of the setting, the
+    feasibility label, the file (``path``, and ``file`` relative to ``root``) and its content
+    hash (``harness.provenance.dataset_summary``, as runs record it). A demonstrator whose file
+    is not built gets a row with ``built`` False and nothing else measured."""
+    from algos.experts import imitator_ceiling
     from algos.pipeline import demonstration_path
+    from harness.provenance import dataset_summary
 
     rows = []
     for s in settings:
+        ceiling = imitator_ceiling(s, experts_root)
         for d in s.demonstrators:
             path = demonstration_path(root, s.name, d.name, draw)
-            if not path.exists():
-                continue
-            rets = np.array([t.ret for t in DemonstrationSet.load(path).trajectories])
-            rows.append(
-                {
-                    "setting": s.name,
-                    "demonstrator": d.name,
-                    "feasible": d.feasible,
-                    "demonstrations": len(rets),
-                    "return_mean": float(rets.mean()),
-                    "return_std": float(rets.std()),
-                    "paper_return": s.paper_demo_return,
-                    "draw": draw,
-                    "path": str(path),
-                }
-            )
+            row: dict[str, Any] = {
+                "setting": s.name,
+                "demonstrator": d.name,
+                "feasible": d.feasible,
+                "draw": draw,
+                "path": str(path),
+                "file": str(path.relative_to(root)) if path.is_relative_to(root) else str(path),
+                "built": path.exists(),
+            }
+            if path.exists():
+                demos = DemonstrationSet.load(path)
+                summary = dataset_summary(demos)
+                row.update(
+                    demonstrations=summary["trajectories"],
+                    shorter_than_horizon=sum(len(t) < s.horizon for t in demos.trajectories),
+                    return_mean=summary["mean_return"],
+                    return_std=float(np.std([t.ret for t in demos.trajectories])),
+                    ceiling=ceiling,
+                    share_of_ceiling=summary["mean_return"] / ceiling if ceiling else None,
+                    paper_return=s.paper_demo_return,
+                    sha256=summary["sha256"],
+                )
+            rows.append(row)
     return rows
 
 
-def return_table(settings: list[Setting], root: Path, draw: int = 0) -> str:
-    """Markdown: mean return of each demonstrator's demonstrations against the paper's Table 4."""
+def return_table(rows: list[dict[str, Any]]) -> str:
+    """Markdown of ``return_rows``: each demonstrator's demonstrations, their return against the
+    imitator's ceiling and the paper's Table 4."""
     lines = [
-        "| setting | demonstrator | demonstrations | return (mean +- std) | paper Table 4 | ratio |",
-        "|---|---|---|---|---|---|",
+        "| setting | demonstrator | label | demonstrations (shorter than the horizon) | return (mean +- std) "
+        "| share of the imitator's ceiling | paper Table 4 | share of Table 4 | sha256 |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in return_rows(settings, root, draw):
+    for r in rows:
+        label = "feasible" if r["feasible"] else "infeasible"
+        if not r["built"]:
+            lines.append(f"| {r['setting']} | {r['demonstrator']} | {label} | not built | | | | | |")
+            continue
         paper = r["paper_return"]
-        ratio = f"{r['return_mean'] / paper:.0%}" if paper else ""
+        of_paper = f"{r['return_mean'] / paper:.0%}" if paper else ""
+        share = "" if r["share_of_ceiling"] is None else f"{r['share_of_ceiling']:.0%} of {r['ceiling']:.4g}"
         lines.append(
-            f"| {r['setting']} | {r['demonstrator']} | {r['demonstrations']} | "
-            f"{r['return_mean']:.1f} +- {r['return_std']:.1f} | {paper if paper else ''} | {ratio} |"
+            f"| {r['setting']} | {r['demonstrator']} | {label} | {r['demonstrations']} "
+            f"({r['shorter_than_horizon']}) | {r['return_mean']:.1f} +- {r['return_std']:.1f} | {share} "
+            f"| {paper if paper else ''} | {of_paper} "
+            f"| {r['sha256'][:12]} |"
         )
     return "\n".join(lines)
 

@@ -22,7 +22,8 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.parametrize(
-    "cmd", [[], ["demo"], ["settings"], ["demos", "build"], ["feasibility"], ["train"], ["sweep"], ["ui"]]
+    "cmd",
+    [[], ["demo"], ["settings"], ["demos", "build"], ["demos", "list"], ["feasibility"], ["train"], ["sweep"], ["ui"]],
 )
 def test_every_subcommand_has_help(cmd, capsys):
     with pytest.raises(SystemExit) as exc:
@@ -51,6 +52,46 @@ def test_settings_json(tmp_path):
 
     for d in pm["demonstrators"]:
         gym.make(d["gym_id"]).reset(seed=0)
+
+
+def test_demos_list_measures_each_built_demonstrator_against_the_imitators_ceiling(harness_home, capsys):
+    """Count, how many end before the horizon, return against the ceiling, content hash; a
+    demonstrator not built is listed as such."""
+    import numpy as np
+
+    from algos.demonstrations import DemonstrationSet
+    from algos.experts import imitator_ceiling
+    from algos.pipeline import demonstration_path
+    from envs import get_setting
+    from harness import paths
+    from harness.cli import main
+
+    setting = get_setting("pointmass")
+    demonstration_path(paths.data_dir(), "pointmass", "ghost", 0).unlink()
+    assert main(["demos", "list", "pointmass", "--json"]) == 0
+    rows = {r["demonstrator"]: r for r in json.loads(capsys.readouterr().out)}
+    assert list(rows) == [d.name for d in setting.demonstrators]
+    assert rows["ghost"]["built"] is False and "return_mean" not in rows["ghost"]
+    assert all("path" not in r and r["file"] == f"pointmass/{n}.npz" for n, r in rows.items())  # no machine's path
+    ceiling = imitator_ceiling(setting)
+    for d in setting.demonstrators[:3]:
+        r = rows[d.name]
+        demos = DemonstrationSet.load(demonstration_path(paths.data_dir(), "pointmass", d.name, 0))
+        rets = [t.ret for t in demos.trajectories]
+        assert r["built"] and r["feasible"] == d.feasible and r["demonstrations"] == d.count == len(rets)
+        assert r["return_mean"] == pytest.approx(np.mean(rets)) and r["sha256"] == demos.content_hash()
+        assert r["shorter_than_horizon"] == sum(len(t) < setting.horizon for t in demos.trajectories)
+        assert r["ceiling"] == pytest.approx(ceiling) and r["share_of_ceiling"] == pytest.approx(
+            np.mean(rets) / ceiling
+        )
+    # the demonstrators' routes differ, and so do their returns
+    assert len({round(rows[n]["return_mean"], 6) for n in ("rotated", "weak", "fast")}) == 3
+    assert main(["demos", "list", "pointmass"]) == 0
+    table = capsys.readouterr().out
+    assert "| pointmass | ghost | infeasible | not built |" in table
+    r = rows["rotated"]
+    assert f"| {r['demonstrations']} ({r['shorter_than_horizon']}) | {r['return_mean']:.1f} +- " in table
+    assert f"{r['share_of_ceiling']:.0%} of {ceiling:.4g} |" in table and r["sha256"][:12] in table
 
 
 def test_demo_yaml_is_the_embedded_demo_spec():
