@@ -346,10 +346,10 @@ def cmd_demos_list(args: argparse.Namespace) -> int:
         raise UsageError(f"--draw must be >= 0, got {args.draw}")
     rows = return_rows(settings, paths.data_dir(), args.draw, experts_dir())
     if not any(r["built"] for r in rows):
-        draw = f" (draw {args.draw})" if args.draw else ""
+        draw, flag = (f" (draw {args.draw})", f" --draw {args.draw}") if args.draw else ("", "")
         raise UsageError(
             f"no demonstrations{draw} of {', '.join(names)} in {paths.data_dir()} "
-            f"(run `harness demos build {' '.join(names)}`)"
+            f"(run `harness demos build {' '.join(names)}{flag}`)"
         )
     if args.json:  # each file relative to the data folder, so that the rows can be committed as they are
         print(json.dumps([{k: v for k, v in r.items() if k != "path"} for r in rows], indent=1))
