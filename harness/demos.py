@@ -65,16 +65,18 @@ def return_rows(
 
     rows = []
     for s in settings:
-        ceiling = imitator_ceiling(s, experts_root)
+        files = {d.name: demonstration_path(root, s.name, d.name, draw) for d in s.demonstrators}
+        # the planner's ceiling costs episodes: only for a setting with something to compare with it
+        ceiling = imitator_ceiling(s, experts_root) if any(p.exists() for p in files.values()) else None
         for d in s.demonstrators:
-            path = demonstration_path(root, s.name, d.name, draw)
+            path = files[d.name]
             row: dict[str, Any] = {
                 "setting": s.name,
                 "demonstrator": d.name,
                 "feasible": d.feasible,
                 "draw": draw,
                 "path": str(path),
-                "file": str(path.relative_to(root)) if path.is_relative_to(root) else str(path),
+                "file": str(path.relative_to(root)),
                 "built": path.exists(),
             }
             if path.exists():
