@@ -7,7 +7,9 @@ raised in steps; ``--fresh`` starts over, and SAC always does (its replay buffer
 With several seeds, each seed trains a candidate (from the same committed expert, in parallel)
 under ``experts/.candidates/`` and the one with the highest expected return replaces the
 committed expert only if it beats it: one PPO seed is a lottery on these bodies (docs/GUIDE.md),
-and this keeps the best ticket.
+and this keeps the best ticket. Every call's candidates stay on record in the expert's meta.json
+(``history``, oldest first; ``candidates`` and ``kept`` repeat the last call's), whichever expert
+is kept.
 """
 
 from __future__ import annotations
@@ -108,9 +110,20 @@ def train_all(
     ``candidates`` (default: with two or more seeds): one candidate per seed and variant, the best
     kept only if it beats the committed expert (``keep_best``), and the kept experts' metas
     returned; otherwise the expert is trained in place and each trained expert's meta returned."""
+    call = {"algorithm": algorithm, "fresh": not resume}
     if not (len(seeds) >= 2 if candidates is None else candidates):
+        before = {v.name: _meta(experts_dir() / v.name) for v in vs}
         refs = [_train.remote(v.name, str(experts_dir() / v.name), steps, seeds[0], resume, algorithm) for v in vs]
-        return _gather(refs, on_done)
+        trained = _gather(refs, on_done)
+        for meta in trained:  # trained in place: this expert is kept whatever it returns
+            folder = experts_dir() / meta["variant"]
+            record = [_candidate(meta)]
+            kept = {"candidates": record, "kept": f"seed {meta['seed']} (trained in place)"}
+            stored = {k: v for k, v in meta.items() if k != "variant"}
+            stored.update(kept, history=[*_history(before[meta["variant"]]), {**call, **kept}])
+            (folder / "meta.json").write_text(json.dumps(stored, indent=2))
+            meta.update(stored)
+        return trained
     pool = experts_dir() / ".candidates"
     folders_of: dict[str, list[Path]] = {}
     refs = []
@@ -125,7 +138,7 @@ def train_all(
             folders_of.setdefault(v.name, []).append(folder)
             refs.append(_train.remote(v.name, str(folder), steps, s, resume, algorithm))
     _gather(refs, on_done)
-    kept = [keep_best(experts_dir() / name, folders) for name, folders in folders_of.items()]
+    kept = [keep_best(experts_dir() / name, folders, call) for name, folders in folders_of.items()]
     if pool.exists() and not any(pool.iterdir()):
         pool.rmdir()
     return kept
@@ -142,16 +155,39 @@ def _gather(refs: list[Any], on_done: Any) -> list[dict[str, Any]]:
     return results
 
 
-def keep_best(folder: Path, candidates: list[Path]) -> dict[str, Any]:
+def _meta(folder: Path) -> dict[str, Any] | None:
+    return json.loads((folder / "meta.json").read_text()) if (folder / "meta.json").is_file() else None
+
+
+def _candidate(meta: dict[str, Any]) -> dict[str, Any]:
+    return {"seed": meta["seed"], "return_mean": meta["return_mean"], "steps": meta["steps"]}
+
+
+def _history(meta: dict[str, Any] | None) -> list[dict[str, Any]]:
+    """The candidates of every earlier call on this expert, oldest first: its ``history``, or
+    for a meta.json written before histories were kept, its last call's ``candidates``."""
+    if meta is None:
+        return []
+    if "history" in meta:
+        return list(meta["history"])
+    if "candidates" in meta:
+        return [{"candidates": meta["candidates"], "kept": meta.get("kept")}]
+    return []
+
+
+def keep_best(folder: Path, candidates: list[Path], call: dict[str, Any] | None = None) -> dict[str, Any]:
     """Replace the expert in ``folder`` by the candidate with the highest expected return if it
     beats the one there (or there is none), record every candidate's seed and return in the kept
-    expert's meta.json, and remove the candidates. Returns the kept meta (``kept``: which)."""
+    expert's meta.json (``candidates``, and appended to ``history`` with ``call``: how they were
+    trained), and remove the candidates. Returns the kept meta (``kept``: which)."""
     metas = [(json.loads((c / "meta.json").read_text()), c) for c in candidates]
     best_meta, best = max(metas, key=lambda mc: mc[0]["return_mean"])
-    record = [{"seed": m["seed"], "return_mean": m["return_mean"], "steps": m["steps"]} for m, _ in metas]
-    current = json.loads((folder / "meta.json").read_text()) if (folder / "meta.json").is_file() else None
+    record = [_candidate(m) for m, _ in metas]
+    current = _meta(folder)
+    history = _history(current)
     if current is None or best_meta["return_mean"] > current["return_mean"]:
-        meta = {**best_meta, "candidates": record, "kept": f"seed {best_meta['seed']}"}
+        kept = {"candidates": record, "kept": f"seed {best_meta['seed']}"}
+        meta = {**best_meta, **kept, "history": [*history, {**(call or {}), **kept}]}
         (best / "meta.json").write_text(json.dumps(meta, indent=2))
         old = folder.with_name(folder.name + ".old.tmp")
         if folder.exists():
@@ -160,7 +196,8 @@ def keep_best(folder: Path, candidates: list[Path]) -> dict[str, Any]:
         if old.exists():
             shutil.rmtree(old)
     else:
-        meta = {**current, "candidates": record, "kept": "the committed expert (no candidate beat it)"}
+        kept = {"candidates": record, "kept": "the committed expert (no candidate beat it)"}
+        meta = {**current, **kept, "history": [*history, {**(call or {}), **kept}]}
         (folder / "meta.json").write_text(json.dumps(meta, indent=2))
     for c in candidates:
         if c.exists():

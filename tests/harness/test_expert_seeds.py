@@ -34,15 +34,38 @@ def test_the_best_candidate_replaces_a_worse_committed_expert_and_nothing_else_d
     # none beats it: the committed expert stays, with the candidates on record
     for c, (s, r) in zip(cands[:2], ((4, 2.0), (5, 7.9))):
         _expert(c, s, r, f"seed{s}")
-    meta = keep_best(committed, cands[:2])
+    meta = keep_best(committed, cands[:2], {"algorithm": "sac", "fresh": True})
     assert (committed / "which").read_text() == "seed2" and meta["kept"].startswith("the committed expert")
-    assert [c["seed"] for c in json.loads((committed / "meta.json").read_text())["candidates"]] == [4, 5]
+    on_disk = json.loads((committed / "meta.json").read_text())
+    assert [c["seed"] for c in on_disk["candidates"]] == [4, 5]
+    # both calls stay on record, oldest first, with how the second call trained
+    assert [[c["seed"] for c in h["candidates"]] for h in on_disk["history"]] == [[1, 2, 3], [4, 5]]
+    assert [h["kept"] for h in on_disk["history"]] == ["seed 2", meta["kept"]]
+    assert on_disk["history"][1]["algorithm"] == "sac" and on_disk["history"][1]["fresh"] is True
 
     # nothing committed yet: the best candidate becomes the expert
     fresh = tmp_path / "Hopper-gravity1"
     _expert(cands[0], 6, 1.0, "seed6")
     _expert(cands[1], 7, -1.0, "seed7")
     assert keep_best(fresh, cands[:2])["kept"] == "seed 6" and (fresh / "which").read_text() == "seed6"
+    assert [[c["seed"] for c in h["candidates"]] for h in json.loads((fresh / "meta.json").read_text())["history"]] == [
+        [6, 7]
+    ]
+
+
+def test_a_meta_written_before_histories_were_kept_starts_the_history_with_its_last_call(tmp_path):
+    committed = tmp_path / "Walker2d-friction19.9"
+    _expert(committed, 1, 5.0, "committed")
+    meta = json.loads((committed / "meta.json").read_text())
+    old_call = {"candidates": [{"seed": 6, "return_mean": 4.0, "steps": 10}], "kept": "the committed expert"}
+    (committed / "meta.json").write_text(json.dumps({**meta, **old_call}))
+    cand = tmp_path / ".candidates" / "c8"
+    _expert(cand, 8, 6.0, "seed8")
+    kept = keep_best(committed, [cand])
+    assert kept["kept"] == "seed 8" and kept["history"] == [
+        old_call,
+        {"candidates": kept["candidates"], "kept": "seed 8"},
+    ]
 
 
 @pytest.mark.expensive
@@ -79,3 +102,14 @@ def test_seeds_train_in_parallel_and_keep_the_best_real_expert(ray_local, harnes
     assert sac["algorithm"] == ("sac" if sac["kept"] == "seed 5" else "ppo")
     assert sac["return_mean"] == max(last["return_mean"], sac["candidates"][0]["return_mean"])
     assert ExpertPolicy(folder)(v.make().observation_space.sample()[None]).shape == (1, 3)
+
+    # one seed trained in place (no candidates): kept whatever it returns, every call on record
+    train_all([v], steps=2048, seeds=[6], resume=False)
+    final = json.loads((folder / "meta.json").read_text())
+    assert final["seed"] == 6 and final["kept"] == "seed 6 (trained in place)" and final["steps"] == 2048
+    assert [[c["seed"] for c in h["candidates"]] for h in final["history"]] == [[0, 1], [2, 3], [4], [5], [6]]
+    assert [(h["algorithm"], h["fresh"]) for h in final["history"]] == [("ppo", False)] * 2 + [
+        ("ppo", True),
+        ("sac", True),
+        ("ppo", True),
+    ]
