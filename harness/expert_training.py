@@ -117,10 +117,12 @@ def train_all(
         trained = _gather(refs, on_done)
         for meta in trained:  # trained in place: this expert is kept whatever it returns
             folder = experts_dir() / meta["variant"]
-            record = [_candidate(meta)]
-            kept = {"candidates": record, "kept": f"seed {meta['seed']} (trained in place)"}
+            outcome: dict[str, Any] = {
+                "candidates": [_candidate(meta)],
+                "kept": f"seed {meta['seed']} (trained in place)",
+            }
             stored = {k: v for k, v in meta.items() if k != "variant"}
-            stored.update(kept, history=[*_history(before[meta["variant"]]), {**call, **kept}])
+            stored.update(outcome, history=[*_history(before[meta["variant"]]), {**call, **outcome}])
             (folder / "meta.json").write_text(json.dumps(stored, indent=2))
             meta.update(stored)
         return trained
