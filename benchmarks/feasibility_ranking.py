@@ -38,6 +38,7 @@ from envs import MUJOCO_SETTINGS, get_setting
 from harness import paths
 from harness.cache import FmdpCache
 from harness.config import make_trial_config
+from harness.provenance import build_id, content_digests
 from harness.stage1 import score_all
 from harness.sweep import init_ray
 
@@ -95,6 +96,7 @@ def run_one(
         "fmdp": fmdp,
         "horizon": cfg.fmdp.horizon_steps(1000),
         "seconds": seconds,
+        "demonstrations_sha256": content_digests(demos),
         "demonstrators": rows,
         "ranked_by_weight": min(r["mean_weight"] for r in feas) > max(r["mean_weight"] for r in infeas),
         "ranked_by_distance": max(r["mean_distance"] for r in feas) < min(r["mean_distance"] for r in infeas),
@@ -108,15 +110,19 @@ def run_one(
 
 
 def report(path: str) -> str:
-    """Markdown: per setting, method, demonstration draw and f-MDP options, mean weight (and D) of
-    each demonstrator over seeds (rows written before the method and the draw were recorded: '-')."""
+    """Markdown: per setting, method, demonstration draw, build of the demonstrations and f-MDP
+    options, mean weight (and D) of each demonstrator over seeds (rows written before the method,
+    the draw or the demonstrations' digests were recorded: '-'). Rows of two builds of the same
+    demonstrations are never pooled."""
     rows = [json.loads(line) for line in open(path) if line.strip()]
-    groups: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
+    groups: dict[tuple[str, str, str, str, str], list[dict[str, Any]]] = {}
     for r in rows:
-        key = (r["setting"], str(r.get("method", "-")), str(r.get("draw", "-")), json.dumps(r["fmdp"], sort_keys=True))
+        build = build_id(r["demonstrations_sha256"]) if "demonstrations_sha256" in r else "-"
+        fmdp = json.dumps(r["fmdp"], sort_keys=True)
+        key = (r["setting"], str(r.get("method", "-")), str(r.get("draw", "-")), build, fmdp)
         groups.setdefault(key, []).append(r)
     out = []
-    for (setting, method, draw, fmdp), rs in groups.items():
+    for (setting, method, draw, build, fmdp), rs in groups.items():
         names = list(rs[0]["demonstrators"])
         ok = sum(r["ranked_by_weight"] for r in rs)
         cells = []
@@ -142,13 +148,13 @@ def report(path: str) -> str:
         else:  # rows written before D / E was recorded
             rel = "-"
         out.append(
-            f"| {setting} | {method} | {draw} | {opts} | {' / '.join(cells)} | {ok} of {len(rs)} ({', '.join(str(r['seed']) for r in rs)}) "
+            f"| {setting} | {method} | {draw} | {build} | {opts} | {' / '.join(cells)} | {ok} of {len(rs)} ({', '.join(str(r['seed']) for r in rs)}) "
             f"| {share} | {rel} |"
         )
     head = (
-        "| setting | method | draw | f-MDP options | mean weight (mean D) per demonstrator, * = i, ii | seeds ranked "
-        "i, ii > iii, iv | p_w on i, ii: sigma 5 / adaptive | mean D / E per demonstrator: seeds ranked, p_w on i, ii "
-        "(adaptive sigma) |\n|---|---|---|---|---|---|---|---|"
+        "| setting | method | draw | build | f-MDP options | mean weight (mean D) per demonstrator, * = i, ii | "
+        "seeds ranked i, ii > iii, iv | p_w on i, ii: sigma 5 / adaptive | mean D / E per demonstrator: seeds ranked, "
+        "p_w on i, ii (adaptive sigma) |\n|---|---|---|---|---|---|---|---|---|"
     )
     return head + "\n" + "\n".join(out)
 

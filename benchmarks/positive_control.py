@@ -54,7 +54,7 @@ from harness import paths
 from harness.cache import FmdpCache
 from harness.config import make_trial_config
 from harness.expert_training import experts_dir
-from harness.provenance import write_benchmark_result
+from harness.provenance import content_digests, write_benchmark_result
 from harness.stage1 import score_all
 from harness.sweep import init_ray
 
@@ -64,7 +64,8 @@ def run(
 ) -> dict[str, Any]:
     setting = get_setting(setting_name)
     cfg = make_trial_config({"setting": setting_name, "method": "ours-paper", "seed": seed, **options})
-    demos = dict(load_demonstrations(setting, paths.data_dir()))
+    built = load_demonstrations(setting, paths.data_dir())
+    demos = dict(built)
     demos[CONTROL] = imitator_demonstrations(setting, control_count, experts_dir())
     scored = dict(demos)
     if negative:
@@ -85,6 +86,7 @@ def run(
         "candidate": label,
         "options": options,
         "seed": seed,
+        "demonstrations_sha256": content_digests(built),
         "control_rank": rank,
         "control_share_above": share,
         "consistency": demonstrator_consistency(distances),

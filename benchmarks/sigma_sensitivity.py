@@ -27,7 +27,7 @@ from envs import SETTINGS, get_setting
 from harness import paths
 from harness.cache import FmdpCache, fmdp_key, key_inputs
 from harness.config import make_trial_config
-from harness.provenance import write_benchmark_result
+from harness.provenance import content_digests, write_benchmark_result
 
 
 def feasible_share(weights: dict[str, np.ndarray], demos: dict[str, Any], feasible: set[str]) -> float:
@@ -62,6 +62,7 @@ def shares(
         "seed": seed,
         "draw": draw,
         "distance": cfg.weights.distance,
+        "demonstrations_sha256": content_digests(demos),
         "share": out,
     }
 

@@ -58,6 +58,19 @@ def dataset_summary(demos: DemonstrationSet) -> dict[str, Any]:
     }
 
 
+def content_digests(demos: Mapping[str, DemonstrationSet]) -> dict[str, str]:
+    """Each demonstrator's content hash (the sha256 that ``harness demos list`` and results files
+    show): what a benchmark row records of the demonstrations it used."""
+    return {name: ds.content_hash() for name, ds in demos.items()}
+
+
+def build_id(digests: Mapping[str, str]) -> str:
+    """A short name of one build of a setting's demonstrations: the first 12 hex digits of
+    ``demonstrations_digest`` over these content hashes (the prefix of the MLflow tag
+    ``demonstrations_sha256`` of trials that used the same set)."""
+    return demonstrations_digest({d: {"sha256": h} for d, h in digests.items()})[:12]
+
+
 def demonstrations_key(setting: str, draw: int = 0) -> str:
     """How provenance names one setting's demonstrations: the setting, with ``.draw<K>`` for K > 0."""
     return setting if draw == 0 else f"{setting}.draw{draw}"

@@ -145,3 +145,19 @@ def test_the_ranking_reports_each_method_and_draw_of_a_file_in_a_row_of_its_own(
     body = ranking.report(str(path)).splitlines()[2:]
     assert [line.split(" | ")[1:3] for line in body] == [["ours", "1"], ["ours-tuned", "1"], ["ours", "0"]]
     assert "2 of 2 (100, 101)" in body[0] and "0 of 1 (100)" in body[1] and "a* 0.85" in body[0]
+
+    # two builds of the same demonstrations are never pooled: a row of its own per build, named by
+    # the prefix of the digest that trial runs are tagged with; rows without digests: '-'
+    from harness.provenance import build_id, demonstrations_digest
+
+    old, new = {"a": "1" * 64, "b": "2" * 64}, {"a": "3" * 64, "b": "2" * 64}
+    built = [
+        {**row("ours", 1, 100, 0.9), "demonstrations_sha256": old},
+        {**row("ours", 1, 101, 0.8), "demonstrations_sha256": new},
+    ]
+    built.append({**row("ours", 1, 102, 0.7), "demonstrations_sha256": dict(reversed(list(new.items())))})
+    path.write_text("".join(json.dumps(r) + "\n" for r in [*built, rows[0]]))
+    body = ranking.report(str(path)).splitlines()[2:]
+    assert [line.split(" | ")[3] for line in body] == [build_id(old), build_id(new), "-"]
+    assert "1 of 1 (100)" in body[0] and "2 of 2 (101, 102)" in body[1] and "1 of 1 (100)" in body[2]
+    assert build_id(new) == demonstrations_digest({d: {"sha256": h} for d, h in new.items()})[:12] != build_id(old)
