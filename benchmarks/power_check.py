@@ -21,6 +21,10 @@ unless the imitator's committed expert now beats it. The line under the table na
 ceilings used and which came from an expert trained since the sweeps ran.
 
     .venv/bin/python benchmarks/power_check.py [--plan benchmarks/power_check.yaml] [--json-out FILE]
+        [--plot FILE.png]
+
+``--plot`` draws every cell's seeds, the oracle's and gail's, as shares of the ceiling, a panel
+per setting and a column per row (a row's ``label`` names its column).
 """
 
 from __future__ import annotations
@@ -58,6 +62,8 @@ def load_plan(path: Path) -> dict[str, Any]:
     for i, row in enumerate(plan["rows"]):
         if not isinstance(row, dict) or not isinstance(row.get("backbone"), str) or not row.get("folders"):
             raise UsageError(f"{path}: row {i + 1} needs a backbone (text) and its results folders")
+        if not isinstance(row.get("label", ""), str):
+            raise UsageError(f"{path}: row {i + 1}'s label must be text")
     return plan
 
 
@@ -141,7 +147,13 @@ def analyse(plan: dict[str, Any], root: Path) -> dict[str, Any]:
                 raise UsageError(f"row {row['backbone']!r}: no_results_file names {s}, which is not an empty cell")
             cells[s]["elsewhere"] = str(text)
         rows.append(
-            {"backbone": row["backbone"], "folders": list(row["folders"]), "cells": cells, "verdict": verdict(cells)}
+            {
+                "backbone": row["backbone"],
+                "label": row.get("label") or row["backbone"],
+                "folders": list(row["folders"]),
+                "cells": cells,
+                "verdict": verdict(cells),
+            }
         )
     return {
         "seeds": seeds,
@@ -221,6 +233,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--plan", type=Path, default=PLAN, help="the rows and their results folders")
     p.add_argument("--json-out", type=Path, help="also write every cell's numbers to this file")
+    p.add_argument("--plot", type=Path, help="also draw every cell's seeds into this PNG")
     args = p.parse_args()
     try:
         body = analyse(load_plan(args.plan), paths.CHECKOUT)
@@ -231,6 +244,13 @@ def main() -> None:
     print(body["table"])
     if args.json_out:
         write_benchmark_result(args.json_out, body)
+    if args.plot:
+        from harness.plots import close, power_check_figure
+
+        args.plot.parent.mkdir(parents=True, exist_ok=True)
+        fig = power_check_figure(body, NAMES)
+        fig.savefig(args.plot, dpi=110)
+        close(fig)
 
 
 if __name__ == "__main__":

@@ -211,3 +211,46 @@ def fmdp_rollout(
     axes[0].set_title(f"{name}: f-MDP rollout vs its demonstration")
     axes[-1].set_xlabel("step t")
     return fig
+
+
+def power_check_figure(body: dict[str, Any], names: dict[str, str]) -> Figure:
+    """The power check at a glance (``benchmarks/power_check.py``'s analysed table): one panel per
+    setting, one column per row of the plan (a backbone at a budget); each seed's final return of
+    the oracle (filled) and of gail (hollow) as a share of the setting's ceiling, each method's
+    mean as a short bar, the 70% line, and the cell's Welch p under its column."""
+    rows = body["rows"]
+    settings = list(names)
+    fig, axes = plt.subplots(
+        1, len(settings), figsize=(3.2 * len(settings), 4.6), constrained_layout=True, sharey=True, squeeze=False
+    )
+    labels = [r.get("label") or r["backbone"] for r in rows]
+    top = 100.0
+    for ax, setting in zip(axes[0], settings):
+        for i, row in enumerate(rows):
+            c = row["cells"][setting]
+            if c["status"] == "not run":
+                ax.text(i, 5, "no file" if c.get("elsewhere") else "not run", ha="center", fontsize=7, rotation=90)
+                continue
+            for method, dx, color, face in (
+                ("oracle", -0.15, "tab:blue", "tab:blue"),
+                ("gail", 0.15, "tab:orange", "none"),
+            ):
+                y = 100 * np.array(list(c[method].values()), dtype=float) / c["ceiling"]
+                if not len(y):
+                    continue
+                top = max(top, float(y.max()))
+                ax.scatter(np.full(len(y), i + dx), y, s=18, facecolors=face, edgecolors=color, zorder=3)
+                ax.plot([i + dx - 0.12, i + dx + 0.12], [y.mean()] * 2, color=color, linewidth=2.5)
+            p = "p\nn/a" if c["p"] is None else f"p\n{c['p']:.2g}"
+            ax.text(i, -16, p, ha="center", fontsize=6.5, linespacing=1.0)
+        ax.axhline(100 * body["rule"]["share"], color="black", linestyle="--", linewidth=1)
+        ceilings = {f"{row['cells'][setting]['ceiling']:.4g}" for row in rows if row["cells"][setting].get("ceiling")}
+        ax.set_title(f"{names[setting]} (ceiling {' / '.join(sorted(ceilings)) or '-'})", fontsize=9)
+        ax.set_xticks(range(len(rows)), labels, rotation=60, ha="right", fontsize=7)
+        ax.set_xlim(-0.6, len(rows) - 0.4)
+    axes[0][0].set_ylim(-20, top + 8)
+    axes[0][0].set_ylabel("final return, % of the ceiling\n(filled: oracle, hollow: gail; bars: means)")
+    fig.suptitle(
+        "The power check: each seed's final return, the oracle against gail (dashed: the 70% bar)", fontsize=10
+    )
+    return fig

@@ -126,6 +126,45 @@ def test_an_expert_trained_since_the_sweeps_raises_the_ceiling_and_the_table_say
     assert "Hopper 1250 (the imitator's expert now; the results files recorded 1000), Swimmer 1000." in line
 
 
+def test_the_figure_draws_every_seed_of_each_cell_as_a_share_of_the_ceiling(tmp_path, no_experts):
+    import numpy as np
+
+    from harness.plots import close, power_check_figure
+
+    folder = write_results(tmp_path / "a", pair("hopper", HIGH, LOW) + pair("swimmer", HIGH[:2], LOW[:1], seeds=[0, 1]))
+    body = run(tmp_path, [{"backbone": "`b` at 1e6", "label": "b, 1e6", "folders": [folder]}])
+    fig = power_check_figure(body, check.NAMES)
+    try:
+        axes = fig.axes
+        assert [ax.get_title().split(" (")[0] for ax in axes] == list(check.NAMES.values())
+        assert [t.get_text() for t in axes[0].get_xticklabels()] == ["b, 1e6"]
+
+        def seeds(ax):  # the scatter points of a panel: (oracle's, gail's) shares in %
+            points = [c.get_offsets()[:, 1] for c in ax.collections]
+            return [sorted(np.round(y, 6)) for y in points]
+
+        assert seeds(axes[0]) == [
+            sorted(np.round([h / CEILING * 100 for h in HIGH], 6)),
+            sorted(np.round([x / CEILING * 100 for x in LOW], 6)),
+        ]
+        assert seeds(axes[1]) == [sorted(np.round([h / CEILING * 100 for h in HIGH[:2]], 6)), [LOW[0] / CEILING * 100]]
+        assert seeds(axes[2]) == [] and any(t.get_text() == "not run" for t in axes[2].texts)
+        assert any(t.get_text() == f"p\n{body['rows'][0]['cells']['hopper']['p']:.2g}" for t in axes[0].texts)
+        assert any(line.get_ydata()[0] == 70.0 for line in axes[0].lines)  # the bar
+    finally:
+        close(fig)
+    proc = subprocess.run(
+        [sys.executable, str(SCRIPT), "--plan", str(tmp_path / "plan.yaml"), "--plot", str(tmp_path / "check.png")],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 0, proc.stderr
+    import matplotlib.pyplot as plt
+
+    assert plt.imread(tmp_path / "check.png").shape[1] > 500
+
+
 def test_bad_plans_and_a_trial_in_two_files_are_one_line_and_exit_2(tmp_path):
     a = write_results(tmp_path / "a", pair("hopper", HIGH, LOW))
     for plan, says in (
@@ -134,6 +173,7 @@ def test_bad_plans_and_a_trial_in_two_files_are_one_line_and_exit_2(tmp_path):
         ({"rows": [{"backbone": "b", "folders": [a, a]}]}, "is in two results files"),
         ({"rows": [{"backbone": "b", "folders": [str(tmp_path / "none")]}]}, "no results file"),
         ({"rows": [{"backbone": "b", "folders": [a], "no_results_file": {"hopper": "x"}}]}, "not an empty cell"),
+        ({"rows": [{"backbone": "b", "label": 3, "folders": [a]}]}, "label must be text"),
     ):
         file = tmp_path / "plan.yaml"
         file.write_text(yaml.safe_dump(plan))
