@@ -13,7 +13,9 @@ a cell measured before results files were kept: shown, but counted as open, sinc
 can check them). A cell is complete with every seed of both; a
 row passes when its complete cells clear both bars, fails when its complete cells cannot clear them
 whatever the missing cells give, and is undecided otherwise. For a cell short of seeds the table
-gives what the missing oracle seeds would have to end at, on average, to bring it to 70%.
+gives what the missing oracle seeds would have to end at, on average, to bring it to 70%, and a
+cell where a trial (of either method) ends above the ceiling says so: there the ceiling is not the
+best the imitator can reach, and its 70% bar is a weak one.
 
 A setting's ceiling is the best return its imitator is known to reach, by the rule of
 ``harness report`` (``harness.report.ceilings_for``): what the row's results files recorded,
@@ -91,6 +93,8 @@ def cell(records: list[TrialRecord], setting: str, seeds: list[int], ceiling: fl
     if ceiling is None:
         raise UsageError(f"the results files of {setting}'s trials record no ceiling for it")
     out["oracle_share"] = float(np.mean(oracle)) / ceiling if oracle else None
+    # a trial of the imitator that ends above the ceiling: the ceiling is not the best it can reach
+    out["best_final_share"] = max(oracle + gail) / ceiling
     out["gail_share"] = float(np.mean(gail)) / ceiling if gail else None
     p = welch_p_value(oracle, gail) if len(oracle) > 1 and len(gail) > 1 else float("nan")
     out["p"] = None if np.isnan(p) else float(p)
@@ -182,6 +186,8 @@ def cell_text(c: dict[str, Any], n_seeds: int) -> str:
     text = f"{share}, p = {p}" + (" (gail ahead)" if behind else "") + f" at {_steps(c['steps'])}"
     if bold:
         text = f"**{text}**"
+    if c.get("best_final_share", 0.0) > 1.0:
+        text += f" (a trial ends at {100 * c['best_final_share']:.0f}% of the ceiling)"
     if not c["complete"]:
         text += f" ({len(c['oracle'])} oracle, {len(c['gail'])} gail of {n_seeds} seeds"
         need = c.get("missing_oracle_need_share")

@@ -74,6 +74,13 @@ def test_three_settings_at_the_share_and_two_above_gail_pass(tmp_path, no_expert
     assert hopper["p"] == pytest.approx(stats.ttest_ind(HIGH, LOW, equal_var=False).pvalue)
     assert row["cells"]["walker2d-first"]["meets_share"] and not row["cells"]["walker2d-first"]["meets_p"]
     assert row["verdict"].startswith("passes: 70% on 3, p < 0.05 on 2")
+    assert "ceiling)" not in check.table({"seeds": [0, 1, 2, 3, 4], "rows": [row]})  # no trial above it
+
+    # a trial that ends above the ceiling (gail's seed 4 here): the cell says so, the rule stays
+    above = write_results(tmp_path / "above", pair("hopper", HIGH, LOW[:4] + [1200.0]))
+    (row,) = run(tmp_path, [{"backbone": "b", "folders": [above]}])["rows"]
+    assert row["cells"]["hopper"]["best_final_share"] == pytest.approx(1.2) and row["cells"]["hopper"]["meets_share"]
+    assert "(a trial ends at 120% of the ceiling)" in check.table({"seeds": [0, 1, 2, 3, 4], "rows": [row]})
 
 
 def test_complete_cells_that_cannot_reach_the_bars_fail_and_open_ones_leave_it_undecided(tmp_path, no_experts):
