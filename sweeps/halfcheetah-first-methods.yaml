@@ -5,6 +5,10 @@
 # 10 trials; the oracle and id_feas profiles 5 more each on the same seeds. Profile `long`: ours and
 # gail at 5e6 steps, seed by seed (each seed's pair runs together), for `harness report`'s budget
 # section, which reads every budget up to 5e6 off the curves; about 4.6 h on 2 cores, resumable.
+# Profile `sac-heldout`: the power check's passing cell (the `sac` backbone at 4e5 steps, where the
+# oracle ends at 101% of the ceiling and above gail on seeds 0-4), ours against gail, the oracle
+# and id_feas on the held-out seeds 100-109 and the second demonstration draw (`harness demos
+# build halfcheetah-first --draw 1` first); 40 trials, about an hour each on one core.
 experiment: halfcheetah-first-methods
 description: ours-tuned (positions only, adaptive sigma) vs gail on HalfCheetah first, 5 seeds, 1e6 GAIfO steps
 base:
@@ -36,3 +40,11 @@ profiles:
     grid:
       seed: [0, 1, 2, 3, 4]
       method: [ours-tuned, gail]
+  sac-heldout:
+    description: ours (label-free options) vs gail, oracle and id_feas with the sac backbone at 4e5 steps, held-out seeds 100-109, demonstration draw 1 (40 trials)
+    base:
+      demo_draw: 1
+      gaifo: {backbone: sac, steps: 400000}
+    grid:
+      seed: [100, 101, 102, 103, 104, 105, 106, 107, 108, 109]
+      method: [ours, gail, oracle, id_feas]
