@@ -223,7 +223,7 @@ def power_check_figure(body: dict[str, Any], names: dict[str, str]) -> Figure:
     fig, axes = plt.subplots(
         1, len(settings), figsize=(3.2 * len(settings), 4.6), constrained_layout=True, sharey=True, squeeze=False
     )
-    labels = [r.get("label") or r["backbone"] for r in rows]
+    labels = [r["label"] for r in rows]
     top = 100.0
     for ax, setting in zip(axes[0], settings):
         for i, row in enumerate(rows):

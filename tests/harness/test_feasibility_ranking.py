@@ -148,7 +148,10 @@ def test_the_ranking_reports_each_method_and_draw_of_a_file_in_a_row_of_its_own(
 
     # two builds of the same demonstrations are never pooled: a row of its own per build, named by
     # the prefix of the digest that trial runs are tagged with; rows without digests: '-'
-    from harness.provenance import build_id, demonstrations_digest
+    from harness.provenance import build_id, provenance_tags
+
+    def dataset_summary_of(sha):  # what provenance.dataset_summary records of a set, its hash and the rest
+        return {"sha256": sha, "trajectories": 1, "transitions": 10, "obs_dim": 2, "mean_return": 0.0}
 
     old, new = {"a": "1" * 64, "b": "2" * 64}, {"a": "3" * 64, "b": "2" * 64}
     built = [
@@ -160,4 +163,6 @@ def test_the_ranking_reports_each_method_and_draw_of_a_file_in_a_row_of_its_own(
     body = ranking.report(str(path)).splitlines()[2:]
     assert [line.split(" | ")[3] for line in body] == [build_id(old), build_id(new), "-"]
     assert "1 of 1 (100)" in body[0] and "2 of 2 (101, 102)" in body[1] and "1 of 1 (100)" in body[2]
-    assert build_id(new) == demonstrations_digest({d: {"sha256": h} for d, h in new.items()})[:12] != build_id(old)
+    # the prefix of the tag a trial run on the same set carries
+    tag = provenance_tags({"demonstrations": {"s": {d: dataset_summary_of(h) for d, h in new.items()}}}, "s")
+    assert build_id(new) == tag["demonstrations_sha256"][:12] != build_id(old)
