@@ -39,7 +39,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper,
 from torch import nn
 
 from algos.config import GaifoConfig
-from algos.demonstrations import DemonstrationSet
+from algos.demonstrations import SUCCESS_KEY, DemonstrationSet
 from algos.feasibility import pair_probabilities
 from algos.imitation import (
     CHECKPOINT_STATE,
@@ -67,7 +67,9 @@ class AbsorbingState(gym.Wrapper):
     step leads to the absorbing state (zeros, indicator 1) instead of ending the episode; one
     more step, absorbing to absorbing with reward 0, then ends it as a truncation, so the RL
     bootstraps from the absorbing state's value, which the discriminator's reward there decides.
-    A truncation by the time limit passes through unchanged.
+    A truncation by the time limit passes through unchanged. The absorbing step's info carries
+    the terminating step's success flag (``SUCCESS_KEY``), which evaluation reads off the last
+    step of an episode.
     """
 
     def __init__(self, env: gym.Env) -> None:
@@ -76,6 +78,7 @@ class AbsorbingState(gym.Wrapper):
         assert isinstance(box, spaces.Box) and len(box.shape) == 1
         self.observation_space = spaces.Box(np.append(box.low, 0.0), np.append(box.high, 1.0), dtype=np.float64)
         self._absorbed = False
+        self._success: dict[str, Any] = {}
 
     @staticmethod
     def absorbing(obs_dim: int) -> np.ndarray:
@@ -92,10 +95,11 @@ class AbsorbingState(gym.Wrapper):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         dim = int(np.prod(self.observation_space.shape or (1,))) - 1
         if self._absorbed:
-            return self.absorbing(dim), 0.0, False, True, {"absorbing": True}
+            return self.absorbing(dim), 0.0, False, True, {**self._success, "absorbing": True}
         obs, reward, terminated, truncated, info = self.env.step(action)
         if terminated:
             self._absorbed = True
+            self._success = {SUCCESS_KEY: info[SUCCESS_KEY]} if SUCCESS_KEY in info else {}
             return self.absorbing(dim), float(reward), False, False, info
         return np.append(obs, 0.0), float(reward), False, truncated, info
 
@@ -253,6 +257,28 @@ class DiscriminatorReplayBuffer(ReplayBuffer):
     transition was collected. ``reward_fn`` (raw s, raw s') -> (n,) is set by the trainer."""
 
     reward_fn: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+
+    def add(
+        self,
+        obs: np.ndarray,
+        next_obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        done: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        """SB3's ``add``, with an absorbing-to-absorbing step (``AbsorbingState``) stored as exactly
+        that: SB3 takes an episode's last next state from VecNormalize's normalised copy, clipped
+        and in float32, and unnormalises it, which moves the absorbing state (zeros, indicator 1:
+        far outside the running statistics, so clipped) elsewhere; the discriminator would then
+        see the generator's ending unlike the expert pairs' and SAC bootstrap from a state it never
+        trains on. Other episode ends are stored as SB3 stores them."""
+        ends = [i for i, info in enumerate(infos) if done[i] and info.get("absorbing")]
+        if ends:
+            next_obs = np.array(next_obs, copy=True)
+            for i in ends:
+                next_obs[i] = AbsorbingState.absorbing(self.obs_shape[0] - 1)
+        super().add(obs, next_obs, action, reward, done, infos)
 
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> ReplayBufferSamples:
         assert self.reward_fn is not None and not self.optimize_memory_usage

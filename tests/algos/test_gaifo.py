@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib.util
+import json
 import tempfile
 
 import gymnasium as gym
@@ -14,6 +16,7 @@ from algos.experts import scripted_demonstrations
 from algos.gaifo import Discriminator, DiscriminatorReplayBuffer, ExpertPairs, WeightedGaifo
 from algos.imitation import has_checkpoint
 from envs import get_setting
+from harness import paths
 
 SETTING = get_setting("pointmass")
 
@@ -211,6 +214,15 @@ def tiny(backbone: str, **over) -> GaifoConfig:
     return GaifoConfig(backbone=backbone, **{**TINY, **extra, **over})
 
 
+def _script(name: str):
+    """A benchmark script under benchmarks/, imported as a module."""
+    spec = importlib.util.spec_from_file_location(name, paths.CHECKOUT / "benchmarks" / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def pairs_of(weights, absorbing: bool = False):
     horizon = SETTING.horizon if absorbing else None
     return ExpertPairs.from_demonstrations(sets(), weights, horizon)
@@ -324,6 +336,68 @@ def test_absorbing_state_follows_a_termination_and_expert_pairs_get_the_same_end
     assert np.all(pairs.s[:-1, -1] == 0) and np.array_equal(pairs.s[0, :-1], fell.observations[0])
     full = pairs_of([np.ones(2), np.ones(2)], absorbing=True)  # point-mass demonstrations run the horizon
     assert len(full.p) == sum(len(t) for ds in sets() for t in ds.trajectories) and np.all(full.s[:, -1] == 0)
+
+
+def test_sac_stores_the_absorbing_ending_exactly_beside_normalisation(tmp_path):
+    """Off-policy with running normalisation, a terminated episode's last two transitions are stored
+    as (s_T-1, absorbing) and (absorbing, absorbing), to the bit: the expert pairs' ending. SB3 by
+    itself stores an episode's last next state as VecNormalize's clipped float32 copy, unnormalised.
+    benchmarks/absorbing_ending.py, on this trainer's checkpoint, finds them at distance 0."""
+    from algos.demonstrations import DemonstrationSet, rollout
+    from algos.gaifo import AbsorbingState
+
+    hopper = get_setting("hopper")
+    fell = rollout(hopper.imitator.make(), lambda o: np.ones(3), seed=0)
+    ds = DemonstrationSet("hopper", "gravity15", hopper.imitator.gym_id, (fell,), 0)
+    pairs = ExpertPairs.from_demonstrations([ds], [np.ones(1)], absorbing_horizon=hopper.horizon)
+    cfg = tiny("sac", normalize=True, absorbing=True, eval_every=10)
+    g = WeightedGaifo(hopper.imitator.make, pairs, cfg, seed=0)
+    g.learn()
+    buf = g.model.replay_buffer
+    obs, nxt = buf.observations[: buf.pos], buf.next_observations[: buf.pos]
+    absorbing = AbsorbingState.absorbing(obs.shape[-1] - 1)
+    at_abs = obs[..., -1] == 1  # (absorbing, absorbing): the episode's end, a truncation
+    into_abs = (obs[..., -1] == 0) & (nxt[..., -1] != 0)  # (s_T-1, absorbing)
+    assert at_abs.sum() >= 5 and at_abs.sum() == into_abs.sum()  # a random Hopper falls within steps
+    assert np.all(nxt[at_abs] == absorbing) and np.all(nxt[into_abs] == absorbing)
+    assert np.all(buf.dones[: buf.pos][at_abs] == 1) and np.all(buf.timeouts[: buf.pos][at_abs] == 1)
+    assert np.all(buf.dones[: buf.pos][into_abs] == 0)
+
+    done = tmp_path / "tune" / "harness-done"
+    g.save(done / "t.checkpoint")
+    final = g.result.curve[-1][1]
+    (done / "t.json").write_text(json.dumps({"eval/final_return": final}))
+    results = tmp_path / "trials.json"
+    results.write_text(json.dumps({"trials": [{"trial": {"method": "oracle", "seed": 0}, "final_return": final}]}))
+    out = tmp_path / "ending.json"
+    argv = ["--tune-dir", str(tmp_path / "tune"), "--results", str(results), "--json-out", str(out)]
+    assert _script("absorbing_ending").main(argv) == 0
+    (row,) = json.loads(out.read_text())["rows"]
+    assert row["method"] == "oracle" and row["absorbing_endings"] == at_abs.sum()
+    assert row["raw_max"] == 0 and row["standardised_max"] == 0
+
+
+def test_absorbing_state_keeps_the_terminating_steps_success_flag():
+    """The episode's last info is the absorbing step's; it carries the success of the step that
+    terminated, which evaluation reads (a robot arm terminates when it reaches its goal)."""
+    from algos.demonstrations import episode_outcomes
+    from algos.gaifo import AbsorbingState
+
+    class Reaches(gym.Env):
+        observation_space = gym.spaces.Box(-1.0, 1.0, (2,), dtype=np.float64)
+        action_space = gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            self.t = 0
+            return np.zeros(2), {}
+
+        def step(self, action):
+            self.t += 1
+            return np.zeros(2), 1.0, self.t == 3, False, {"is_success": self.t == 3}
+
+    assert episode_outcomes(AbsorbingState(Reaches()), lambda o: np.zeros(1), 2, seed=0) == [(3.0, True)] * 2
+    assert episode_outcomes(Reaches(), lambda o: np.zeros(1), 1, seed=0) == [(3.0, True)]
 
 
 OPTIONS = {
