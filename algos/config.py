@@ -375,11 +375,13 @@ class IdFeasConfig(_Strict):
     feasible (ID-Feas above 0.1) demonstration whose initial state lies within a radius. Where the
     method leaves a value open the choice is ours and an option: exploration starts from
     demonstration states (random actions from the imitator's reset rarely reach the states a
-    locomotion demonstration visits), 50 held-out reference trajectories, radius 0.5. Where
-    random actions do not keep the imitator up as long as a demonstration (Hopper), a setting
-    replays each demonstration in pieces as long as the references (``horizon: reference``,
-    algos/presets.py). This project's earlier variants stay as options: ``network: mlp``,
-    ``loss: mse``, ``normalise: max``, ``optimality: nearest``.
+    locomotion demonstration visits), 50 held-out reference trajectories, radius 0.5. The
+    original's references are as long as its demonstrations; random actions keep a MuJoCo
+    imitator on its feet for a few dozen steps, not for a demonstration's 1000, so each
+    demonstration is replayed in pieces as long as the references (``horizon: reference``) and
+    both errors come from replays of the same length. This project's earlier variants stay as
+    options: ``horizon: full``, ``network: mlp``, ``loss: mse``, ``normalise: max``,
+    ``optimality: nearest``.
     """
 
     explore_steps: int = Field(20_000, ge=100)
@@ -404,13 +406,16 @@ class IdFeasConfig(_Strict):
     """Adam learning rate of g (the original: 0.01)."""
     batch_size: int = Field(256, ge=1)
     """Minibatch of g's training."""
-    horizon: int | Literal["full", "reference"] = "full"
-    """How each demonstration is replayed through the inverse model: 'full' in one piece from its
-    first state; 'reference' all of it in pieces as long as the reference trajectories
-    (``segment_steps``), each from the demonstration's own state at its start, so that a
-    demonstration's mean error and the references' it is normalised against come from replays
-    equally long, as in the original (whose references are as long as its demonstrations); a
-    number: its first that many steps in one piece."""
+    horizon: int | Literal["full", "reference"] = "reference"
+    """How each demonstration is replayed through the inverse model: 'reference' all of it in
+    pieces as long as the reference trajectories (``segment_steps``), each from the
+    demonstration's own state at its start, so that a demonstration's mean error and the
+    references' it is normalised against come from replays equally long, as in the original
+    (whose references are as long as its demonstrations); 'full' in one piece from its first
+    state, whose error grows over a long demonstration as a 10-step reference's cannot (on Hopper
+    and HalfCheetah first it weighed every demonstration 0 or nearly: BENCHMARKS.md, id_feas: each
+    demonstration replayed in one piece or in pieces); a number: its first that many steps in one
+    piece."""
     normalise: Literal["exploration", "max"] = "exploration"
     """Feasibility from the tracking error e: 'exploration', 1 - (e - e_lo) / (e_hi - e_lo) clipped
     to [0, 1], with e_lo the least replay error of the reference trajectories (random exploration

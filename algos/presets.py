@@ -199,17 +199,7 @@ OPTIONS: dict[str, SettingOptions] = {
         tuned=_POSITIONS_ONLY,
     ),
     "hopper": SettingOptions(
-        Fragment(
-            **{
-                **_MUJOCO_BUDGET.model_dump(),
-                "reason": _MUJOCO_BUDGET.reason + "; id_feas replays each demonstration in pieces as long as its "
-                "reference trajectories (random actions keep Hopper up for a few dozen steps, not 1000): replayed in "
-                "one piece every demonstration scored 0 on seeds 0-4, leaving nothing to imitate (no label read)",
-                "evidence": _MUJOCO_BUDGET.evidence + "; BENCHMARKS.md, id_feas on Hopper: replayed in one piece or "
-                "in pieces; results/id-feas-horizon/hopper.json",
-                "id_feas": {"horizon": "reference"},
-            }
-        ),
+        _MUJOCO_BUDGET,
         label_free=_rule_chose(_POSITIONS_ONLY, "hopper"),
         tuned=_POSITIONS_ONLY,
     ),

@@ -54,8 +54,14 @@ def test_id_feas_orders_feasible_demonstrators_first(demos, inverse_model):
     reference = tracking_errors(inverse_model, SETTING.imitator.make, ref_set, CFG)
     w = id_feasibility(errors, reference)
     mean = {n: float(v.mean()) for n, v in w.items()}
-    # the infeasible ones are tracked far worse than any trajectory the imitator made itself: 0
-    assert min(mean["rotated"], mean["weak"]) > 0.05 and max(mean["fast"], mean["ghost"]) == 0.0, mean
+    # replayed in pieces as long as the references, the infeasible ones are tracked worse than the
+    # feasible ones; in one piece their error grows past any reference's: 0
+    assert min(mean["rotated"], mean["weak"]) > max(mean["fast"], mean["ghost"]), mean
+    full = CFG.model_copy(update={"horizon": "full"})
+    whole = {n: tracking_errors(inverse_model, SETTING.imitator.make, ds, full) for n, ds in demos.items()}
+    mean_whole = {n: float(v.mean()) for n, v in id_feasibility(whole, reference).items()}
+    assert min(mean_whole["rotated"], mean_whole["weak"]) > 0.05, mean_whole
+    assert max(mean_whole["fast"], mean_whole["ghost"]) == 0.0, mean_whole
     # the authors' bound: 1 at or below the least reference error, 0 from twice the largest one
     # on, or from the largest demonstration error where that is smaller
     lo, hi = reference.min(), reference.max()

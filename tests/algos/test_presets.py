@@ -30,10 +30,10 @@ def test_a_fragment_is_checked_against_its_stage_schema():
         SettingOptions(Fragment(reason="b"), label_free=Fragment(reason="l", id_feas={"horizon": 5}))
 
 
-def test_hopper_replays_id_feas_in_pieces_and_a_trial_can_say_otherwise():
+def test_id_feas_replays_in_pieces_everywhere_and_a_trial_can_say_otherwise():
     from harness.config import make_trial_config
 
-    assert make_trial_config({"setting": "hopper", "method": "id_feas"}).id_feas.horizon == "reference"
-    assert make_trial_config({"setting": "walker2d-first", "method": "id_feas"}).id_feas.horizon == "full"
+    for setting in ("pointmass", "hopper", "walker2d-first", "halfcheetah-first", "swimmer", "panda"):
+        assert make_trial_config({"setting": setting, "method": "id_feas"}).id_feas.horizon == "reference"
     given = {"setting": "hopper", "method": "id_feas", "id_feas": {"horizon": "full"}}
     assert make_trial_config(given).id_feas.horizon == "full"
