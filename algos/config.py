@@ -376,10 +376,10 @@ class IdFeasConfig(_Strict):
     method leaves a value open the choice is ours and an option: exploration starts from
     demonstration states (random actions from the imitator's reset rarely reach the states a
     locomotion demonstration visits), 50 held-out reference trajectories, radius 0.5. The
-    original's references are as long as its demonstrations; random actions keep a MuJoCo
-    imitator on its feet for a few dozen steps, not for a demonstration's 1000, so each
-    demonstration is replayed in pieces as long as the references (``horizon: reference``) and
-    both errors come from replays of the same length. This project's earlier variants stay as
+    original's references are as long as its demonstrations; here they are random walks of
+    ``segment_steps`` (random actions keep Hopper and Walker2d up for a few dozen steps, not a
+    demonstration's 1000), so each demonstration is replayed in pieces as long as the references
+    (``horizon: reference``) and both errors come from replays of the same length. This project's earlier variants stay as
     options: ``horizon: full``, ``network: mlp``, ``loss: mse``, ``normalise: max``,
     ``optimality: nearest``.
     """
