@@ -18,17 +18,20 @@ by its method and seed from the sweep's results file (matched on the final retur
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+from stable_baselines3.common.vec_env import VecNormalize
 
 from algos.gaifo import CHECKPOINT_REPLAY, AbsorbingState
 from harness.provenance import write_benchmark_result
 
-CLIP = 10.0  # VecNormalize's clip_obs, SB3's default, which the trainer keeps
+_DEFAULTS = inspect.signature(VecNormalize.__init__).parameters
+CLIP, EPSILON = _DEFAULTS["clip_obs"].default, _DEFAULTS["epsilon"].default  # the trainer keeps both
 
 
 def measure(checkpoint: Path) -> dict[str, Any]:
@@ -46,7 +49,7 @@ def measure(checkpoint: Path) -> dict[str, Any]:
     raw = np.abs(nxt[ends] - absorbing).max(axis=1)
     row |= {"raw_max": float(raw.max()), "raw_share_over_0.05": float((raw > 0.05).mean())}
     if rms is not None:
-        mean, std = rms["mean"].numpy(), np.sqrt(rms["var"].numpy() + 1e-8)
+        mean, std = rms["mean"].numpy(), np.sqrt(rms["var"].numpy() + EPSILON)
 
         def standardise(x: np.ndarray) -> np.ndarray:
             return np.clip((x - mean) / std, -CLIP, CLIP)

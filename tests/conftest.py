@@ -7,6 +7,7 @@ import functools
 import os
 from collections.abc import Iterator
 from pathlib import Path
+from types import ModuleType
 
 import pytest
 
@@ -53,6 +54,19 @@ def ray_local():
     init_local(2, log_to_driver=False, runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
     yield ray
     ray.shutdown()
+
+
+def benchmark_module(name: str) -> ModuleType:
+    """The script ``benchmarks/<name>.py``, imported as a module (benchmarks/ is not a package)."""
+    import importlib.util
+
+    from harness import paths
+
+    spec = importlib.util.spec_from_file_location(name, paths.CHECKOUT / "benchmarks" / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def point_home_at(home: Path, monkeypatch: pytest.MonkeyPatch) -> Path:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import tempfile
 
@@ -16,7 +15,7 @@ from algos.experts import scripted_demonstrations
 from algos.gaifo import Discriminator, DiscriminatorReplayBuffer, ExpertPairs, WeightedGaifo
 from algos.imitation import has_checkpoint
 from envs import get_setting
-from harness import paths
+from tests.conftest import benchmark_module
 
 SETTING = get_setting("pointmass")
 
@@ -214,15 +213,6 @@ def tiny(backbone: str, **over) -> GaifoConfig:
     return GaifoConfig(backbone=backbone, **{**TINY, **extra, **over})
 
 
-def _script(name: str):
-    """A benchmark script under benchmarks/, imported as a module."""
-    spec = importlib.util.spec_from_file_location(name, paths.CHECKOUT / "benchmarks" / f"{name}.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def pairs_of(weights, absorbing: bool = False):
     horizon = SETTING.horizon if absorbing else None
     return ExpertPairs.from_demonstrations(sets(), weights, horizon)
@@ -371,7 +361,7 @@ def test_sac_stores_the_absorbing_ending_exactly_beside_normalisation(tmp_path):
     results.write_text(json.dumps({"trials": [{"trial": {"method": "oracle", "seed": 0}, "final_return": final}]}))
     out = tmp_path / "ending.json"
     argv = ["--tune-dir", str(tmp_path / "tune"), "--results", str(results), "--json-out", str(out)]
-    assert _script("absorbing_ending").main(argv) == 0
+    assert benchmark_module("absorbing_ending").main(argv) == 0
     (row,) = json.loads(out.read_text())["rows"]
     assert row["method"] == "oracle" and row["absorbing_endings"] == at_abs.sum()
     assert row["raw_max"] == 0 and row["standardised_max"] == 0

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 
@@ -10,13 +9,10 @@ import pytest
 from scipy import stats
 
 from harness import paths
-from tests.conftest import write_results_folder
+from tests.conftest import benchmark_module, write_results_folder
 
 SCRIPT = paths.CHECKOUT / "benchmarks" / "collapse_lead.py"
-spec = importlib.util.spec_from_file_location("collapse_lead", SCRIPT)
-assert spec is not None and spec.loader is not None
-lead = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(lead)
+lead = benchmark_module("collapse_lead")
 
 CEILING = 1000.0  # a fall: more than 200 below the previous evaluation
 

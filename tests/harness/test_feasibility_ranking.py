@@ -14,7 +14,7 @@ from envs import get_setting
 from harness import paths
 from harness.config import make_trial_config
 from harness.stage1 import actors_for, score_all
-from tests.conftest import run_cli
+from tests.conftest import benchmark_module, run_cli
 
 
 @pytest.mark.expensive(minutes=0.9)
@@ -124,12 +124,7 @@ def test_actors_fit_the_cpus_unless_a_trial_says_how_many(ray_local):
 
 
 def test_the_ranking_reports_each_method_and_draw_of_a_file_in_a_row_of_its_own(tmp_path):
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("ranking", paths.CHECKOUT / "benchmarks" / "feasibility_ranking.py")
-    assert spec is not None and spec.loader is not None
-    ranking = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(ranking)
+    ranking = benchmark_module("feasibility_ranking")
 
     def row(method, draw, seed, w_feasible):
         demonstrators = {

@@ -3,7 +3,6 @@ its table from the committed results files."""
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 
@@ -12,13 +11,10 @@ import yaml
 from scipy import stats
 
 from harness import paths
-from tests.conftest import point_home_at, write_results_folder
+from tests.conftest import benchmark_module, point_home_at, write_results_folder
 
 SCRIPT = paths.CHECKOUT / "benchmarks" / "power_check.py"
-spec = importlib.util.spec_from_file_location("power_check", SCRIPT)
-assert spec is not None and spec.loader is not None
-check = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(check)
+check = benchmark_module("power_check")
 
 CEILING = 1000.0
 
