@@ -108,9 +108,9 @@ def main() -> None:
         unknown = [v for v in args.variants if not (experts_dir() / v).is_dir()]
         if unknown:
             ap.error(f"--adopt: no committed expert to compare with: {', '.join(unknown)}")
-        pool = experts_dir() / ".candidates"
-        pool.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="expert-recipe-", dir=pool if args.adopt else None) as scratch:
+        candidates = experts_dir() / ".candidates"
+        candidates.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="expert-recipe-", dir=candidates if args.adopt else None) as scratch:
         with ProcessPoolExecutor(max_workers=args.workers, mp_context=get_context("spawn")) as pool:
             jobs = [
                 pool.submit(train_one, variant, label, fields, args.steps, seed, scratch)
