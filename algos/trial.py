@@ -112,6 +112,20 @@ METHODS: dict[str, Method] = {
 """Every method a trial can run, by name."""
 
 
+def sections_read(method: str, imitation: str, acquisition: bool) -> set[str]:
+    """The top-level fields of ``TrialConfig`` that a trial of ``method`` with stage 2
+    ``imitation`` reads (``TrialConfig.sections_in_use``); ``acquisition``: whether it has one."""
+    m = METHODS[method]
+    unused = {"gaifo", "goal_vae", "sail", "dcc"} - {imitation}
+    if not m.uses_fmdp:
+        unused |= {"fmdp", "weights"}
+    if not m.uses_id_feas:
+        unused.add("id_feas")
+    if not acquisition:
+        unused.add("acquisition")
+    return set(TrialConfig.model_fields) - unused
+
+
 class TrialConfig(BaseModel):
     """Everything that determines one trial."""
 
@@ -157,15 +171,7 @@ class TrialConfig(BaseModel):
         """The top-level fields this trial reads: stage 1's (``fmdp``, ``weights``) only for a
         method with an f-MDP, ``id_feas`` only for the methods built on it, the options of its own
         stage 2 only, ``acquisition`` only where set. The others hold values nothing reads."""
-        method = METHODS[self.method]
-        unused = {"gaifo", "goal_vae", "sail", "dcc"} - {self.imitation}
-        if not method.uses_fmdp:
-            unused |= {"fmdp", "weights"}
-        if not method.uses_id_feas:
-            unused.add("id_feas")
-        if self.acquisition is None:
-            unused.add("acquisition")
-        return set(type(self).model_fields) - unused
+        return sections_read(self.method, self.imitation, self.acquisition is not None)
 
     @property
     def stage2_steps(self) -> int:

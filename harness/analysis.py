@@ -7,7 +7,7 @@ and ``harness report`` both compute them here, over harness.results.TrialRecord.
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -32,25 +32,45 @@ def reference_method(records: Sequence[TrialRecord]) -> str:
 
 GROUP_IGNORED = ("setting", "method", "seed")
 
+METHOD_OWNED = ("fmdp.", "weights.", "imitation")
+"""What a method may bring of its own (algos.trial.METHODS: the stage-1 options of ``ours``'s
+variants, the stage 2 of ``sail`` and ``dcc``): keys starting so that vary only from one method to
+another label nothing. Any other key that varies (the demonstrations' draw or build, stage 2's
+options, the budget) labels the trials, whichever methods it varies between."""
 
-def config_labels(configs: Sequence[dict[str, Any]]) -> list[str]:
-    """One label per (flattened) trial config: the keys that vary across ``configs`` other than
-    setting, method and seed, as ``k=v, k=v`` (sorted), or ``default`` when none vary. A key that
-    varies only from one method to another (the stage-1 options ``ours-tuned`` brings) belongs to
-    the method and labels nothing, so those methods stay comparable within one config."""
 
-    def varies(k: str, group: Sequence[dict[str, Any]]) -> bool:
-        return len({str(c.get(k)) for c in group}) > 1
+def config_labels(configs: Sequence[dict[str, Any]], unread: Sequence[Collection[str]] | None = None) -> list[str]:
+    """One label per (flattened) trial config: the keys that vary across the configs of its
+    setting other than setting, method and seed, as ``k=v, k=v`` (sorted), or ``default`` when
+    none vary. A key of ``METHOD_OWNED`` that varies only from one method to another (the stage-1
+    options ``ours-tuned`` brings) belongs to the method and labels nothing, so those methods stay
+    comparable within one config; any other key that varies labels the trials, even where it
+    varies only between methods (two sweeps pooled, one of them on another demonstration draw).
+    ``unread``: per config, the keys its trial does not read (the options of another stage 2),
+    which do not count as varying."""
+    unread = unread or [()] * len(configs)
+    labels = [""] * len(configs)
+    by_setting: dict[Any, list[int]] = {}
+    for i, c in enumerate(configs):
+        by_setting.setdefault(c.get("setting"), []).append(i)
+    for members in by_setting.values():
 
-    by_method: dict[Any, list[dict[str, Any]]] = {}
-    for c in configs:
-        by_method.setdefault(c.get("method"), []).append(c)
-    keys = sorted(
-        k
-        for k in {k for c in configs for k in c}
-        if k not in GROUP_IGNORED and varies(k, configs) and any(varies(k, g) for g in by_method.values())
-    )
-    return [", ".join(f"{k}={c.get(k)}" for k in keys) or "default" for c in configs]
+        def varies(k: str, group: Sequence[int]) -> bool:
+            return len({str(configs[i].get(k)) for i in group if k not in unread[i]}) > 1
+
+        by_method: dict[Any, list[int]] = {}
+        for i in members:
+            by_method.setdefault(configs[i].get("method"), []).append(i)
+        keys = sorted(
+            k
+            for k in {k for i in members for k in configs[i]}
+            if k not in GROUP_IGNORED
+            and varies(k, members)
+            and (not k.startswith(METHOD_OWNED) or any(varies(k, g) for g in by_method.values()))
+        )
+        for i in members:
+            labels[i] = ", ".join(f"{k}={configs[i].get(k)}" for k in keys) or "default"
+    return labels
 
 
 def metric_safe(label: str) -> str:

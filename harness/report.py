@@ -118,14 +118,10 @@ def is_results_path(name: str) -> bool:
 
 
 def partially_logged(runs: list[TrialRecord]) -> list[str]:
-    """Params that only some runs logged, with one value wherever logged: runs from before an
-    option existed (pooled experiments of different versions). They do not split the groups."""
+    """Params that only some runs logged where those runs' trials read them: runs from before an
+    option existed (pooled experiments of different versions)."""
     keys = {k for r in runs for k in r.params}
-    return sorted(
-        k
-        for k in keys
-        if any(k not in r.params for r in runs) and len({r.params[k] for r in runs if k in r.params}) == 1
-    )
+    return sorted(k for k in keys if any(k not in r.params and _reads(r.params, k) for r in runs))
 
 
 def partially_logged_sentence(runs: list[TrialRecord]) -> str:
@@ -144,9 +140,22 @@ def partially_logged_sentence(runs: list[TrialRecord]) -> str:
     named = [f"{section} (all {n} fields)" for section, n in whole.items()]
     named += [k for k in partial if "." not in k or k.split(".", 1)[0] not in whole]
     return (
-        "Logged by only some runs, with one value where logged (runs from before the option existed), "
-        f"so not used to group: {', '.join(named)}."
+        "Logged by only some runs (runs from before the option existed), and taken in the others as "
+        "the option's default today (the setting's and the method's, where it has one) to group them: "
+        f"{', '.join(named)}."
     )
+
+
+def _defaults(setting: str, method: str) -> dict[str, str]:
+    """A trial config's fields with nothing set but its setting and method, as params: what a
+    run from before a field existed is taken to have had ({} for a setting or method no longer
+    known)."""
+    from harness.config import make_trial_config
+
+    try:
+        return param_strings(make_trial_config({"setting": setting, "method": method}).model_dump(mode="json"))
+    except UsageError:
+        return {}
 
 
 def extended_sentence(runs: list[TrialRecord]) -> str:
@@ -163,12 +172,44 @@ def extended_sentence(runs: list[TrialRecord]) -> str:
     )
 
 
+def _reads(config: dict[str, str], key: str) -> bool:
+    """Whether a trial of this config (flattened, as strings) reads the param ``key``
+    (algos.trial.sections_read); True for a method no longer known."""
+    from algos.trial import METHODS, TrialConfig, sections_read
+
+    method, section = config.get("method", ""), key.split(".", 1)[0]
+    if method not in METHODS or section not in TrialConfig.model_fields:
+        return True
+    acquisition = config.get("acquisition", "None") != "None" or any(k.startswith("acquisition.") for k in config)
+    return section in sections_read(method, METHODS[method].imitation or config.get("imitation", "gaifo"), acquisition)
+
+
 def _labelled(runs: list[TrialRecord]) -> list[TrialRecord]:
-    """Each run's config label (what varies besides method and seed), sorted for the tables."""
-    skip = set(partially_logged(runs))
-    configs = [{k: v for k, v in r.params.items() if k not in skip} for r in runs]
-    for r, label in zip(runs, config_labels(configs)):
+    """Each run's config label (what varies besides method and seed, the demonstrations' build
+    among it), sorted for the tables. A param that some runs did not log is taken in them as its
+    default (``_defaults``); UsageError where two runs are the same trial (setting, config,
+    method and seed: one sweep's results pooled with themselves, or two sweeps of the same seeds)."""
+    partial = partially_logged(runs)
+    defaults: dict[tuple[str, str], dict[str, str]] = {}
+    configs = []
+    for r in runs:
+        config = dict(r.params)
+        missing = [k for k in partial if k not in config]
+        if missing:
+            known = defaults.setdefault((r.setting, r.method), _defaults(r.setting, r.method))
+            config.update({k: known[k] for k in missing if k in known})
+        configs.append({**config, "demonstrations": r.demonstrations or "unrecorded"})
+    unread = [{k for k in c if not _reads(c, k)} for c in configs]
+    for r, label in zip(runs, config_labels(configs, unread)):
         r.config = label
+    seen: dict[tuple[str, str, str, int], TrialRecord] = {}
+    for r in runs:
+        first = seen.setdefault((r.setting, r.config, r.method, r.seed), r)
+        if first is not r:
+            raise UsageError(
+                f"{first.run_id or 'a run'} and {r.run_id or 'another'} are the same trial ({r.setting}, "
+                f"{r.config}, {r.method}, seed {r.seed}): pool sweeps of different seeds, or report them apart"
+            )
     return sorted(runs, key=lambda r: (r.setting, r.config, r.method, r.seed))
 
 
@@ -227,6 +268,7 @@ def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, l
                 final_success=float(m[FINAL_SUCCESS]) if FINAL_SUCCESS in m else None,
                 training=training,
                 extended_from=r.data.tags.get(TAG_EXTENDS, ""),
+                demonstrations=r.data.tags.get("demonstrations_sha256", "")[:12],
             )
         )
     if not runs:
@@ -456,7 +498,11 @@ def pivot_table(runs: list[TrialRecord]) -> str | None:
     if len(keys) != 1:
         return None
     (key,) = keys
-    values = sorted({r.params[key] for r in runs}, key=lambda v: (_num(v), v))
+
+    def value(r: TrialRecord) -> str:
+        return r.config.split("=", 1)[1]
+
+    values = sorted({value(r) for r in runs}, key=lambda v: (_num(v), v))
     lines = []
     for setting in sorted({r.setting for r in runs}):
         lines += [f"{setting}, final return by {key}:", ""]
@@ -464,7 +510,7 @@ def pivot_table(runs: list[TrialRecord]) -> str | None:
         for method in sorted({r.method for r in runs if r.setting == setting}):
             cells = []
             for v in values:
-                x = [r.final_return for r in runs if (r.setting, r.method, r.params[key]) == (setting, method, v)]
+                x = [r.final_return for r in runs if (r.setting, r.method, value(r)) == (setting, method, v)]
                 if len(x) > 1:
                     mean, std = mean_std(x)
                     cells.append(f"{_fmt(mean)} +- {_fmt(std)}")

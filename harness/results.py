@@ -210,6 +210,9 @@ class TrialRecord:
     extended_from: str = ""
     """Where its sweep ``extends`` another: the finished trial it went on from, as
     ``EXPERIMENT/TRIAL_KEY@STEPS`` (the TAG_EXTENDS tag of its run)."""
+    demonstrations: str = ""
+    """The build of the demonstrations it imitated (harness.provenance.build_id; the prefix of
+    its run's ``demonstrations_sha256`` tag); empty where that was not recorded."""
 
 
 def record_summary(r: TrialRecord) -> dict[str, Any]:
@@ -428,6 +431,7 @@ def load_results(path: str | Path) -> tuple[dict[str, Any], list[TrialRecord]]:
     ``results/<experiment>/trials.json``, or of the folder holding it, as records with the params
     the MLflow runs carry (the flattened config, as strings). UsageError if it is not one."""
     from harness.errors import UsageError
+    from harness.provenance import build_id, demonstrations_key
 
     path = Path(path)
     file = path / "trials.json" if path.is_dir() else path
@@ -443,6 +447,9 @@ def load_results(path: str | Path) -> tuple[dict[str, Any], list[TrialRecord]]:
             record_from_entry(t, run_id=f"{body['experiment']}/{t['trial']['method']}-seed{t['trial']['seed']}")
             for t in body["trials"]
         ]
+        for r in records:
+            digests = header["demonstrations"].get(demonstrations_key(r.setting, int(r.params.get("demo_draw", 0))))
+            r.demonstrations = build_id(digests) if digests else ""
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
         raise UsageError(f"{file} is not a results file of harness sweep --results ({exc})") from None
     if not records:

@@ -323,6 +323,13 @@ profiles:
       setting: [swimmer]
       seed: [4]
       method: [infeasible]
+  swimmer-decay-length-rebuilt-infeasible:
+    description: the diagnostic method infeasible beside swimmer-decay-length-rebuilt, on the same backbone, seeds and demonstrations (swimmer-decay-length-infeasible ran on another build than the oracle it was set against); seed by seed (5 trials, about 25 min on 2 cores)
+    base: {gaifo: {backbone: paper, step_decay: 0.5, step_decay_of: length}}
+    grid:
+      setting: [swimmer]
+      seed: [0, 1, 2, 3, 4]
+      method: [infeasible]
   sac-probe:
     description: the oracle alone with the sac backbone on the two settings where no variant of the paper's backbone passes 40% of the ceiling (Walker2d first, HalfCheetah first), seed 0; whether the off-policy generator can reach the 70% bar at 1e6 steps at all, before the full sac profile (40 trials, about 40 core-hours) is worth its cost (2 trials, about an hour on 2 cores)
     base: {gaifo: {backbone: sac}}

@@ -109,6 +109,27 @@ def test_options_a_method_brings_do_not_split_it_from_the_others():
     assert config_labels(grid)[-1] == "fmdp.velocities=ignore"
 
 
+def test_what_a_method_cannot_bring_labels_the_trials_even_where_it_varies_only_between_methods():
+    # two sweeps pooled: ours on the held-out draw, gail on the first: not one config
+    configs = [{"setting": "hopper", "method": "ours", "seed": s, "demo_draw": 1} for s in (0, 1)]
+    configs += [{"setting": "hopper", "method": "gail", "seed": s, "demo_draw": 0} for s in (0, 1)]
+    assert config_labels(configs) == ["demo_draw=1"] * 2 + ["demo_draw=0"] * 2
+    # options of a stage 2 a trial does not run do not count (dcc's trials hold gaifo's budget)
+    configs = [{"method": "dcc", "seed": 0, "gaifo.steps": 70_000_000}, {"method": "gail", "seed": 0, "gaifo.steps": 1}]
+    assert config_labels(configs, unread=[{"gaifo.steps"}, set()]) == ["default", "default"]
+    assert config_labels(configs) == ["gaifo.steps=70000000", "gaifo.steps=1"]
+
+
+def test_configs_are_labelled_within_their_setting():
+    # each setting's own budget is no option of the trials
+    configs = [
+        {"setting": st, "method": m, "seed": 0, "gaifo.steps": n}
+        for st, n in (("pointmass", 150_000), ("hopper", 1_000_000))
+        for m in ("ours", "gail")
+    ]
+    assert config_labels(configs) == ["default"] * 4
+
+
 def test_mean_curves_average_the_seeds_at_the_steps_all_of_them_reached():
     a = TrialRecord("pointmass", "ours", 0, 3.0, curve=[(0, 1.0), (100, 2.0), (200, 3.0)])
     b = TrialRecord("pointmass", "ours", 1, 5.0, curve=[(0, 3.0), (100, 4.0)])  # stopped early

@@ -14,7 +14,14 @@ from scipy import stats
 
 from harness.analysis import budget_comparisons
 from harness.errors import UsageError
-from harness.report import block_means_table, budget_table, build_report, partially_logged_sentence, pivot_table
+from harness.report import (
+    _labelled,
+    block_means_table,
+    budget_table,
+    build_report,
+    partially_logged_sentence,
+    pivot_table,
+)
 from harness.results import TrialRecord
 
 
@@ -291,7 +298,7 @@ def test_report_pools_a_sweep_with_its_profile(harness_home):
     report = build_report(["toy-methods", "toy-methods-oracle"])
     assert len(report.runs) == 9
     assert {r.config for r in report.runs} == {"default"}  # one group per method, not split by the new option
-    assert "not used to group: fmdp.velocities." in report.markdown
+    assert "to group them: fmdp.velocities." in report.markdown
     assert report.experiment == "toy-methods + toy-methods-oracle"
     ours = main_returns["ours"]
     for method, x in {**main_returns, **oracle_returns}.items():
@@ -474,6 +481,38 @@ def test_reference_picks_the_method_compared_with_every_other():
     assert "## ours against the baselines" in build_report(path).markdown  # the default
     with pytest.raises(UsageError, match="--reference sail: the report's trials have no sail runs"):
         build_report(path, reference="sail")
+
+
+def test_results_of_two_builds_of_the_demonstrations_are_never_one_group():
+    """SAIL's trials on the point mass ran on an earlier build of its demonstrations than the main
+    grid's: pooled, they are two configs and SAIL is compared with nothing."""
+    root = Path(__file__).resolve().parents[2] / "results"
+    report = build_report([str(root / "pointmass-power"), str(root / "pointmass-power-sail")], reference="sail")
+    configs = {r.method: r.config for r in report.runs}
+    assert configs["sail"].startswith("demonstrations=") and configs["sail"] != configs["gail"]
+    assert configs["gail"] == configs["ours"] == configs["oracle"]
+    assert "(no comparison: the sweep has no `sail` trials or no baseline)" in report.markdown
+
+
+def test_a_trial_pooled_twice_is_one_usage_error():
+    path = str(Path(__file__).resolve().parents[2] / "results" / "hopper-methods")
+    with pytest.raises(UsageError, match=r"are the same trial \(hopper, default, gail, seed 100\)"):
+        build_report([path, path])
+
+
+def test_an_option_older_runs_did_not_log_is_taken_as_its_default_there():
+    """Runs from before ``gaifo.step_decay`` existed ran with a constant step (its default, 0):
+    pooled with runs that decayed the step, they are another config, not the same one."""
+
+    def gail(seed: int, **params: str) -> TrialRecord:
+        return run("gail", seed, 1.0, **{"setting": "swimmer", **params})
+
+    old = [gail(s) for s in (0, 1)]
+    new = [gail(s, **{"gaifo.step_decay": "0.5"}) for s in (0, 1)]
+    assert {r.config for r in _labelled(old + new)} == {"gaifo.step_decay=0.0", "gaifo.step_decay=0.5"}
+    assert "gaifo.step_decay" in partially_logged_sentence(old + new)
+    same = [gail(s, **{"gaifo.step_decay": "0.0"}) for s in (2, 3)]
+    assert {r.config for r in _labelled(old + same)} == {"default"}
 
 
 def test_a_baseline_with_one_seed_has_no_p_value_in_the_table():
