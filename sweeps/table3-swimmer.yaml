@@ -34,3 +34,8 @@ profiles:
     grid:
       method: [dcc]
       seed: [4]
+  dcc-rebuilt:
+    description: the dcc profile's trials on the current demonstrations, the build that power-check-swimmer-paper-rebuilt's gail and oracle ran on (the dcc profile ran on an earlier one); report the two results folders together
+    grid:
+      method: [dcc]
+      seed: [0, 1, 2, 3, 4]
