@@ -19,7 +19,7 @@ grid:
   seed: [0, 1, 2, 3, 4]
 profiles:
   ours:
-    description: ours, the stage-1 options chosen without labels (on this setting the paper's), same seeds (5 trials)
+    description: ours, the stage-1 options the label-free rule chose (on this setting positions only with the adaptive sigma, the options ours-tuned has), same seeds (5 trials)
     grid:
       method: [ours]
       seed: [0, 1, 2, 3, 4]
