@@ -411,10 +411,12 @@ def stats_table(runs: list[TrialRecord], reference: str | None = None) -> str:
         }
         for method, cmp in compare([r.final_return for r in ref], others).items():
             if np.isfinite(cmp.p):
-                p_cells = f"{cmp.p:.3g} | {cmp.p_holm:.3g}"
-            else:  # Welch's test needs 2 seeds a method
-                p_cells = f"none ({len(ref)} and {len(others[method])} seeds) | -"
-            lines.append(f"| {setting} | {config} | {method} | {p_cells} | {_fmt(cmp.prob_improvement)} |")
+                cells = f"{cmp.p:.3g} | {cmp.p_holm:.3g} | {_fmt(cmp.prob_improvement)}"
+            elif min(len(ref), len(others[method])) < 2:  # Welch's test needs 2 seeds a method
+                cells = f"none ({len(ref)} and {len(others[method])} seeds) | - | -"
+            else:  # both at one value (no variance to test against), or a return is nan
+                cells = "none (no spread to test: both end at one value, or a return is nan) | - | -"
+            lines.append(f"| {setting} | {config} | {method} | {cells} |")
     return (
         "\n".join(lines) if len(lines) > 2 else f"(no comparison: the sweep has no `{reference}` trials or no baseline)"
     )

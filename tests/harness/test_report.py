@@ -519,7 +519,12 @@ def test_a_baseline_with_one_seed_has_no_p_value_in_the_table():
     from harness.report import stats_table
 
     runs = [run("ours", 0, 3.0), run("ours", 1, 4.0), run("gail", 0, 2.0)]
-    assert "| swimmer | default | gail | none (2 and 1 seeds) | - |" in stats_table(runs)
+    assert "| swimmer | default | gail | none (2 and 1 seeds) | - | - |" in stats_table(runs)
+    # the same value in every seed of both: no p, and no probability of improvement either
+    level = [run("ours", 0, 3.0), run("ours", 1, 3.0), run("gail", 0, 3.0), run("gail", 1, 3.0)]
+    assert "| gail | none (no spread to test: both end at one value, or a return is nan) | - | - |" in stats_table(
+        level
+    )
 
 
 def test_options_older_runs_lacked_are_named_by_section_where_they_lacked_the_whole_section():
