@@ -140,6 +140,13 @@ def analyse(plan: dict[str, Any], root: Path) -> dict[str, Any]:
                     f"row {row['backbone']!r}: {r.setting} {r.method} seed {r.seed} is in two results files"
                 )
             seen.add(key)
+        for setting in sorted({r.setting for r in records}):
+            builds = sorted(
+                {(r.params.get("demo_draw", "0"), r.demonstrations) for r in records if r.setting == setting}
+            )
+            if len(builds) > 1:
+                named = ", ".join(f"draw {d} build {b or 'unrecorded'}" for d, b in builds)
+                raise UsageError(f"row {row['backbone']!r}: {setting}'s trials ran on other demonstrations ({named})")
         from harness.report import ceilings_for  # here: importing the report costs seconds
 
         best, _ = ceilings_for(list(SETTINGS), [ceilings])

@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import yaml
 from scipy import stats
 
 from harness import paths
+from harness.errors import UsageError
 from tests.conftest import benchmark_module, point_home_at, write_results_folder
 
 SCRIPT = paths.CHECKOUT / "benchmarks" / "power_check.py"
@@ -186,6 +188,20 @@ def test_bad_plans_and_a_trial_in_two_files_are_one_line_and_exit_2(tmp_path):
         )
         assert proc.returncode == 2 and says in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
         assert not out.exists()
+
+
+def test_a_cell_whose_trials_ran_on_two_builds_of_the_demonstrations_is_refused(tmp_path, no_experts):
+    import json
+
+    folders = []
+    for name, method, values, digest in (("a", "oracle", HIGH, "1" * 64), ("b", "gail", LOW, "2" * 64)):
+        folder = Path(write_results(tmp_path / name, [("hopper", method, s, x) for s, x in enumerate(values)]))
+        body = json.loads((folder / "trials.json").read_text())
+        body["demonstrations"] = {"hopper": {"gravity9.8": digest}}
+        (folder / "trials.json").write_text(json.dumps(body))
+        folders.append(str(folder))
+    with pytest.raises(UsageError, match="hopper's trials ran on other demonstrations"):
+        run(tmp_path, [{"backbone": "b", "folders": folders}])
 
 
 def test_the_committed_plan_reads_the_committed_results():
