@@ -21,8 +21,10 @@ from harness.report import (
     build_report,
     partially_logged_sentence,
     pivot_table,
+    stats_table,
 )
 from harness.results import TrialRecord
+from tests.conftest import write_results_folder
 
 
 def run(method: str, seed: int, ret: float, curve: list[tuple[int, float]] | None = None, **params: str) -> TrialRecord:
@@ -483,15 +485,37 @@ def test_reference_picks_the_method_compared_with_every_other():
         build_report(path, reference="sail")
 
 
-def test_results_of_two_builds_of_the_demonstrations_are_never_one_group():
-    """SAIL's trials on the point mass ran on an earlier build of its demonstrations than the main
-    grid's: pooled, they are two configs and SAIL is compared with nothing."""
-    root = Path(__file__).resolve().parents[2] / "results"
-    report = build_report([str(root / "pointmass-power"), str(root / "pointmass-power-sail")], reference="sail")
+def test_results_of_two_builds_of_the_demonstrations_are_never_one_group(tmp_path):
+    """A baseline run on another build of the demonstrations than the grid it is set beside is
+    a config of its own, compared with nothing; on the same build it pools with the grid."""
+
+    def folder(name: str, methods: tuple[str, ...], digest: str) -> str:
+        trials = [
+            {
+                "trial": {"setting": "pointmass", "method": m, "seed": s, "gaifo": {"steps": 100}},
+                "final_return": float(s + i),
+                "best_return": float(s + i),
+                "mean_weights": {},
+                "curve": [[0, 0.0], [100, float(s + i)]],
+            }
+            for i, m in enumerate(methods)
+            for s in (100, 101, 102)
+        ]
+        out = write_results_folder(tmp_path / name, trials, {"pointmass": 4.25})
+        body = json.loads((out / "trials.json").read_text())
+        body["demonstrations"] = {"pointmass": {"rotated": digest, "ghost": "f" * 64}}
+        (out / "trials.json").write_text(json.dumps(body))
+        return str(out)
+
+    grid = folder("grid", ("gail", "oracle", "ours"), "1" * 64)
+    report = build_report([grid, folder("sail-other", ("sail",), "2" * 64)], reference="sail")
     configs = {r.method: r.config for r in report.runs}
     assert configs["sail"].startswith("demonstrations=") and configs["sail"] != configs["gail"]
     assert configs["gail"] == configs["ours"] == configs["oracle"]
     assert "(no comparison: the sweep has no `sail` trials or no baseline)" in report.markdown
+    same = build_report([grid, folder("sail-same", ("sail",), "1" * 64)], reference="sail")
+    assert {r.config for r in same.runs} == {"default"}
+    assert "| pointmass | default | gail |" in stats_table(same.runs, "sail")
 
 
 def test_a_trial_pooled_twice_is_one_usage_error():
