@@ -161,6 +161,11 @@ def _meta(folder: Path) -> dict[str, Any] | None:
     return json.loads((folder / "meta.json").read_text()) if (folder / "meta.json").is_file() else None
 
 
+def _replaced(meta: dict[str, Any]) -> dict[str, Any]:
+    """What the history records of an expert that a better candidate replaced."""
+    return {k: meta[k] for k in ("algorithm", "steps", "seed", "return_mean") if k in meta}
+
+
 def _candidate(meta: dict[str, Any]) -> dict[str, Any]:
     return {"seed": meta["seed"], "return_mean": meta["return_mean"], "steps": meta["steps"]}
 
@@ -181,7 +186,8 @@ def keep_best(folder: Path, candidates: list[Path], call: dict[str, Any] | None 
     """Replace the expert in ``folder`` by the candidate with the highest expected return if it
     beats the one there (or there is none), record every candidate's seed and return in the kept
     expert's meta.json (``candidates``, and appended to ``history`` with ``call``: how they were
-    trained), and remove the candidates. Returns the kept meta (``kept``: which)."""
+    trained, and ``replaced``: the algorithm, steps, seed and return of the expert it replaced),
+    and remove the candidates. Returns the kept meta (``kept``: which)."""
     metas = [(json.loads((c / "meta.json").read_text()), c) for c in candidates]
     best_meta, best = max(metas, key=lambda mc: mc[0]["return_mean"])
     record = [_candidate(m) for m, _ in metas]
@@ -189,7 +195,8 @@ def keep_best(folder: Path, candidates: list[Path], call: dict[str, Any] | None 
     history = _history(current)
     if current is None or best_meta["return_mean"] > current["return_mean"]:
         kept = {"candidates": record, "kept": f"seed {best_meta['seed']}"}
-        meta = {**best_meta, **kept, "history": [*history, {**(call or {}), **kept}]}
+        replaced = {} if current is None else {"replaced": _replaced(current)}
+        meta = {**best_meta, **kept, "history": [*history, {**(call or {}), **kept, **replaced}]}
         (best / "meta.json").write_text(json.dumps(meta, indent=2))
         old = folder.with_name(folder.name + ".old.tmp")
         if folder.exists():

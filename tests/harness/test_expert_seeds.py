@@ -42,6 +42,9 @@ def test_the_best_candidate_replaces_a_worse_committed_expert_and_nothing_else_d
     assert [[c["seed"] for c in h["candidates"]] for h in on_disk["history"]] == [[1, 2, 3], [4, 5]]
     assert [h["kept"] for h in on_disk["history"]] == ["seed 2", meta["kept"]]
     assert on_disk["history"][1]["algorithm"] == "sac" and on_disk["history"][1]["fresh"] is True
+    # the first call replaced the committed expert, and says what that one was
+    assert on_disk["history"][0]["replaced"] == {"steps": 10, "seed": 0, "return_mean": 5.0}
+    assert "replaced" not in on_disk["history"][1]
 
     # nothing committed yet: the best candidate becomes the expert
     fresh = tmp_path / "Hopper-gravity1"
@@ -64,7 +67,7 @@ def test_a_meta_written_before_histories_were_kept_starts_the_history_with_its_l
     kept = keep_best(committed, [cand])
     assert kept["kept"] == "seed 8" and kept["history"] == [
         old_call,
-        {"candidates": kept["candidates"], "kept": "seed 8"},
+        {"candidates": kept["candidates"], "kept": "seed 8", "replaced": {"steps": 10, "seed": 1, "return_mean": 5.0}},
     ]
 
 
