@@ -69,7 +69,7 @@ def train_one(variant_name: str, label: str, overrides: dict[str, Any], steps: i
     }
 
 
-def adopt(rows: list[dict], scratch: Path, args: argparse.Namespace) -> None:
+def adopt(rows: list[dict], scratch: Path) -> None:
     """Each variant's trained experts as candidates against its committed one (``keep_best``)."""
     from harness.expert_training import experts_dir, keep_best
 
@@ -130,7 +130,7 @@ def main() -> None:
                     flush=True,
                 )
         if args.adopt:
-            adopt(rows, Path(scratch), args)
+            adopt(rows, Path(scratch))
     rows.sort(key=lambda r: (r["variant"], r["recipe"], r["seed"]))
     print("\n| variant | recipe | seed | steps | seconds | expected return |")
     print("|---|---|---|---|---|---|")
