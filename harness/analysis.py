@@ -86,9 +86,12 @@ def welch_p_value(a: Sequence[float], b: Sequence[float]) -> float:
 
 
 def holm(p_values: dict[str, float]) -> dict[str, float]:
-    """Holm-Bonferroni adjusted p-values (step-down, monotone, capped at 1); nan stays nan."""
+    """Holm-Bonferroni adjusted p-values (step-down, monotone, capped at 1). A nan p (a comparison
+    that could not be tested: fewer than 2 seeds a side, or no spread) stays nan and still counts
+    in the family, ranked last as p = 1 would be: the others are corrected over every comparison
+    that was planned, not only over those that could be tested."""
     finite = sorted((v, k) for k, v in p_values.items() if np.isfinite(v))
-    m = len(finite)
+    m = len(p_values)
     out = {k: float("nan") for k in p_values}
     running = 0.0
     for i, (v, k) in enumerate(finite):

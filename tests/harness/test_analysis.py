@@ -38,8 +38,12 @@ def test_holm_on_fixed_p_values():
     adj = holm({"a": 0.01, "b": 0.04, "c": 0.03, "d": 0.005})
     assert adj == pytest.approx({"a": 0.03, "b": 0.06, "c": 0.06, "d": 0.02})
     assert holm({"a": 0.6, "b": 0.5}) == pytest.approx({"a": 1.0, "b": 1.0})
+    # an untestable comparison stays nan and still counts in the family (as p = 1 would)
     out = holm({"a": float("nan"), "b": 0.02})
-    assert math.isnan(out["a"]) and out["b"] == pytest.approx(0.02)
+    assert math.isnan(out["a"]) and out["b"] == pytest.approx(0.04)
+    assert holm({"a": float("nan"), "b": 0.02, "c": 0.01}) == pytest.approx(
+        {"a": float("nan"), "b": 0.04, "c": 0.03}, nan_ok=True
+    )
 
 
 def test_iqm_bootstrap_and_probability_of_improvement():
