@@ -109,9 +109,9 @@ class Pool:
         self.count = 0
 
     def query(self, batch: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+        batch = batch.detach()
         if self.size == 0:
             return batch
-        batch = batch.detach()
         out = batch.clone()
         fill = min(self.size - self.count, len(batch))
         if fill > 0:

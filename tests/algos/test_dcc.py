@@ -101,6 +101,20 @@ def test_the_pool_passes_a_batch_until_full_then_swaps_about_half():
     assert torch.equal(Pool(0, 1).query(first, gen), first)
 
 
+def test_without_a_pool_the_maps_train_on_the_current_batch():
+    """pool_size 0 (no pool of past samples): the discriminator's step must not free the maps'
+    graph, so an epoch trains both and moves the maps."""
+    demos = random_demonstrations(POINTMASS.imitator, POINTMASS.name, 5, seed=0)
+    config = SMALL.model_copy(
+        update={"pool_size": 0, "random_episodes": 5, "steps_per_epoch": 20, "pretrain_epochs": 1}
+    )
+    dcc = Dcc(POINTMASS.imitator.make, [demos], [np.ones(len(demos))], config, seed=0)
+    dcc.pretrain()
+    before = [p.detach().clone() for p in dcc.to_own.parameters()]
+    dcc.train_epoch()
+    assert any(not torch.equal(b, p) for b, p in zip(before, dcc.to_own.parameters(), strict=True))
+
+
 def _stop_after(evaluations: int):
     seen = []
 
