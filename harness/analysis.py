@@ -366,6 +366,14 @@ def budget_line(records: Sequence[TrialRecord]) -> str:
     return f"Budget per trial: {' / '.join(sorted(budgets))}." if budgets else "Budget per trial: not recorded."
 
 
+def curve_unit(record: TrialRecord) -> str:
+    """What the steps of a record's learning curve count (algos.trial.TrialConfig.stage2_steps):
+    GAIfO's and SAIL's environment steps, the goal VAE's training iterations, DCC's gradient steps
+    of its action maps. Curves are compared step by step only where they count the same thing."""
+    imitation = record.params.get("imitation", "gaifo")
+    return "environment steps" if imitation in ("gaifo", "sail") else f"{imitation} steps"
+
+
 @dataclass
 class BudgetComparison:
     """The reference against one baseline at every step that all their trials evaluated."""
@@ -387,13 +395,17 @@ class BudgetComparison:
 def budget_comparisons(records: Sequence[TrialRecord], reference: str | None = None) -> list[BudgetComparison]:
     """Along the learning curves: at an evaluated step t, every trial's evaluation there is what a
     trial with budget t would have ended on, so Welch's p over seeds at t says whether that
-    budget would have put the reference (``reference_method``'s unless given) above the baseline."""
+    budget would have put the reference (``reference_method``'s unless given) above the baseline.
+    A baseline whose curves count other steps than the reference's (``curve_unit``: DCC's map
+    updates against GAIfO's environment steps) is not compared along them."""
     reference = reference or reference_method(records)
     by_key = groups(records)
     out = []
     for (setting, config, method), rs in by_key.items():
         ref = by_key.get((setting, config, reference))
         if method == reference or not ref or len(ref) < 2 or len(rs) < 2:
+            continue
+        if len({curve_unit(r) for r in ref + rs}) > 1:
             continue
         curves = [dict(r.curve) for r in ref + rs]
         common = sorted(set.intersection(*(set(c) for c in curves)) - {0})

@@ -429,7 +429,10 @@ def budget_table(runs: list[TrialRecord], rows: int = 8, reference: str | None =
     reference = reference or reference_method(runs)
     comparisons = budget_comparisons(runs, reference)
     if not comparisons:
-        return f"(no comparison along the curves: the sweep needs `{reference}` and a baseline with 2+ seeds each)"
+        return (
+            f"(no comparison along the curves: the sweep needs `{reference}` and a baseline with 2+ seeds each, "
+            "whose curves count the same steps)"
+        )
     lines = [
         f"| setting | config | {reference} vs | first budget with {reference} above it at p < 0.05 | "
         "evaluations from there on where it holds |",

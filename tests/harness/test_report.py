@@ -107,6 +107,24 @@ def test_budget_table_says_none_when_ours_never_pulls_ahead_and_skips_one_seed_g
     assert [b.baseline for b in budget_comparisons(ours + gail + lone)] == ["gail"]
 
 
+def test_curves_are_compared_step_by_step_only_where_they_count_the_same_steps():
+    """DCC's curve counts the gradient steps of its action maps, GAIfO's and SAIL's environment
+    steps: a DCC reference is compared with none of them along the curve (only at the end), and
+    SAIL with gail is."""
+    from dataclasses import replace
+
+    rng = np.random.default_rng(2)
+
+    def of(method: str, imitation: str) -> list[TrialRecord]:
+        runs = curve_runs(method, {t: list(rng.normal(0, 1, 3)) for t in STEPS})
+        return [replace(r, params={"imitation": imitation}) for r in runs]
+
+    dcc, gail, sail = of("dcc", "dcc"), of("gail", "gaifo"), of("sail", "sail")
+    assert budget_comparisons(dcc + gail + sail, "dcc") == []
+    assert "whose curves count the same steps" in budget_table(dcc + gail + sail, reference="dcc")
+    assert [b.baseline for b in budget_comparisons(dcc + gail + sail, "sail")] == ["gail"]
+
+
 def test_a_power_check_compares_the_oracle_with_gail_and_ours_takes_precedence():
     """Without ours (a power check: the oracle against uniform weights), the oracle is the method
     under test in the tables, the budget section and the parent run's metrics; with ours, ours is."""
