@@ -530,7 +530,7 @@ class SailConfig(_Strict):
     prior_epochs: int = Field(150, ge=0)
     """Epochs of behaviour cloning onto the prior's actions g(s, f(s)) before the RL."""
     policy_hidden: tuple[int, ...] = (256, 256, 256)
-    """Hidden layer sizes of the policy (ReLU)."""
+    """Hidden layer sizes of the policy (tanh, as the code's)."""
     value_hidden: tuple[int, ...] = (256, 256)
     """Hidden layer sizes of the value function."""
     log_std_init: float = Field(-5.0, allow_inf_nan=False)
@@ -554,7 +554,8 @@ class SailConfig(_Strict):
     value_steps: int = Field(2, ge=1)
     """Adam steps of the value function per minibatch."""
     freeze_policy_iterations: int = Field(20, ge=0)
-    """RL iterations at the start in which only the value function learns."""
+    """RL iterations at the start in which only the value function learns (the policy learns from
+    iteration 20 on; the code's test ``i_iter > 20`` freezes one more)."""
     ppo_weight: float = Field(0.001, ge=0, allow_inf_nan=False)
     """lambda_1: the clipped PPO surrogate's weight in the policy loss."""
     log_std_weight: float = Field(0.01, ge=0, allow_inf_nan=False)
@@ -563,7 +564,11 @@ class SailConfig(_Strict):
     grad_clip: float = Field(5.0, gt=0, allow_inf_nan=False)
     """Gradient norm clip of the policy and the value function."""
     rollout_action: Literal["mean", "sample"] = "mean"
-    """Act with the policy's mean while collecting (the code) or sample from it."""
+    """Act with the policy's mean while collecting (the code's ``mean_action=True``) or sample
+    from it. With the mean, every collected action is the mean itself, so the clipped PPO
+    surrogate gives the mean no first-order gradient toward a higher critic reward: the global
+    alignment's reward then moves the log-std and the value function, and the mean learns mainly
+    from the local alignment's prior."""
     reward_scale: float = Field(0.1, gt=0, allow_inf_nan=False)
     """r = scale (phi(s') - E_demonstrations phi(s)): global alignment by the Wasserstein critic."""
     critic_hidden: tuple[int, ...] = (256, 256, 256)

@@ -103,9 +103,10 @@ def _weighted_mean(x: torch.Tensor, w: torch.Tensor | None) -> torch.Tensor:
 class Sail:
     """SAIL on the imitator from weighted demonstrations (the module's docstring).
 
-    ``checkpoint_dir``: after every evaluation all networks, their optimisers, the normalisation,
-    the random states and the curve are saved there (tensors and plain values only), and an
-    existing checkpoint there is resumed from.
+    ``checkpoint_dir``: after every evaluation all networks, their optimisers, the random states
+    and the curve are saved there (tensors and plain values only), and an existing checkpoint
+    there is resumed from. The observation normalisation is not saved: it is computed again from
+    the demonstrations and their weights, so a resume with other weights meets another one.
     """
 
     def __init__(

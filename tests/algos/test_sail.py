@@ -101,6 +101,21 @@ def test_the_weights_decide_which_demonstration_states_it_aligns_with(demos):
     assert abs(float((rewards * both.p).sum())) < 1e-4
 
 
+def test_the_critic_rewards_the_demonstrations_states_above_the_imitators(demos):
+    """Global alignment: after some critic steps against states away from the demonstrations'
+    (the imitator's, here the demonstration states shifted), the reward is higher at the
+    demonstrations' states than at the imitator's; a critic with its sides swapped fails this."""
+    torch.manual_seed(0)
+    sail = Sail(
+        SETTING.imitator.make, [demos["rotated"]], [np.ones(4)], TINY.model_copy(update={"critic_steps": 200}), seed=0
+    )
+    fake = sail.exp_s[torch.randperm(len(sail.exp_s))[:256]] + 1.0
+    sail._train_critic(fake)
+    at_demonstrations, at_imitator = sail.critic_reward(sail.exp_s), sail.critic_reward(fake)
+    assert float((at_demonstrations * sail.p).sum()) == pytest.approx(0.0, abs=1e-4)  # measured from E_p
+    assert float(at_imitator.mean()) < -0.05, float(at_imitator.mean())
+
+
 def _stop_after_pretraining():
     """An on_eval that stops the run at its third evaluation: step 0, after pretraining, after the
     first ``eval_every`` iterations."""
