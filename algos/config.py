@@ -554,8 +554,8 @@ class SailConfig(_Strict):
     value_steps: int = Field(2, ge=1)
     """Adam steps of the value function per minibatch."""
     freeze_policy_iterations: int = Field(20, ge=0)
-    """RL iterations at the start in which only the value function learns (the policy learns from
-    iteration 20 on; the code's test ``i_iter > 20`` freezes one more)."""
+    """RL iterations at the start in which only the value function learns: the policy learns from
+    the 21st on. The code's test ``i_iter > 20``, on a counter from 0, freezes one more."""
     ppo_weight: float = Field(0.001, ge=0, allow_inf_nan=False)
     """lambda_1: the clipped PPO surrogate's weight in the policy loss."""
     log_std_weight: float = Field(0.01, ge=0, allow_inf_nan=False)

@@ -10,7 +10,7 @@ and the demonstrations' own seeds are fixed so that every trial imitates the sam
 | the trial's subset of a demonstrator's demonstrations | the trial seed (``DemonstrationSet.subset_indices``) |
 | demonstrator k's f-MDP (training and scoring) | ``fmdp_seed(seed, k)`` |
 | GAIfO (torch, numpy, the vectorised environments) | the trial seed |
-| GAIfO's evaluation episode j; the point mass's ceiling episode j | ``EVAL_SEED_OFFSET + seed + j`` / ``EVAL_SEED_OFFSET + j`` |
+| GAIfO's evaluation episode j; the point mass's ceiling episode j | ``EVAL_SEED_OFFSET + seed + j`` / ``EVAL_SEED_OFFSET + j`` (so trials of adjacent seeds share all but one of their 10 evaluation start states) |
 | id_feas's random-exploration reference trajectories | ``seed + REFERENCE_SEED_OFFSET`` |
 | SAIL's training episode k (warm-up and RL) | ``SAIL_ROLLOUT_SEED_OFFSET + seed + k`` |
 | DCC's random episode k of the imitator (and its random actions) | ``DCC_RANDOM_SEED_OFFSET + seed + k`` |
