@@ -115,6 +115,26 @@ def test_without_a_pool_the_maps_train_on_the_current_batch():
     assert any(not torch.equal(b, p) for b, p in zip(before, dcc.to_own.parameters(), strict=True))
 
 
+def test_the_maps_train_against_a_frozen_forward_model_and_act_translates_the_cloned_policy():
+    """While the action maps train, the forward model F and the cloned policy pi_d stay as
+    pretraining left them (the cycle loss goes through F, the maps alone move), and the imitator
+    acts with P(s, pi_d(s)), clipped to its bounds."""
+    demos = random_demonstrations(POINTMASS.imitator, POINTMASS.name, 5, seed=0)
+    config = SMALL.model_copy(update={"random_episodes": 5, "steps_per_epoch": 20, "pretrain_epochs": 1})
+    dcc = Dcc(POINTMASS.imitator.make, [demos], [np.ones(len(demos))], config, seed=0)
+    dcc.pretrain()
+    frozen = [p.detach().clone() for net in (dcc.forward_model, dcc.policy) for p in net.parameters()]
+    dcc.train_epoch()
+    after = [p for net in (dcc.forward_model, dcc.policy) for p in net.parameters()]
+    assert all(torch.equal(b, p) for b, p in zip(frozen, after, strict=True))
+    obs = dcc.own["s"][:8].numpy().astype(np.float64)
+    with torch.no_grad():
+        s = torch.as_tensor(obs, dtype=torch.float32)
+        translated = np.clip(dcc.to_own(s, dcc.policy(s)).double().numpy(), dcc.low, dcc.high)
+    assert np.allclose(np.stack([dcc.act(o) for o in obs]), translated, atol=1e-6)
+    assert not np.allclose(translated, np.stack([dcc.act_untranslated(o) for o in obs]), atol=1e-3)
+
+
 def _stop_after(evaluations: int):
     seen = []
 
