@@ -364,6 +364,15 @@ class GaifoConfig(RLConfig):
                 return deep_merge(BACKBONES[name], data)
         return data
 
+    @model_validator(mode="after")
+    def _iterations_span_a_step_of_every_env(self) -> GaifoConfig:
+        if self.generator == "sac" and self.batch_steps < self.n_envs:
+            raise ValueError(
+                f"batch_steps ({self.batch_steps}) is below n_envs ({self.n_envs}): with the sac generator "
+                "an iteration (a discriminator training) must span at least one step of every environment"
+            )
+        return self
+
 
 class IdFeasConfig(_Strict):
     """The ID-Feas and RAL baselines (Cao & Sadigh, RA-L 2021; PAPER.md, baselines).

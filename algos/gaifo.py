@@ -322,10 +322,24 @@ class DiscriminatorReplayBuffer(ReplayBuffer):
         np.savez(path, pos=self.pos, full=self.full, **{k: getattr(self, k)[:upper] for k in self._ARRAYS})
 
     def load_arrays(self, path: Path) -> None:
+        """Put back what ``save_arrays`` wrote. A buffer of the saved capacity gets the rows where
+        they were; one of another capacity (a trial that ``extends`` a shorter one: the budget
+        bounds the capacity) gets them in the order they came, the newest that fit first at the
+        start, and holds only those: sampling never reaches an unwritten row."""
         with np.load(path) as f:
+            saved = {k: f[k] for k in self._ARRAYS}
+            pos, full = int(f["pos"]), bool(f["full"])
+        n = len(saved["observations"])
+        if n == self.buffer_size:
             for k in self._ARRAYS:
-                getattr(self, k)[: len(f[k])] = f[k]
-            self.pos, self.full = int(f["pos"]), bool(f["full"])
+                getattr(self, k)[:] = saved[k]
+            self.pos, self.full = pos, full
+            return
+        order = np.roll(np.arange(n), -pos) if full else np.arange(n)  # oldest first
+        keep = order[-self.buffer_size :]
+        for k in self._ARRAYS:
+            getattr(self, k)[: len(keep)] = saved[k][keep]
+        self.pos, self.full = len(keep) % self.buffer_size, len(keep) == self.buffer_size
 
 
 def _replay(model: BaseAlgorithm) -> DiscriminatorReplayBuffer:
@@ -548,6 +562,9 @@ class WeightedGaifo:
             [(int(steps), dict(values)) for steps, values in state.get("training", [])],
         )
         self.model.num_timesteps = int(state["num_timesteps"])
+        # SAC's warm-up acts with the action space's sampler, which the fresh model seeded as at
+        # step 0: reseeded by the step, a resumed warm-up does not repeat the actions it took
+        self.model.action_space.seed(self.seed + self.model.num_timesteps)
 
     def expert_batch(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``n`` expert pairs for one discriminator step and their loss weights: resampled from

@@ -38,4 +38,4 @@ rows:
       - results/power-check-swimmer-sac-serial-4
   - backbone: "`sac`, 1e6 steps"
     label: sac, 1e6
-    folders: [results/power-check-sac-probe-1e6, results/power-check-walker2d-first-sac-1e6-gail0, results/power-check-walker2d-first-sac-1e6, results/power-check-hopper-sac-1e6]
+    folders: [results/power-check-walker2d-first-sac-1e6-gail0, results/power-check-walker2d-first-sac-1e6]

@@ -195,7 +195,7 @@ profiles:
       seed: [0]
       method: [oracle]
   walker2d-first-sac-1e6:
-    description: Walker2d first alone with the sac backbone at 1e6 steps, the check's budget (the sac probe's oracle, seed 0, ended at 66% of the ceiling there, 27% at 4e5); seeds 1-4, oracle and gail, seed by seed (8 trials, about 2.5 h a seed on 2 cores, 10 h in all); seed 0's oracle is the sac-probe-1e6 trial and its gail walker2d-first-sac-1e6-gail0, so report the three results folders together
+    description: Walker2d first alone with the sac backbone at 1e6 steps, the check's budget (the sac probe's oracle, seed 0, was at 27% of the ceiling at 4e5); seeds 1-4, oracle and gail, seed by seed (8 trials, about 2.5 h a seed on 2 cores, 10 h in all); seed 0's gail is walker2d-first-sac-1e6-gail0 and its oracle walker2d-first-sac-1e6-oracle0, so report the three results folders together
     base: {gaifo: {backbone: sac, steps: 1000000}}
     grid:
       setting: [walker2d-first]
@@ -209,12 +209,19 @@ profiles:
       seed: [0]
       method: [gail]
   halfcheetah-first-sac-1e6:
-    description: HalfCheetah first alone with the sac backbone at 1e6 steps, the check's budget (the sac probe's oracle, seed 0, ended at 104% of the ceiling there; at 4e5 the oracle of seeds 0-4 at 101%, gail collapsing late in 4 of 5 seeds); seeds 1-4, oracle and gail, seed by seed (8 trials, about 2.5 h a seed on 2 cores); seed 0's oracle is the sac-probe-1e6 trial and its gail halfcheetah-first-sac-1e6-gail0, so report the three results folders together
+    description: HalfCheetah first alone with the sac backbone at 1e6 steps, the check's budget (at 4e5 the oracle of seeds 0-4 at 101% of the ceiling, gail collapsing late in 4 of 5 seeds); seeds 1-4, oracle and gail, seed by seed (8 trials, about 2.5 h a seed on 2 cores); seed 0's gail is halfcheetah-first-sac-1e6-gail0 and its oracle halfcheetah-first-sac-1e6-oracle0, so report the three results folders together
     base: {gaifo: {backbone: sac, steps: 1000000}}
     grid:
       setting: [halfcheetah-first]
       seed: [1, 2, 3, 4]
       method: [oracle, gail]
+  walker2d-first-sac-1e6-oracle0:
+    description: the oracle of seed 0 of walker2d-first-sac-1e6 (the same trial), trained from step 0, beside walker2d-first-sac-1e6-gail0; about 2.5 h on one core
+    base: {gaifo: {backbone: sac, steps: 1000000}}
+    grid:
+      setting: [walker2d-first]
+      seed: [0]
+      method: [oracle]
   halfcheetah-first-sac-1e6-gail0:
     description: gail of seed 0 of halfcheetah-first-sac-1e6 (the same trial), beside the sac-probe-1e6 oracle of that seed; about 2.5 h on one core
     base: {gaifo: {backbone: sac, steps: 1000000}}
@@ -222,6 +229,20 @@ profiles:
       setting: [halfcheetah-first]
       seed: [0]
       method: [gail]
+  halfcheetah-first-sac-1e6-oracle0:
+    description: the oracle of seed 0 of halfcheetah-first-sac-1e6 (the same trial), trained from step 0, beside halfcheetah-first-sac-1e6-gail0; about 2.5 h on one core
+    base: {gaifo: {backbone: sac, steps: 1000000}}
+    grid:
+      setting: [halfcheetah-first]
+      seed: [0]
+      method: [oracle]
+  hopper-sac-1e6-from-scratch:
+    description: the trials of hopper-sac-1e6 trained from step 0, for a machine without the hopper-sac-seedK sweeps' Tune state (the same learners as those that go on from them); oracle and gail seed by seed (10 trials, about 2.5 h a seed on 2 cores)
+    base: {gaifo: {backbone: sac, steps: 1000000}}
+    grid:
+      setting: [hopper]
+      seed: [0, 1, 2, 3, 4]
+      method: [oracle, gail]
   swimmer-sac:
     description: Swimmer alone with the sac backbone at 4e5 steps, the budget of the other sac cells (10 trials, about 4 h on 2 cores; seed by seed, so that a stopped run holds pairs, and --results commits them as they finish)
     base: {gaifo: {backbone: sac, steps: 400000}}

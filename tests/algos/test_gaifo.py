@@ -115,6 +115,31 @@ def test_latest_pairs_are_the_newest_steps_of_every_environment_in_order():
     assert [x[0] for x in buf.latest_pairs(10)[0][::2]] == [2, 3, 4, 5, 6]  # at most what it holds
 
 
+def _held_steps(buf: DiscriminatorReplayBuffer) -> list[float]:
+    """The steps (first coordinate of env 0's s) a buffer holds, oldest first."""
+    return [float(x[0]) for x in buf.latest_pairs(buf.buffer_size)[0][:: buf.n_envs]]
+
+
+@pytest.mark.parametrize("capacity", [5, 10, 3])  # the saved one, a larger one (extends), a smaller one
+def test_a_loaded_buffer_holds_the_saved_steps_in_order_whatever_its_capacity(tmp_path, capacity):
+    space, act = gym.spaces.Box(-np.inf, np.inf, (2,)), gym.spaces.Box(-1, 1, (1,))
+    saved = DiscriminatorReplayBuffer(10, space, act, n_envs=2)  # 5 steps of 2
+    for t in range(1, 8):  # wraps around: steps 3..7 are held, the oldest at pos
+        obs = np.array([[t, 0.0], [t, 1.0]])
+        saved.add(obs, obs + 0.5, np.zeros((2, 1)), np.zeros(2), np.zeros(2), [{}, {}])
+    saved.save_arrays(tmp_path / "replay.npz")
+    buf = DiscriminatorReplayBuffer(2 * capacity, space, act, n_envs=2)
+    buf.load_arrays(tmp_path / "replay.npz")
+    held = [3.0, 4.0, 5.0, 6.0, 7.0][-capacity:]
+    assert _held_steps(buf) == held
+    assert buf.full == (capacity <= 5) and buf.pos == (saved.pos if capacity == 5 else len(held) % capacity)
+    s, s_next = buf.sample_pairs(500, np.random.default_rng(0))
+    assert set(s[:, 0]) == set(held) and np.array_equal(s_next, s + 0.5)  # never an unwritten row
+    obs = np.array([[8.0, 0.0], [8.0, 1.0]])
+    buf.add(obs, obs + 0.5, np.zeros((2, 1)), np.zeros(2), np.zeros(2), [{}, {}])
+    assert _held_steps(buf) == (held + [8.0])[-capacity:]  # the next step goes after the newest
+
+
 def test_off_policy_diagnostics_also_score_each_iterations_own_pairs():
     """SAC's discriminator steps sample the whole buffer; the diagnostics add the current policy's
     own pairs of each iteration, and only off-policy."""
@@ -229,6 +254,12 @@ def test_sac_takes_the_gradient_steps_its_options_name(gradient_steps):
     learning = g.model.num_timesteps - g.model.learning_starts  # at most a tenth of the budget
     per_update = cfg.n_envs if gradient_steps == 1 else 1
     assert abs(g.model._n_updates * per_update - learning) <= cfg.n_envs, (g.model._n_updates, learning)
+
+
+def test_an_off_policy_iteration_shorter_than_a_step_of_every_env_is_refused():
+    with pytest.raises(ValueError, match=r"batch_steps \(8\) is below n_envs \(16\)"):
+        GaifoConfig(backbone="sac", n_envs=16, batch_steps=8)
+    GaifoConfig(backbone="paper", n_envs=16, batch_steps=8)  # on-policy a rollout is what it is
 
 
 def test_the_reward_forms_are_the_functions_of_d_they_name():
@@ -443,6 +474,8 @@ def test_every_backbone_trains_checkpoints_and_resumes(tmp_path, name):
         assert b.pos == a.pos > 0 and np.array_equal(b.observations[: b.pos], a.observations[: a.pos])
         assert torch.equal(resumed.model.log_ent_coef, first.model.log_ent_coef)  # the learnt entropy coefficient
         assert not torch.equal(first.model.log_ent_coef, torch.zeros_like(first.model.log_ent_coef))
+        fresh = WeightedGaifo(SETTING.imitator.make, pairs, cfg, seed=1)  # warm-up actions: not step 0's again
+        assert not np.array_equal(resumed.model.action_space.sample(), fresh.model.action_space.sample())
     result = resumed.learn()
     assert result.curve[-1][0] == resumed.model.num_timesteps >= cfg.steps
     assert [s for s, _ in result.curve] == sorted({s for s, _ in result.curve})
