@@ -50,7 +50,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/feasibility_parallelism.py
 
 docs: $(STAMP)
-	$(BIN)/python -m harness.reference > docs/CONFIG.md
+	$(BIN)/python -m harness.reference > docs/CONFIG.md.tmp && mv docs/CONFIG.md.tmp docs/CONFIG.md
 
 lint: $(DEV_STAMP)
 	$(BIN)/ruff check . && $(BIN)/ruff format --check . && $(BIN)/mypy
@@ -58,5 +58,7 @@ lint: $(DEV_STAMP)
 ui: $(STAMP)
 	$(BIN)/harness ui
 
+# removes the environment and everything the runs wrote: the MLflow store with Tune's state and
+# the f-MDP cache (mlruns/), and the built demonstrations (data/); committed files stay
 clean:
 	rm -rf $(VENV) mlruns data .pytest_cache

@@ -166,6 +166,8 @@ class DemonstrationSet:
         path = Path(path)
         if not path.is_file():
             raise DemonstrationError(f"demonstration file {path} does not exist")
+        if not zipfile.is_zipfile(path):
+            raise DemonstrationError(f"demonstration file {path} is corrupt: not a whole .npz archive")
         try:
             with np.load(path, allow_pickle=False) as f:
                 data = {k: f[k] for k in ("observations", "states", "actions", "rewards", "lengths", "meta")}

@@ -150,8 +150,8 @@ def build_parser() -> argparse.ArgumentParser:
     dl.add_argument("--draw", type=int, default=0, help="the draw to list (0: the first)")
     dl.add_argument("--json", action="store_true", help="print JSON (one object per demonstrator)")
     im = dsub.add_parser("import", help="import a Minari dataset as one demonstrator's demonstrations")
-    im.add_argument("setting")
-    im.add_argument("demonstrator")
+    im.add_argument("setting", help="the setting whose demonstrator this is (harness settings lists them)")
+    im.add_argument("demonstrator", help="the demonstrator's name in that setting")
     im.add_argument("path", help="the Minari dataset folder (with data/metadata.json)")
     im.add_argument(
         "--obs-is-state",
@@ -171,7 +171,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="ppo",
         help="the experts' algorithm and its recipe (sac trains from scratch only: add --fresh)",
     )
-    et.add_argument("--seed", type=int, default=0)
+    et.add_argument("--seed", type=int, default=0, help="the training seed (one candidate; --seeds for several)")
     et.add_argument(
         "--seeds",
         type=int,
@@ -191,7 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     f = sub.add_parser("feasibility", help="stage 1 alone: f-MDP per demonstrator, weights")
     f.add_argument("setting")
     f.add_argument("--steps", type=int, help="f-MDP training steps per demonstrator")
-    f.add_argument("--gamma-f", type=float, help="f-MDP discount gamma_f in (0, 1]")
+    f.add_argument("--gamma-f", type=float, help="f-MDP discount gamma_f in [0.01, 1]")
     f.add_argument("--sigma", type=_sigma, help="weight temperature (> 0), 'adaptive' or 'adaptive-index'")
     f.add_argument(
         "--distance",
@@ -213,7 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=[m.name for m in METHODS.values() if m.uses_fmdp],
         help="whose stage-1 options: " + "; ".join(f"{m.name} ({m.summary})" for m in METHODS.values() if m.uses_fmdp),
     )
-    f.add_argument("--seed", type=int, default=0)
+    f.add_argument("--seed", type=int, default=0, help="the f-MDPs' training seed (and the subset's, below 100%%)")
     f.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
     t = sub.add_parser("train", help="one trial: weights then stage 2 (weighted GAIfO or the goal VAE)")
@@ -238,7 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     t.add_argument("--fmdp-steps", type=int, help="f-MDP training steps per demonstrator")
     t.add_argument("--draw", type=int, default=0, help="which draw of demonstrations (harness demos build --draw K)")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--seed", type=int, default=0, help="the trial's seed (both stages)")
     t.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
     w = sub.add_parser("sweep", help="run a YAML sweep spec with Ray Tune")
@@ -728,10 +728,23 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return _sweep_and_print(sweep_spec_from_dict(DEMO_SPEC, "embedded demo spec"), args)
 
 
+def _check_folder_to_be(flag: str, folder: Path) -> None:
+    """A UsageError where ``folder`` cannot be a folder to write into: it, or the nearest of its
+    parents that exists, is a file."""
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        where = "is a file" if existing == folder else f"is under {existing}, a file"
+        raise UsageError(f"{flag} {folder} {where}, not a folder")
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     from harness import paths
     from harness.report import build_report, write_report
 
+    if args.out:
+        _check_folder_to_be("--out", Path(args.out))
     report = build_report(args.experiment, args.run_id, args.reference)
     out = Path(args.out) if args.out else paths.ROOT / "reports" / report.experiment.replace(" + ", "+")
     written = write_report(report, out)

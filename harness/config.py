@@ -321,6 +321,8 @@ def resolve_trial(config: dict[str, Any]) -> dict[str, Any]:
 
 def load_sweep_spec(path: str | Path) -> SweepSpec:
     path = Path(path)
+    if path.is_dir():
+        raise UsageError(f"sweep spec {path} is a folder, not a YAML file")
     if not path.is_file():
         raise UsageError(f"sweep spec {path} does not exist")
     try:

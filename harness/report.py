@@ -473,7 +473,10 @@ def block_means_table(runs: list[TrialRecord], blocks: int = 5) -> str:
         if found is None:  # a run without evaluations after step 0
             continue
         end, means = found
-        cells = " / ".join(_fmt(float(x), 0) if np.isfinite(x) else "-" for x in means)
+        finite = [abs(float(x)) for x in means if np.isfinite(x)]
+        top = max(finite, default=0.0)
+        digits = 0 if top >= 100 else 1 if top >= 10 else 2  # the point mass's returns are under 5
+        cells = " / ".join(_fmt(float(x), digits) if np.isfinite(x) else "-" for x in means)
         lines.append(
             f"| {setting} | {config} | {method} | {len(rs)} | {blocks} x {end / blocks:,.0f} steps | {cells} |"
         )

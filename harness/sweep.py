@@ -65,17 +65,23 @@ PROGRESS_EVERY = 10.0
 
 
 def check_reachable(address: str, timeout: float = 5.0) -> None:
-    """A UsageError where ``address`` (``host:port`` or ``ray://host:port``) accepts no
-    connection: Ray itself would retry for minutes before failing."""
+    """A UsageError where ``address`` is none of the forms ``ray.init`` takes (``host:port``,
+    ``ray://host:port``, ``auto``, ``local``), or accepts no connection: Ray itself would retry
+    for minutes before failing."""
     from urllib.parse import urlsplit
 
+    if address in ("auto", "local"):  # Ray's own lookup, a new local Ray
+        return
+    forms = "host:port, ray://host:port, auto or local"
     parts = urlsplit(address if "://" in address else f"ray://{address}")
+    if parts.scheme != "ray":
+        raise UsageError(f"Ray address {address!r} has the scheme {parts.scheme!r}; give {forms}")
     try:
         host, port = parts.hostname, parts.port
     except ValueError:
         raise UsageError(f"Ray address {address!r} is not host:port") from None
-    if host is None or port is None:  # "auto" and the like: Ray's own lookup
-        return
+    if host is None or port is None:
+        raise UsageError(f"Ray address {address!r} is not host:port; give {forms}")
     why = paths.connect_error(host, port, timeout)
     if why is not None:
         raise UsageError(f"cannot reach the Ray cluster at {address}: {why}")

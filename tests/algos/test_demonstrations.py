@@ -34,8 +34,9 @@ def test_missing_corrupt_and_mismatched_files_are_refused(tmp_path):
         DemonstrationSet.load(tmp_path / "nope.npz")
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a zip file at all")
-    with pytest.raises(DemonstrationError, match="corrupt"):
+    with pytest.raises(DemonstrationError, match="corrupt: not a whole .npz archive") as refused:
         DemonstrationSet.load(bad)
+    assert "pickle" not in str(refused.value)  # numpy's own message invites an unsafe load
     good = tmp_path / "good.npz"
     small_set().save(good)
     truncated = tmp_path / "truncated.npz"

@@ -10,6 +10,8 @@ import pytest
 from tests.conftest import leaf_parsers, point_home_at
 from tests.conftest import run_cli as _run_cli
 
+REPO = Path(__file__).resolve().parents[2]
+
 CASES = [
     (["feasibility", "nowhere"], "unknown setting 'nowhere'"),
     (["feasibility", "pointmass", "--sigma", "0"], "weights.sigma"),
@@ -22,7 +24,13 @@ CASES = [
     (["train", "pointmass", "--method", "gail", "--steps", "-5"], "gaifo.steps"),
     (["report", "nope"], "no MLflow store under"),
     (["report", "results/nowhere"], "no results file results/nowhere"),
+    (["report", str(REPO / "results" / "pointmass-power"), "--out", str(REPO / "README.md")], "README.md is a file"),
+    (
+        ["report", str(REPO / "results" / "pointmass-power"), "--out", str(REPO / "README.md" / "r")],
+        "a file, not a folder",
+    ),
     (["sweep", "nowhere.yaml"], "sweep spec nowhere.yaml does not exist"),
+    (["sweep", str(REPO / "sweeps")], "is a folder, not a YAML file"),
     (["demos", "build", "nowhere"], "unknown setting 'nowhere'"),
     (["demos", "build", "pointmass", "--count", "0"], "--count must be >= 1"),
     (["demos", "build", "pointmass", "--draw", "-1"], "--draw must be >= 0"),
@@ -57,7 +65,6 @@ PARSER_CASES = [
 ]
 """Refused by the command line's parser, before any command runs."""
 
-REPO = Path(__file__).resolve().parents[2]
 COMMITTED = [REPO / name for name in ("experts", "results", "sweeps", "docs")]
 """The repository's committed folders: no bad input may touch them."""
 
@@ -84,6 +91,8 @@ ENVIRONMENT_CASES = [
     ),
     ({"RAY_ADDRESS": "127.0.0.1:9"}, ["sweep", str(REPO / "sweeps" / "demo.yaml")], "cannot reach the Ray cluster"),
     ({"RAY_ADDRESS": "127.0.0.1:9"}, ["experts", "train", "hopper"], "cannot reach the Ray cluster"),
+    ({"RAY_ADDRESS": "bogus://x"}, ["sweep", str(REPO / "sweeps" / "demo.yaml")], "has the scheme 'bogus'"),
+    ({"RAY_ADDRESS": "somehost"}, ["sweep", str(REPO / "sweeps" / "demo.yaml")], "'somehost' is not host:port"),
 ]
 """Refused for what the environment names: a tracking store this MLflow cannot use or read, a
 cluster that accepts no connection (port 9 is closed here)."""
@@ -389,6 +398,7 @@ def test_an_unreachable_cluster_is_refused_before_anything_is_written(tmp_path, 
         s.bind(("127.0.0.1", 0))
         closed = s.getsockname()[1]
     check_reachable("auto")  # Ray's own lookup
+    check_reachable("local")  # a new local Ray
     with pytest.raises(UsageError, match="is not host:port"):
         check_reachable("127.0.0.1:http")
     spec = tmp_path / "spec.yaml"

@@ -273,11 +273,14 @@ def test_block_means_average_each_run_over_its_block_then_the_seeds():
     table = block_means_table([a, b, c])
     # gail: block (0, 200] is seed 0's mean 150 and seed 1's -150, so 0; every block 0; seed 1's
     # evaluation past the shortest curve's end (1,000) is left out
-    assert "| swimmer | default | gail | 2 | 5 x 200 steps | 0 / 0 / 0 / 0 / 0 |" in table
+    assert "| swimmer | default | gail | 2 | 5 x 200 steps | 0.00 / 0.00 / 0.00 / 0.00 / 0.00 |" in table
     # ours: step 0 (before training) is in no block; blocks without an evaluation print '-'
-    assert "| swimmer | default | ours | 1 | 5 x 200 steps | - / - / 2 / - / 4 |" in table
+    assert "| swimmer | default | ours | 1 | 5 x 200 steps | - / - / 2.00 / - / 4.00 |" in table
+    # digits by the row's size: whole numbers from 100 up, one decimal from 10, else two
     a_only = block_means_table([a])
     assert "| 1 | 5 x 200 steps | 150 / 350 / 550 / 750 / 950 |" in a_only
+    d = run("gail", 0, 0.0, [(0, 0.0)] + [(t, 12.34) for t in range(100, 1001, 100)])
+    assert "| 1 | 5 x 200 steps | 12.3 / 12.3 / 12.3 / 12.3 / 12.3 |" in block_means_table([d])
 
 
 def _log_sweep(
