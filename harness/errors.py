@@ -3,6 +3,8 @@ sweep stopped by a signal (exit code 130)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 from pydantic import ValidationError
 
 
@@ -22,18 +24,26 @@ class SweepStopped(Exception):
         self.experiment, self.finished, self.total = experiment, finished, total
 
 
-def describe_validation_error(exc: ValidationError, prefix: str = "") -> str:
-    """One line naming the first failing field, e.g. ``config field fmdp.gamma_f: ...``."""
-    err = exc.errors()[0]
+def _field_of(err: Any) -> str:
+    """A validation error's field as the user names it: pydantic adds validator functions and a
+    union member's type to the location, which are left out."""
     loc = ".".join(str(p) for p in err["loc"] if not str(p).startswith("function-"))
-    # pydantic adds the union member's type to the location; keep only the user's field names
-    loc = ".".join(
+    return ".".join(
         p for p in loc.split(".") if p not in {"float", "literal['adaptive','adaptive-index']", "str", "int"}
     )
+
+
+def describe_validation_error(exc: ValidationError, prefix: str = "") -> str:
+    """One line naming the first failing field, e.g. ``config field fmdp.gamma_f: ...``, and how
+    many other fields fail (a union's members each fail the same field: that counts once)."""
+    errors = exc.errors()
+    err = errors[0]
+    loc = _field_of(err)
     value = err.get("input")
     msg = str(err["msg"]).removeprefix("Value error, ")  # a validator's own sentence
     shown = f" (got {value!r})" if not isinstance(value, dict) and len(repr(value)) < 60 else ""
-    more = f"; and {len(exc.errors()) - 1} more" if len(exc.errors()) > 1 else ""
+    others = list(dict.fromkeys(f for f in map(_field_of, errors) if f != loc))
+    more = f"; and {len(others)} more field{'s' if len(others) > 1 else ''} ({', '.join(others)})" if others else ""
     if not loc and not prefix:  # the whole config's rule, not one field's
         return f"config: {msg}{shown}{more}"
     field = f"{prefix}{loc}" if loc else prefix.rstrip(".")

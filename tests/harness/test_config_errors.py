@@ -233,6 +233,22 @@ MEANINGLESS = [
 ]
 
 
+def test_the_line_counts_the_other_failing_fields_not_a_unions_members(tmp_path):
+    """sigma is a number or a name: an infinite sigma fails both members of that union, which is
+    one field; a second bad field is named."""
+    from harness.config import load_sweep_spec
+    from harness.errors import UsageError
+
+    spec = tmp_path / "spec.yaml"
+    for line, more in (("weights: {sigma: .inf}", False), ("weights: {sigma: .inf}, fmdp: {gamma_f: 2}", True)):
+        spec.write_text(f"experiment: x\nbase: {{setting: pointmass, {line}}}\n")
+        with pytest.raises(UsageError) as err:
+            load_sweep_spec(spec).trials()
+        message = str(err.value)
+        assert "weights.sigma" in message and "\n" not in message, message
+        assert ("; and 1 more field (" in message and "fmdp.gamma_f" in message) if more else "more" not in message
+
+
 @pytest.mark.parametrize("line,field,words", MEANINGLESS)
 def test_meaningless_values_are_refused_by_validation(line, field, words, tmp_path):
     """Values a schema's types allow but no trial can mean: infinities and NaN, a discount that
