@@ -23,6 +23,10 @@ MAX_COUNT = 10**10
 MAX_SEED = 2**32 - 1
 """The largest seed (numpy's generators take 0..2**32 - 1)."""
 
+MAX_TRIAL_SEED = MAX_SEED // 1000 - 1
+"""The largest trial seed: each seed derived from it stays a seed numpy takes (the f-MDPs' are
+``seed * 1000 + k``, algos/seeds.py)."""
+
 
 class _Strict(BaseModel):
     """Every section of a trial: no unknown field, immutable, finite numbers only, counts within

@@ -85,8 +85,13 @@ def adaptive_sigma(distances: np.ndarray, middle: float = 0.8, divisor: float = 
     neg = -np.asarray(distances, dtype=np.float64)
     if order == "sorted":
         neg = np.sort(neg)
-    cut = int(round(len(neg) * (1 - middle) / 2))
-    core = neg[cut : len(neg) - cut] if len(neg) - 2 * cut > 0 else neg
+    n = len(neg)
+    if order == "sorted":
+        cut = int(round(n * (1 - middle) / 2))
+        lo, hi = cut, n - cut
+    else:  # the robot code's bounds, int(N / 10) to int(9 N / 10) (1e-9: 0.1 is not exact in binary)
+        lo, hi = int(n * (1 - middle) / 2 + 1e-9), int(n * (1 + middle) / 2 + 1e-9)
+    core = neg[lo:hi] if hi > lo else neg
     sigma = abs(core.mean() - neg.max()) / divisor
     return float(sigma) if sigma > 1e-12 else 1.0
 

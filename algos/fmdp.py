@@ -232,6 +232,15 @@ def rollout_all(
     return rolled, target, mask
 
 
+def episode_limit(env: gym.Env) -> int | None:
+    """The imitator's episode limit: its registered ``max_episode_steps``, or the horizon of an
+    environment that ends its own episodes (the point mass); None where it has neither."""
+    if env.spec is not None and env.spec.max_episode_steps is not None:
+        return int(env.spec.max_episode_steps)
+    horizon = getattr(env.unwrapped, "horizon", None)
+    return int(horizon) if isinstance(horizon, int) else None
+
+
 def score_demonstrations(
     policy: BaseAlgorithm,
     make_imitator: EnvFactory,
@@ -244,7 +253,7 @@ def score_demonstrations(
     rolled, target, mask = rollout_all(policy, make_imitator, demos, config, seed)
     probe = make_imitator()
     keep = distance_dims(probe, demos.obs_dim, config)
-    episode = probe.spec.max_episode_steps if probe.spec is not None else None
+    episode = episode_limit(probe)
     probe.close()
     # the horizon of a demonstration that did not end early: the imitator's episode limit
     full = config.horizon_steps(episode or max(len(tr) for tr in demos.trajectories))

@@ -21,7 +21,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from algos.config import (
-    MAX_SEED,
+    MAX_TRIAL_SEED,
     AcquisitionConfig,
     DccConfig,
     FmdpConfig,
@@ -136,8 +136,9 @@ class TrialConfig(BaseModel):
     method: Annotated[str, name_in("method", METHODS)] = "ours"
     """The method that weighs the demonstrations (a name in algos.trial.METHODS; ``harness train
     --help`` lists each with what it does)."""
-    seed: int = Field(0, ge=0, le=MAX_SEED, strict=True)
-    """The trial's one seed (algos.seeds derives every other from it): an integer in 0..2^32 - 1."""
+    seed: int = Field(0, ge=0, le=MAX_TRIAL_SEED, strict=True)
+    """The trial's one seed (algos.seeds derives every other from it): an integer in 0..4294966
+    (so that every derived seed stays below 2^32)."""
     demo_percentage: float = Field(100.0, gt=0, le=100)
     """Percentage of each demonstrator's demonstrations used (subset deterministic by seed)."""
     demo_draw: int = Field(0, ge=0, le=1000, strict=True)

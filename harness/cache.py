@@ -4,7 +4,11 @@ The key is the sha256 of everything that determines an f-MDP's policy and its sc
 format, the setting and its imitator's dynamics, the demonstrator, the content of its
 demonstration subset, every f-MDP and RL option (budget included) and the training seed. What only
 uses the scores (sigma, C, the GAIfO stage) is not in it, so a sweep over sigma trains each f-MDP
-once; a demonstration percentage changes the subset, hence the key.
+once; a demonstration percentage changes the subset, hence the key. The imitator enters by its
+name and dynamics parameters; how it is built (entry point, keyword arguments, episode limit) is
+pinned per ``CACHE_VERSION`` by a test (tests/harness/test_fmdp_cache.py), so a change there comes
+with a new version. The code that trains and scores an f-MDP is not in the key: a change to what
+it gives needs a new version too, or the entries it touches removed.
 
 An entry ``<root>/<key>/`` holds ``scores.npz`` (D per demonstration and one example rollout),
 ``policy.zip`` (the SB3 policy) and ``meta.json`` (the key's inputs, training time). It is written

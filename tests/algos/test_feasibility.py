@@ -67,6 +67,10 @@ def test_adaptive_sigma_trims_by_value_and_the_index_rule_by_position():
     s = np.sort(d)
     assert adaptive_sigma(s) == pytest.approx(adaptive_sigma(s, order="index"))
     assert adaptive_sigma(np.ones(5)) == 1.0
+    # 48 trajectories (the robot arm's): the robot code keeps positions int(48 / 10) = 4 to
+    # int(9 * 48 / 10) = 43, not a symmetric cut of 5 from each end
+    r = np.random.default_rng(0).random(48)
+    assert adaptive_sigma(r, order="index") == pytest.approx(abs(np.mean(-r[4:43]) - (-r).max()) / 10)
     with pytest.raises(ValueError, match="order"):
         adaptive_sigma(d, order="random")
 

@@ -11,7 +11,7 @@ import pytest
 from algos.config import FmdpConfig
 from algos.demonstrations import Trajectory
 from algos.experts import scripted_demonstrations
-from algos.fmdp import FeasibilityMDP, excursions, score_demonstrations
+from algos.fmdp import FeasibilityMDP, episode_limit, excursions, score_demonstrations
 from envs import get_setting
 from envs.pointmass import STEP_LENGTH, PointMassEnv
 
@@ -135,6 +135,15 @@ def _replay_scores(demos, cfg, make_imitator, seed=0, monkeypatch=None, policy=_
         return score_demonstrations(policy(made), make_imitator, demos, cfg, seed)
     finally:
         monkeypatch.setattr(fmdp, "FeasibilityMDP", original)
+
+
+def test_the_full_horizon_is_the_imitators_episode_limit_registered_or_its_own():
+    """What D's unequal-length rules count a short demonstration against: MuJoCo's registered
+    limit, and the point mass's own horizon (it has no registered one)."""
+    for name, steps in (("pointmass", 50), ("hopper", 1000)):
+        env = get_setting(name).imitator.make()
+        assert episode_limit(env) == steps, name
+        env.close()
 
 
 def test_auto_horizon_drops_under_a_thousandth_of_the_discount_mass():

@@ -228,7 +228,8 @@ MEANINGLESS = [
     ("gaifo: {n_envs: 1000000}", "gaifo.n_envs", "less than or equal to 256"),
     ("gaifo: {sac: {gradient_steps: 0}}", "gaifo.sac.gradient_steps", "or -1 for one per environment step"),
     ("seed: true", "seed", "valid integer"),
-    ("seed: 18446744073709551616", "seed", "less than or equal to 4294967295"),
+    ("seed: 18446744073709551616", "seed", "less than or equal to 4294966"),
+    ("seed: 4294967", "seed", "less than or equal to 4294966"),  # its f-MDPs' seeds would pass 2^32 - 1
     ("demo_draw: -1", "demo_draw", "greater than or equal to 0"),
 ]
 

@@ -178,3 +178,36 @@ def test_a_broken_entry_is_a_miss_set_aside_and_retrained(tmp_path):
     assert trained and np.all(got.distances == 3.0)
     assert not list(tmp_path.glob(".tmp-*")) and calls == [1.0, 2.0, 3.0]
     assert cache.get_or_train(other, {}, train(4.0))[1] is False  # and now a hit
+
+
+IMITATOR_DEFINITIONS = {
+    "halfcheetah-first": "74628835c7427eaa",
+    "halfcheetah-second": "74628835c7427eaa",
+    "hopper": "1eb535f557b3b30a",
+    "panda": "8a68a3fb35612747",
+    "pointmass": "b5ec9b52e94dad43",
+    "swimmer": "7a1b2cb801b18eba",
+    "walker2d-first": "7b05ca8873f772a7",
+    "walker2d-second": "01290ea45cab9604",
+}
+"""Per setting, a digest of what builds its imitator beyond what the cache key hashes (its entry
+point, its keyword arguments, its episode limit), for cache version 1."""
+
+
+def test_an_imitators_definition_changes_only_with_the_cache_version():
+    """The key hashes the imitator's name and its parameters for people, not how it is built: a
+    change there under the same name would serve the old f-MDPs' scores. So such a change must come
+    with a new CACHE_VERSION (and the digests here recomputed), which retrains every entry."""
+    import hashlib
+
+    from envs import SETTINGS
+    from harness.cache import CACHE_VERSION
+
+    digests = {}
+    for name, setting in sorted(SETTINGS.items()):
+        v = setting.imitator
+        definition = {"entry_point": v.entry_point, "kwargs": dict(v.kwargs), "max_episode_steps": v.max_episode_steps}
+        digests[name] = hashlib.sha256(json.dumps(definition, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    assert (CACHE_VERSION, digests) == (1, IMITATOR_DEFINITIONS), (
+        "an imitator's definition changed: raise harness.cache.CACHE_VERSION and record the new digests here"
+    )
