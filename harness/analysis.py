@@ -79,8 +79,12 @@ def metric_safe(label: str) -> str:
 
 
 def welch_p_value(a: Sequence[float], b: Sequence[float]) -> float:
-    """Two-sided Welch's t-test p-value (unequal variances); nan with fewer than 2 per side."""
+    """Two-sided Welch's t-test p-value (unequal variances); nan with fewer than 2 per side, and
+    where neither side varies (the test's statistic is then 0 / 0 or infinite: all-or-none success
+    rates, say), which is no test."""
     if len(a) < 2 or len(b) < 2:
+        return float("nan")
+    if np.ptp(np.asarray(a, dtype=float)) == 0 and np.ptp(np.asarray(b, dtype=float)) == 0:
         return float("nan")
     return float(stats.ttest_ind(np.asarray(a), np.asarray(b), equal_var=False).pvalue)
 
@@ -328,9 +332,9 @@ def _summarise_group(records: Sequence[TrialRecord], group: str, reference: str)
         lines.append("")
         lines += notes
         lines.append(
-            "Welch p: the two-sided t-test of the final returns over seeds (unequal variances), under 0.05 "
-            f"called significant; Holm corrects it over the group's comparisons; P({reference} > other): the "
-            "share of seed pairs in which the first ends higher."
+            "Welch p: the two-sided t-test of the final returns over seeds (unequal variances); Holm corrects "
+            f"it over the group's comparisons, and a difference is called significant where the Holm-corrected "
+            f"p is under 0.05; P({reference} > other): the share of seed pairs in which the first ends higher."
         )
     return metrics, "\n".join(lines)
 

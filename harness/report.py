@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -92,6 +92,13 @@ class Report:
 
 def _fmt(x: float, digits: int = 2) -> str:
     return "nan" if not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def _digits_for(values: Iterable[float]) -> int:
+    """Decimals for a row of returns by their size: none from 100 up, one from 10, else two (the
+    point mass's returns are under 5)."""
+    top = max((abs(float(x)) for x in values if math.isfinite(float(x))), default=0.0)
+    return 0 if top >= 100 else 1 if top >= 10 else 2
 
 
 def load_runs(experiment: str, parent_run_id: str | None = None) -> tuple[str, list[TrialRecord]]:
@@ -338,15 +345,17 @@ def ceilings_for(settings: list[str], recorded: list[dict[str, float]]) -> tuple
 def returns_table(runs: list[TrialRecord], ceilings: dict[str, float] | None = None) -> str:
     """Final return per setting, config and method: mean +- std over seeds, the IQM with its 95%
     bootstrap CI where every method has ``MIN_SEEDS_FOR_IQM`` seeds or more, the mean final
-    return's share of the setting's ceiling where ``ceilings`` has it, the best evaluation."""
+    return's share of the setting's ceiling where ``ceilings`` has it, the best evaluation, and
+    each seed's final return (seed: return)."""
     by_key = groups(runs)
     ceilings = ceilings or {}
     with_iqm = bool(by_key) and min(len(rs) for rs in by_key.values()) >= MIN_SEEDS_FOR_IQM
     iqm_head, iqm_rule = (" IQM [95% CI] |", "---|") if with_iqm else ("", "")
     share_head, share_rule = (" share of the ceiling |", "---|") if ceilings else ("", "")
     lines = [
-        f"| setting | config | method | seeds | final return (mean +- std) |{iqm_head}{share_head} best return (mean) |",
-        f"|---|---|---|---|---|{iqm_rule}{share_rule}---|",
+        f"| setting | config | method | seeds | final return (mean +- std) |{iqm_head}{share_head} best return (mean) "
+        "| final return per seed |",
+        f"|---|---|---|---|---|{iqm_rule}{share_rule}---|---|",
     ]
     for (setting, config, method), rs in by_key.items():
         s = describe([r.final_return for r in rs])
@@ -359,9 +368,11 @@ def returns_table(runs: list[TrialRecord], ceilings: dict[str, float] | None = N
         if ceilings:
             c = ceilings.get(setting)
             share_cell = f" {100 * s.mean / c:.0f}% |" if c else " - |"
+        digits = _digits_for(r.final_return for r in rs)
+        per_seed = ", ".join(f"{r.seed}: {_fmt(r.final_return, digits)}" for r in sorted(rs, key=lambda r: r.seed))
         lines.append(
             f"| {setting} | {config} | {method} | {s.n} | {ret} |{iqm_cell}{share_cell} "
-            f"{_fmt(float(np.mean([r.best_return for r in rs])))} |"
+            f"{_fmt(float(np.mean([r.best_return for r in rs])))} | {per_seed} |"
         )
     if not with_iqm:
         lines += ["", f"IQM and its bootstrap CI are left out under {MIN_SEEDS_FOR_IQM} seeds a method."]
@@ -414,8 +425,8 @@ def stats_table(runs: list[TrialRecord], reference: str | None = None) -> str:
                 cells = f"{cmp.p:.3g} | {cmp.p_holm:.3g} | {_fmt(cmp.prob_improvement)}"
             elif min(len(ref), len(others[method])) < 2:  # Welch's test needs 2 seeds a method
                 cells = f"none ({len(ref)} and {len(others[method])} seeds) | - | -"
-            else:  # both at one value (no variance to test against), or a return is nan
-                cells = "none (no spread to test: both end at one value, or a return is nan) | - | -"
+            else:  # neither varies (no variance to test against), or a return is nan
+                cells = "none (no spread to test: each ends at one value, or a return is nan) | - | -"
             lines.append(f"| {setting} | {config} | {method} | {cells} |")
     return (
         "\n".join(lines) if len(lines) > 2 else f"(no comparison: the sweep has no `{reference}` trials or no baseline)"
@@ -424,8 +435,9 @@ def stats_table(runs: list[TrialRecord], reference: str | None = None) -> str:
 
 def budget_table(runs: list[TrialRecord], rows: int = 8, reference: str | None = None) -> str:
     """Per baseline: the first evaluated budget at which the reference method is above it at
-    p < 0.05 and how often that holds at the later evaluations, then mean returns and p at evenly
-    spaced budgets."""
+    p < 0.05, how often that holds at the later evaluations, the budget from which it holds at
+    every one of them to the end, and how many evaluated budgets the seeds share (the steps every
+    seed of both evaluated); then mean returns and p at evenly spaced budgets."""
     reference = reference or reference_method(runs)
     comparisons = budget_comparisons(runs, reference)
     if not comparisons:
@@ -435,8 +447,8 @@ def budget_table(runs: list[TrialRecord], rows: int = 8, reference: str | None =
         )
     lines = [
         f"| setting | config | {reference} vs | first budget with {reference} above it at p < 0.05 | "
-        "evaluations from there on where it holds |",
-        "|---|---|---|---|---|",
+        "evaluations from there on where it holds | from which it holds at every later one | evaluations compared |",
+        "|---|---|---|---|---|---|---|",
     ]
     for b in comparisons:
         sig = b.significant()
@@ -445,7 +457,12 @@ def budget_table(runs: list[TrialRecord], rows: int = 8, reference: str | None =
             first_cell, later = f"{b.steps[first]:,}", f"{int(sig[first:].sum())} of {len(sig) - first}"
         else:
             first_cell, later = f"none up to {b.steps[-1]:,}", "-"
-        lines.append(f"| {b.setting} | {b.config} | {b.baseline} | {first_cell} | {later} |")
+        misses = np.flatnonzero(~sig)
+        if not sig[-1]:
+            held = "not at the last"
+        else:
+            held = f"{b.steps[misses[-1] + 1 if len(misses) else 0]:,}"
+        lines.append(f"| {b.setting} | {b.config} | {b.baseline} | {first_cell} | {later} | {held} | {len(b.steps)} |")
     lines += [
         "",
         "| setting | config | " + f"{reference} vs | budget | mean {reference} | mean other | Welch p |",
@@ -473,9 +490,7 @@ def block_means_table(runs: list[TrialRecord], blocks: int = 5) -> str:
         if found is None:  # a run without evaluations after step 0
             continue
         end, means = found
-        finite = [abs(float(x)) for x in means if np.isfinite(x)]
-        top = max(finite, default=0.0)
-        digits = 0 if top >= 100 else 1 if top >= 10 else 2  # the point mass's returns are under 5
+        digits = _digits_for(means)
         cells = " / ".join(_fmt(float(x), digits) if np.isfinite(x) else "-" for x in means)
         lines.append(
             f"| {setting} | {config} | {method} | {len(rs)} | {blocks} x {end / blocks:,.0f} steps | {cells} |"
@@ -628,6 +643,13 @@ def _report(
     if pivot:
         sections += ["## By the swept value", "", pivot]
     reference = reference or reference_method(runs)
+    decaying = any(float(r.params.get("gaifo.step_decay", 0) or 0) > 0 for r in runs)
+    caveat = (
+        " These trials' step size decays with their budget (`gaifo.step_decay`), so a shorter trial would "
+        "not have followed their curve: only the last step is a budget a trial ends on."
+        if decaying
+        else ""
+    )
     sections += [
         f"## {reference} against the baselines",
         "",
@@ -637,7 +659,8 @@ def _report(
         "",
         "At each evaluated step, the Welch p-value over seeds of the returns there (what a trial with "
         "that budget would end on). Not corrected over steps: a lone step under 0.05 among many is "
-        "expected by chance; a budget is reached when it keeps holding after it.",
+        "expected by chance; a budget is reached where it holds at every later step (the first table's "
+        f"column 'from which it holds at every later one').{caveat}",
         "",
         budget_table(runs, reference=reference),
         "",

@@ -31,6 +31,9 @@ def test_welch_matches_the_textbook_formula():
     df = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
     assert welch_p_value(A, B) == pytest.approx(2 * stats.t.sf(abs(t), df), rel=1e-12)
     assert math.isnan(welch_p_value([1.0], B))
+    # neither side varies: the statistic is 0 / 0 or infinite, no test (not p = 0)
+    assert math.isnan(welch_p_value([1.0, 1.0, 1.0], [0.0, 0.0])) and math.isnan(welch_p_value([2.0, 2.0], [2.0, 2.0]))
+    assert np.isfinite(welch_p_value([1.0, 1.0, 1.0], [0.0, 1.0, 0.0]))  # one side varying is a test
 
 
 def test_holm_on_fixed_p_values():

@@ -90,7 +90,9 @@ def test_budget_table_finds_the_first_budget_where_ours_is_ahead_and_how_long_it
     sig = b.significant()
     assert list(sig) == [t >= 400 and t != 800 for t in STEPS[1:]]
     table = budget_table(ours + gail)
-    assert "| swimmer | default | gail | 400 | 6 of 7 |" in table
+    # first at 400, 6 of the 7 evaluations from there; at every later one from 900 (after 800's
+    # dip); 10 budgets that both methods' seeds evaluated
+    assert "| swimmer | default | gail | 400 | 6 of 7 | 900 | 10 |" in table
     # the evenly spaced rows carry the per-step means and the Welch p of those columns
     row = next(line for line in table.splitlines() if line.startswith("| swimmer | default | gail | 1,000 |"))
     cells = row.strip("| ").split(" | ")
@@ -103,7 +105,9 @@ def test_budget_table_says_none_when_ours_never_pulls_ahead_and_skips_one_seed_g
     ours = curve_runs("ours", {t: list(rng.normal(0, 1, 5)) for t in STEPS})
     gail = curve_runs("gail", {t: list(rng.normal(0, 1, 5) + 5) for t in STEPS})  # gail ahead throughout
     lone = curve_runs("oracle", {t: [1.0] for t in STEPS})  # one seed: no p-value
-    assert "| swimmer | default | gail | none up to 1,000 | - |" in budget_table(ours + gail + lone)
+    assert "| swimmer | default | gail | none up to 1,000 | - | not at the last | 10 |" in budget_table(
+        ours + gail + lone
+    )
     assert [b.baseline for b in budget_comparisons(ours + gail + lone)] == ["gail"]
 
 
@@ -155,6 +159,15 @@ def test_the_returns_table_gives_the_iqm_only_with_ten_seeds_a_method():
     ten = [run(m, s, float(s + k)) for k, m in enumerate(("ours", "gail")) for s in range(10)]
     head, _, first = returns_table(ten).splitlines()[:3]
     assert "IQM [95% CI]" in head and len(first.split("|")) == len(head.split("|"))
+
+
+def test_the_returns_table_gives_every_seeds_final_return_in_seed_order():
+    from harness.report import returns_table
+
+    runs = [run("gail", 7, 2.5), run("gail", 3, 1.25), run("ours", 3, 4612.4), run("ours", 7, 123.6)]
+    table = returns_table(runs).splitlines()
+    assert table[0].endswith("| final return per seed |")
+    assert table[2].endswith("| 3: 1.25, 7: 2.50 |") and table[3].endswith("| 3: 4612, 7: 124 |"), table
 
 
 def test_the_returns_table_gives_each_methods_share_of_the_ceiling_its_sweep_recorded(harness_home):
@@ -239,6 +252,17 @@ def test_a_report_read_for_its_tables_opens_no_figure_and_one_without_curves_dra
     assert {p.name for p in written} == {"report.md", *report.figures}
     assert plt.get_fignums() == before  # each closed once saved
     assert plt.imread(harness_home / "out" / "learning_curves.png").ndim == 3
+
+
+def test_the_budget_section_says_where_a_decaying_step_size_makes_the_curve_no_shorter_budget(harness_home):
+    from harness.results import write_sweep_results
+
+    final = {"eval/final_return": 40.0, "eval/best_return": 45.0, "env_steps": 100, "weights_json": "{}"}
+    for name, gaifo in (("constant", {}), ("decaying", {"step_decay": 0.5})):
+        trials = [({"setting": "swimmer", "method": m, "seed": 0, "gaifo": gaifo}, final) for m in ("oracle", "gail")]
+        file = write_sweep_results(name, "a toy", trials, "", {"git_commit": "abc"}, {"swimmer": 58.27})
+        said = "only the last step is a budget a trial ends on" in build_report(str(file)).markdown
+        assert said == (name == "decaying"), name
 
 
 def test_a_results_file_written_before_its_sweep_ended_is_reported_as_such(harness_home):
@@ -567,8 +591,13 @@ def test_a_baseline_with_one_seed_has_no_p_value_in_the_table():
     assert "| swimmer | default | gail | none (2 and 1 seeds) | - | - |" in stats_table(runs)
     # the same value in every seed of both: no p, and no probability of improvement either
     level = [run("ours", 0, 3.0), run("ours", 1, 3.0), run("gail", 0, 3.0), run("gail", 1, 3.0)]
-    assert "| gail | none (no spread to test: both end at one value, or a return is nan) | - | - |" in stats_table(
+    assert "| gail | none (no spread to test: each ends at one value, or a return is nan) | - | - |" in stats_table(
         level
+    )
+    # each at its own one value (all-or-none success, say): no test either, not p = 0
+    apart = [run("ours", 0, 1.0), run("ours", 1, 1.0), run("gail", 0, 0.0), run("gail", 1, 0.0)]
+    assert "| gail | none (no spread to test: each ends at one value, or a return is nan) | - | - |" in stats_table(
+        apart
     )
 
 
