@@ -47,7 +47,11 @@ def config_labels(configs: Sequence[dict[str, Any]], unread: Sequence[Collection
     comparable within one config; any other key that varies labels the trials, even where it
     varies only between methods (two sweeps pooled, one of them on another demonstration draw).
     ``unread``: per config, the keys its trial does not read (the options of another stage 2),
-    which do not count as varying."""
+    which do not count as varying. ``imitation`` belongs only to the methods that are a stage 2
+    of their own (``sail``, ``dcc``): where it varies among the other methods (``ours`` with the
+    goal VAE beside ``gail`` with GAIfO) it labels the trials."""
+    from algos.trial import METHODS
+
     unread = unread or [()] * len(configs)
     labels = [""] * len(configs)
     by_setting: dict[Any, list[int]] = {}
@@ -61,12 +65,22 @@ def config_labels(configs: Sequence[dict[str, Any]], unread: Sequence[Collection
         by_method: dict[Any, list[int]] = {}
         for i in members:
             by_method.setdefault(configs[i].get("method"), []).append(i)
+
+        def own_stage2(i: int) -> bool:
+            method = METHODS.get(str(configs[i].get("method")))
+            return method is not None and method.imitation is not None
+
+        borrowed = [i for i in members if not own_stage2(i)]  # the trial's `imitation` is their stage 2
         keys = sorted(
             k
             for k in {k for i in members for k in configs[i]}
             if k not in GROUP_IGNORED
             and varies(k, members)
-            and (not k.startswith(METHOD_OWNED) or any(varies(k, g) for g in by_method.values()))
+            and (
+                not k.startswith(METHOD_OWNED)
+                or any(varies(k, g) for g in by_method.values())
+                or (k == "imitation" and varies(k, borrowed))
+            )
         )
         for i in members:
             labels[i] = ", ".join(f"{k}={configs[i].get(k)}" for k in keys) or "default"

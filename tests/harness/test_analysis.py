@@ -127,6 +127,18 @@ def test_what_a_method_cannot_bring_labels_the_trials_even_where_it_varies_only_
     assert config_labels(configs) == ["gaifo.steps=70000000", "gaifo.steps=1"]
 
 
+def test_a_stage_2_labels_the_trials_unless_the_method_that_differs_is_a_stage_2_of_its_own():
+    # sail is its own stage 2: beside gail's GAIfO, one config
+    own = [{"method": "sail", "seed": 0, "imitation": "sail"}, {"method": "gail", "seed": 0, "imitation": "gaifo"}]
+    assert config_labels(own) == ["default", "default"]
+    # ours with the goal VAE beside gail with GAIfO: two learners, not one config
+    borrowed = [
+        {"method": "ours", "seed": 0, "imitation": "goal_vae"},
+        {"method": "gail", "seed": 0, "imitation": "gaifo"},
+    ]
+    assert config_labels(borrowed) == ["imitation=goal_vae", "imitation=gaifo"]
+
+
 def test_configs_are_labelled_within_their_setting():
     # each setting's own budget is no option of the trials
     configs = [
