@@ -728,23 +728,12 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return _sweep_and_print(sweep_spec_from_dict(DEMO_SPEC, "embedded demo spec"), args)
 
 
-def _check_folder_to_be(flag: str, folder: Path) -> None:
-    """A UsageError where ``folder`` cannot be a folder to write into: it, or the nearest of its
-    parents that exists, is a file."""
-    existing = folder
-    while not existing.exists() and existing != existing.parent:
-        existing = existing.parent
-    if not existing.is_dir():
-        where = "is a file" if existing == folder else f"is under {existing}, a file"
-        raise UsageError(f"{flag} {folder} {where}, not a folder")
-
-
 def cmd_report(args: argparse.Namespace) -> int:
     from harness import paths
     from harness.report import build_report, write_report
 
-    if args.out:
-        _check_folder_to_be("--out", Path(args.out))
+    if args.out and (problem := paths.folder_problem(Path(args.out))):
+        raise UsageError(f"--out {args.out} {problem}")
     report = build_report(args.experiment, args.run_id, args.reference)
     out = Path(args.out) if args.out else paths.ROOT / "reports" / report.experiment.replace(" + ", "+")
     written = write_report(report, out)

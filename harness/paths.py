@@ -12,20 +12,27 @@ ROOT = Path(os.environ.get("HARNESS_HOME", CHECKOUT))
 the checkout, or HARNESS_HOME."""
 
 
+def folder_problem(folder: Path) -> str | None:
+    """Why ``folder`` cannot be a folder to write into, or None: it is a file, or the nearest of
+    its parents that exists is a file or not writable."""
+    if folder.exists() and not folder.is_dir():
+        return "is a file, not a folder"
+    parent = folder
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"cannot be created: {parent} is a file, not a folder"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"cannot be created: {parent} is not writable"
+    return None
+
+
 def check_home() -> None:
     """A UsageError where HARNESS_HOME names a file, or a folder that cannot be created."""
     from harness.errors import UsageError
 
-    if "HARNESS_HOME" not in os.environ:
-        return
-    if ROOT.exists() and not ROOT.is_dir():
-        raise UsageError(f"HARNESS_HOME {ROOT} is a file, not a folder")
-    parent = ROOT
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        what = "is not a folder" if not parent.is_dir() else "is not writable"
-        raise UsageError(f"HARNESS_HOME {ROOT} cannot be created: {parent} {what}")
+    if "HARNESS_HOME" in os.environ and (problem := folder_problem(ROOT)):
+        raise UsageError(f"HARNESS_HOME {ROOT} {problem}")
 
 
 def data_dir() -> Path:
