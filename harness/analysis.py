@@ -7,7 +7,7 @@ and ``harness report`` both compute them here, over harness.results.TrialRecord.
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Callable, Collection, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -39,20 +39,34 @@ another label nothing. Any other key that varies (the demonstrations' draw or bu
 options, the budget) labels the trials, whichever methods it varies between."""
 
 
-def config_labels(configs: Sequence[dict[str, Any]], unread: Sequence[Collection[str]] | None = None) -> list[str]:
+def reads(config: Mapping[str, Any], key: str) -> bool:
+    """Whether a trial of this flattened config (values as dumped or as logged strings) reads the
+    field ``key`` (algos.trial.sections_read: not the options of another stage 2, nor stage 1's
+    in a method without one); True for a method or a section no longer known."""
+    from algos.trial import METHODS, TrialConfig, sections_read
+
+    method, section = str(config.get("method", "")), key.split(".", 1)[0]
+    if method not in METHODS or section not in TrialConfig.model_fields:
+        return True
+    acquisition = str(config.get("acquisition")) != "None" or any(k.startswith("acquisition.") for k in config)
+    imitation = METHODS[method].imitation or str(config.get("imitation", "gaifo"))
+    return section in sections_read(method, imitation, acquisition)
+
+
+def config_labels(configs: Sequence[dict[str, Any]]) -> list[str]:
     """One label per (flattened) trial config: the keys that vary across the configs of its
     setting other than setting, method and seed, as ``k=v, k=v`` (sorted), or ``default`` when
     none vary. A key of ``METHOD_OWNED`` that varies only from one method to another (the stage-1
     options ``ours-tuned`` brings) belongs to the method and labels nothing, so those methods stay
     comparable within one config; any other key that varies labels the trials, even where it
     varies only between methods (two sweeps pooled, one of them on another demonstration draw).
-    ``unread``: per config, the keys its trial does not read (the options of another stage 2),
-    which do not count as varying. ``imitation`` belongs only to the methods that are a stage 2
+    A key that a config's trial does not read (``reads``: the options of another stage 2) does
+    not count as varying there. ``imitation`` belongs only to the methods that are a stage 2
     of their own (``sail``, ``dcc``): where it varies among the other methods (``ours`` with the
     goal VAE beside ``gail`` with GAIfO) it labels the trials."""
     from algos.trial import METHODS
 
-    unread = unread or [()] * len(configs)
+    unread = [{k for k in c if not reads(c, k)} for c in configs]
     labels = [""] * len(configs)
     by_setting: dict[Any, list[int]] = {}
     for i, c in enumerate(configs):

@@ -46,6 +46,7 @@ from harness.analysis import (
     groups,
     mean_std,
     mean_weight,
+    reads,
     reference_method,
     success_rates,
 )
@@ -128,7 +129,7 @@ def partially_logged(runs: list[TrialRecord]) -> list[str]:
     """Params that only some runs logged where those runs' trials read them: runs from before an
     option existed (pooled experiments of different versions)."""
     keys = {k for r in runs for k in r.params}
-    return sorted(k for k in keys if any(k not in r.params and _reads(r.params, k) for r in runs))
+    return sorted(k for k in keys if any(k not in r.params and reads(r.params, k) for r in runs))
 
 
 def partially_logged_sentence(runs: list[TrialRecord]) -> str:
@@ -179,18 +180,6 @@ def extended_sentence(runs: list[TrialRecord]) -> str:
     )
 
 
-def _reads(config: dict[str, str], key: str) -> bool:
-    """Whether a trial of this config (flattened, as strings) reads the param ``key``
-    (algos.trial.sections_read); True for a method no longer known."""
-    from algos.trial import METHODS, TrialConfig, sections_read
-
-    method, section = config.get("method", ""), key.split(".", 1)[0]
-    if method not in METHODS or section not in TrialConfig.model_fields:
-        return True
-    acquisition = config.get("acquisition", "None") != "None" or any(k.startswith("acquisition.") for k in config)
-    return section in sections_read(method, METHODS[method].imitation or config.get("imitation", "gaifo"), acquisition)
-
-
 def _labelled(runs: list[TrialRecord]) -> list[TrialRecord]:
     """Each run's config label (what varies besides method and seed, the demonstrations' build
     among it), sorted for the tables. A param that some runs did not log is taken in them as its
@@ -206,8 +195,7 @@ def _labelled(runs: list[TrialRecord]) -> list[TrialRecord]:
             known = defaults.setdefault((r.setting, r.method), _defaults(r.setting, r.method))
             config.update({k: known[k] for k in missing if k in known})
         configs.append({**config, "demonstrations": r.demonstrations or "unrecorded"})
-    unread = [{k for k in c if not _reads(c, k)} for c in configs]
-    for r, label in zip(runs, config_labels(configs, unread)):
+    for r, label in zip(runs, config_labels(configs)):
         r.config = label
     seen: dict[tuple[str, str, str, int], TrialRecord] = {}
     for r in runs:

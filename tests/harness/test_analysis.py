@@ -14,6 +14,7 @@ from harness.analysis import (
     iqm,
     mean_curves,
     probability_of_improvement,
+    reads,
     stratified_bootstrap_ci,
     summarise,
     welch_p_value,
@@ -112,8 +113,8 @@ def test_options_a_method_brings_do_not_split_it_from_the_others():
     ] + [{"method": "gail", "seed": s, "fmdp.velocities": "count", "weights.sigma": 5.0} for s in (0, 1)]
     assert config_labels(configs) == ["default"] * 4
     # what a grid varies within a method still labels the trials
-    grid = configs + [{"method": "gail", "seed": 2, "fmdp.velocities": "ignore", "weights.sigma": 5.0}]
-    assert config_labels(grid)[-1] == "fmdp.velocities=ignore"
+    grid = configs + [{"method": "ours-tuned", "seed": 2, "fmdp.velocities": "count", "weights.sigma": "adaptive"}]
+    assert config_labels(grid)[-1] == "fmdp.velocities=count"
 
 
 def test_what_a_method_cannot_bring_labels_the_trials_even_where_it_varies_only_between_methods():
@@ -123,8 +124,22 @@ def test_what_a_method_cannot_bring_labels_the_trials_even_where_it_varies_only_
     assert config_labels(configs) == ["demo_draw=1"] * 2 + ["demo_draw=0"] * 2
     # options of a stage 2 a trial does not run do not count (dcc's trials hold gaifo's budget)
     configs = [{"method": "dcc", "seed": 0, "gaifo.steps": 70_000_000}, {"method": "gail", "seed": 0, "gaifo.steps": 1}]
-    assert config_labels(configs, unread=[{"gaifo.steps"}, set()]) == ["default", "default"]
-    assert config_labels(configs) == ["gaifo.steps=70000000", "gaifo.steps=1"]
+    assert config_labels(configs) == ["default", "default"]
+    # the same whether the values are as a trial dumps them or as MLflow logged them
+    logged = [{k: str(v) for k, v in c.items()} for c in configs]
+    assert config_labels(logged) == ["default", "default"]
+    # a stage 2's budget that both trials read does label them
+    both = [{"method": "gail", "seed": 0, "gaifo.steps": 70_000_000}, {"method": "gail", "seed": 1, "gaifo.steps": 1}]
+    assert config_labels(both) == ["gaifo.steps=70000000", "gaifo.steps=1"]
+
+
+def test_a_trial_reads_its_own_stage_2_and_stage_1_only_where_its_method_has_one():
+    dumped = {"method": "gail", "imitation": "gaifo", "acquisition": None, "gaifo.steps": 1, "weights.sigma": 5.0}
+    assert reads(dumped, "gaifo.steps") and not reads(dumped, "weights.sigma") and not reads(dumped, "sail.steps")
+    assert not reads(dumped, "acquisition.budget")
+    assert reads({**dumped, "method": "ours"}, "weights.sigma")
+    assert reads({"method": "sail", "imitation": "gaifo"}, "sail.steps")  # sail is its own stage 2
+    assert reads({"method": "gone", "x.y": 1}, "x.y")  # a method no longer known: everything counts
 
 
 def test_a_stage_2_labels_the_trials_unless_the_method_that_differs_is_a_stage_2_of_its_own():
