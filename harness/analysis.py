@@ -261,21 +261,32 @@ def summarise(records: Sequence[TrialRecord], reference: str | None = None) -> t
     return metrics, "\n\n".join(parts)
 
 
+def common_steps(curves: Sequence[Sequence[tuple[int, float]]]) -> np.ndarray:
+    """The steps at which to average several seeds' curves: every step any of them evaluated
+    within the span all of them cover (from the latest first evaluation to the earliest last), so
+    that no seed's curve is extended past its own end."""
+    low, high = max(c[0][0] for c in curves), min(c[-1][0] for c in curves)
+    return np.array(sorted({t for c in curves for t, _ in c if low <= t <= high}), dtype=float)
+
+
 def mean_curves(records: Sequence[TrialRecord]) -> dict[str, list[tuple[int, float]]]:
     """Each group's mean learning curve over its seeds and its band (mean -+ one std), at the
-    steps every seed of the group evaluated: ``curve/<method>/mean``, ``.../lower`` and
-    ``.../upper`` (``curve/<setting>/<config>/<method>/...`` where there are several groups),
-    for the parent run, so that its row alone compares the methods in MLflow's chart view."""
+    ``common_steps`` of its seeds' curves (each interpolated there): ``curve/<method>/mean``,
+    ``.../lower`` and ``.../upper`` (``curve/<setting>/<config>/<method>/...`` where there are
+    several groups), for the parent run, so that its row alone compares the methods in MLflow's
+    chart view."""
     by_group = groups(records)
     several = len({(s, c) for s, c, _ in by_group}) > 1
     out: dict[str, list[tuple[int, float]]] = {}
     for (setting, config, method), rs in sorted(by_group.items()):
-        curves = [dict(r.curve) for r in rs if r.curve]
+        curves = [r.curve for r in rs if r.curve]
         if not curves:
             continue
-        steps = sorted(set.intersection(*(set(c) for c in curves)))
+        steps = common_steps(curves)
         prefix = f"curve/{setting}/{metric_safe(config)}/{method}" if several else f"curve/{method}"
-        values = np.array([[c[t] for c in curves] for t in steps], dtype=float).reshape(len(steps), len(curves))
+        values = np.array(
+            [np.interp(steps, [t for t, _ in c], [y for _, y in c]) for c in curves], dtype=float
+        ).T.reshape(len(steps), len(curves))
         mean = values.mean(axis=1)
         std = values.std(axis=1, ddof=1) if len(curves) > 1 else np.zeros(len(steps))
         for name, ys in (("mean", mean), ("lower", mean - std), ("upper", mean + std)):
@@ -403,7 +414,7 @@ def curve_unit(record: TrialRecord) -> str:
     GAIfO's and SAIL's environment steps, the goal VAE's training iterations, DCC's gradient steps
     of its action maps. Curves are compared step by step only where they count the same thing."""
     imitation = record.params.get("imitation", "gaifo")
-    return "environment steps" if imitation in ("gaifo", "sail") else f"{imitation} steps"
+    return {"goal_vae": "goal-VAE iterations", "dcc": "DCC gradient steps"}.get(imitation, "environment steps")
 
 
 @dataclass
@@ -418,6 +429,7 @@ class BudgetComparison:
     ref: np.ndarray  # the reference's returns (seeds, steps)
     other: np.ndarray
     p: np.ndarray  # Welch p per step
+    unit: str = "environment steps"  # what the steps count (curve_unit)
 
     def significant(self) -> np.ndarray:
         """Steps where the reference's mean is above the baseline's at p < 0.05 (not corrected over steps)."""
@@ -446,7 +458,9 @@ def budget_comparisons(records: Sequence[TrialRecord], reference: str | None = N
         ys = np.array([[c[t] for t in common] for c in curves])
         mine, other = ys[: len(ref)], ys[len(ref) :]
         p = np.array([welch_p_value(list(mine[:, i]), list(other[:, i])) for i in range(len(common))])
-        out.append(BudgetComparison(setting, config, reference, method, np.array(common), mine, other, p))
+        out.append(
+            BudgetComparison(setting, config, reference, method, np.array(common), mine, other, p, curve_unit(rs[0]))
+        )
     return out
 
 

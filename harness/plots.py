@@ -14,7 +14,15 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from harness.analysis import budget_comparisons, demonstrators_of, groups, mean_weight, reference_method  # noqa: E402
+from harness.analysis import (  # noqa: E402
+    budget_comparisons,
+    common_steps,
+    curve_unit,
+    demonstrators_of,
+    groups,
+    mean_weight,
+    reference_method,
+)
 from harness.results import TrialRecord  # noqa: E402
 
 
@@ -37,7 +45,7 @@ def budget_figure(runs: Sequence[TrialRecord], reference: str | None = None) -> 
         ax.scatter(b.steps[~above], b.p[~above], facecolors="none", edgecolors=line.get_color(), s=14)
     ax.axhline(0.05, color="black", linestyle="--", linewidth=1)
     ax.set_yscale("log")
-    ax.set_xlabel("budget: environment steps")
+    ax.set_xlabel(f"budget: {' / '.join(sorted({b.unit for b in comparisons})) or 'environment steps'}")
     ax.set_ylabel("Welch p over seeds")
     ax.set_title(f"{reference} against each baseline over the budget (filled: {reference} ahead)")
     if comparisons:
@@ -51,27 +59,31 @@ seeds' own curves are drawn instead."""
 
 
 def learning_curves(runs: Sequence[TrialRecord]) -> Figure:
-    """Expected return against environment steps per setting: the mean over seeds of each method
-    and config, each seed's curve faint behind it, and with 3 or more seeds a 95% t confidence band
-    (seeds' curves interpolated onto common steps)."""
-    settings = sorted({r.setting for r in runs})
-    fig, axes = plt.subplots(1, len(settings), figsize=(6 * len(settings), 4), constrained_layout=True, squeeze=False)
-    for ax, setting in zip(axes[0], settings):
-        for (s, config, method), rs in groups(runs).items():
-            if s != setting or not rs[0].curve:
+    """Expected return against stage 2's steps per setting: the mean over seeds of each method
+    and config, each seed's curve faint behind it, and with 3 or more seeds a 95% t confidence band.
+    The mean and band interpolate the seeds' curves onto ``common_steps``; a setting whose trials'
+    curves count different steps (``curve_unit``: DCC's gradient steps beside GAIfO's environment
+    steps) gets a panel per unit."""
+    drawn = {(r.setting, curve_unit(r)) for r in runs if r.curve}
+    panels = sorted(drawn | {(r.setting, "environment steps") for r in runs if r.setting not in {s for s, _ in drawn}})
+    fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4), constrained_layout=True, squeeze=False)
+    for ax, (setting, unit) in zip(axes[0], panels):
+        for (s, config, method), group in groups(runs).items():
+            rs = [r for r in group if r.curve and curve_unit(r) == unit]
+            if s != setting or not rs:
                 continue
-            steps = np.array([p[0] for p in rs[0].curve], dtype=float)
-            ys = np.array([np.interp(steps, [p[0] for p in r.curve], [p[1] for p in r.curve]) for r in rs if r.curve])
+            steps = common_steps([r.curve for r in rs])
+            ys = np.array([np.interp(steps, [p[0] for p in r.curve], [p[1] for p in r.curve]) for r in rs])
             mean = ys.mean(axis=0)
             (line,) = ax.plot(steps, mean, label=f"{_label(config, method)}, n={len(ys)}")
-            if len(ys) > 1:
-                for y in ys:
-                    ax.plot(steps, y, color=line.get_color(), alpha=0.3, linewidth=0.7)
+            if len(rs) > 1:
+                for r in rs:
+                    ax.plot(*zip(*r.curve), color=line.get_color(), alpha=0.3, linewidth=0.7)
             if len(ys) >= MIN_SEEDS_FOR_BAND:
                 half = stats.t.ppf(0.975, len(ys) - 1) * ys.std(axis=0, ddof=1) / np.sqrt(len(ys))
                 ax.fill_between(steps, mean - half, mean + half, color=line.get_color(), alpha=0.2)
         ax.set_title(f"{setting}: learning curves\n(faint: each seed; band: 95% CI over 3+ seeds)", fontsize=10)
-        ax.set_xlabel("environment steps")
+        ax.set_xlabel(unit)
         ax.set_ylabel("expected return (deterministic episodes)")
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=8)

@@ -175,6 +175,10 @@ def test_mean_curves_average_the_seeds_at_the_steps_all_of_them_reached():
         steps, values = zip(*curves[f"curve/ours/{band}"])
         assert steps == (0, 100) and values == pytest.approx([2.0 + sign * sd, 3.0 + sign * sd])
     assert curves["curve/gail/mean"] == curves["curve/gail/lower"] == [(0, 0.5), (100, 1.0)]
+    # seeds evaluated at other steps: each interpolated at every step of either within both's span
+    c = TrialRecord("pointmass", "oracle", 0, 2.0, curve=[(0, 0.0), (100, 2.0)])
+    d = TrialRecord("pointmass", "oracle", 1, 2.0, curve=[(0, 2.0), (50, 2.0), (120, 2.0)])
+    assert mean_curves([c, d])["curve/oracle/mean"] == [(0, 1.0), (50, 1.5), (100, 2.0)]
     other = TrialRecord("hopper", "gail", 0, 9.0, config="weights.sigma=5", curve=[(0, 9.0)])
     assert "curve/hopper/weights.sigma:5/gail/mean" in mean_curves([a, other])
 

@@ -38,3 +38,32 @@ def test_each_seed_is_drawn_and_the_band_needs_three_seeds():
     low, high = ax.get_ylim()
     assert -1.0 < low < 1.0 and 8.0 < high < 10.5
     close(fig)
+
+
+def test_the_mean_stops_where_the_shortest_seed_stops_and_each_seed_is_drawn_to_its_own_end():
+    # seed 1 evaluated at other steps and ended at half the budget (a trial resumed or cut short)
+    long = TrialRecord("pointmass", "gail", 0, 2.0, curve=[(0, 0.0), (5000, 1.0), (10000, 2.0)])
+    short = TrialRecord("pointmass", "gail", 1, 3.0, curve=[(0, 2.0), (2500, 2.5), (5000, 3.0)])
+    fig = learning_curves([long, short])
+    (ax,) = fig.axes
+    mean = next(line for line in ax.get_lines() if line.get_label() == "gail, n=2")
+    # the mean at both seeds' steps within their common span, never seed 1 held flat past 5000
+    assert list(mean.get_xdata()) == [0, 2500, 5000]
+    assert np.allclose(mean.get_ydata(), [1.0, (0.5 + 2.5) / 2, 2.0])
+    ends = sorted(max(line.get_xdata()) for line in ax.get_lines() if line.get_alpha() == 0.3)
+    assert ends == [5000, 10000]
+    close(fig)
+
+
+def test_curves_that_count_other_steps_get_their_own_panel():
+    gail = curves("gail", 2, 1.0)
+    dcc = [
+        TrialRecord("pointmass", "dcc", s, 1.0, curve=[(0, 0.0), (300, 1.0)], params={"imitation": "dcc"})
+        for s in (0, 1)
+    ]
+    fig = learning_curves(gail + dcc)
+    assert sorted(ax.get_xlabel() for ax in fig.axes) == ["DCC gradient steps", "environment steps"]
+    for ax in fig.axes:  # one method per panel, on its own steps
+        labels = [line.get_label() for line in ax.get_lines() if not line.get_label().startswith("_")]
+        assert labels == (["dcc, n=2"] if ax.get_xlabel() == "DCC gradient steps" else ["gail, n=2"])
+    close(fig)
