@@ -105,6 +105,11 @@ class FmdpConfig(RLConfig):
     """Distance f_dis between the imitator's state and the demonstration's (appendix D.5)."""
     conditioning: Literal["initial", "next", "time"] = "initial"
     """Extra policy input: the demonstration's initial state (paper's code), its next state, or t/T."""
+    time_along: Literal["demonstration", "episode"] = "demonstration"
+    """What ``conditioning: time``'s t/T measures: 'demonstration', the position along the whole
+    demonstration (index over its length), so an f-MDP episode shorter than the demonstration (the
+    auto horizon, 66 steps of 1000) sees only a small part of [0, 1]; 'episode', the steps taken
+    over the episode's horizon, 0 at its start and 1 at its end. No effect on other conditioning."""
     root_position: Literal["count", "ignore"] = "count"
     """'ignore': leave the root's horizontal position (rootx; Swimmer's x and y) out of f_dis (the
     policy still sees it). Nothing of these bodies' dynamics depends on it, while a tracker that
@@ -121,6 +126,11 @@ class FmdpConfig(RLConfig):
     rl: Literal["trpo", "ppo", "sac"] = "trpo"
     """RL algorithm for the f-MDP policy (appendix C.1: TRPO); SAC, one gradient step per
     ``n_envs`` environment steps (``SacOptions``)."""
+    episode_end: Literal["truncated", "terminated"] = "truncated"
+    """How an f-MDP episode ends (the demonstration's or the horizon's end): 'truncated', a time
+    limit, so the RL bootstraps the last step's value from its critic or value function; 'terminated',
+    as the paper's code (the mask 0 there: nothing bootstrapped, so the RL's return is the sum that
+    D scores). Scoring is the same either way."""
     horizon: int | Literal["auto", "full"] = "auto"
     """f-MDP episodes and the sum D end after this many steps (or the demonstration's end). 'auto':
     the first t with gamma_f^t <= 1e-3, so the dropped tail weighs under 0.1% of the discount mass

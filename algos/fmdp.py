@@ -5,8 +5,8 @@ puts the imitator's simulator onto xi's first physics state (with ``windows`` > 
 window starts); the policy sees the current state concatenated with a conditioning vector (the
 window's first state, xi's next state, or t/T); the reward
 is -f_dis(s_{t+1}, s^d_{t+1}) (times gamma_f^t if pre-discounted); the episode lasts len(xi)
-steps (or the f-MDP horizon, if shorter) with no early termination: the imitator's own
-termination (an unhealthy Hopper) is ignored, its simulator goes on.
+steps (or the f-MDP horizon, if shorter), its end a time limit (``episode_end``) and never
+earlier: the imitator's own termination (an unhealthy Hopper) is ignored, its simulator goes on.
 """
 
 from __future__ import annotations
@@ -29,14 +29,16 @@ from algos.rl import make_algorithm
 from envs.physics import horizontal_root_dims, set_state, velocity_dims
 
 
-def _conditioning(kind: str, demo_obs: np.ndarray, start: int, t: int) -> np.ndarray:
-    """The policy's extra input at index ``t`` of a demonstration, in the window from ``start``."""
+def _conditioning(config: FmdpConfig, demo_obs: np.ndarray, start: int, t: int, length: int) -> np.ndarray:
+    """The policy's extra input at index ``t`` of a demonstration, in the episode of ``length``
+    steps from ``start``."""
+    kind = config.conditioning
     if kind == "initial":
         return demo_obs[start]
     if kind == "next":
         return demo_obs[min(t + 1, len(demo_obs) - 1)]
     if kind == "time":
-        return np.array([t / (len(demo_obs) - 1)])
+        return np.array([(t - start) / length if config.time_along == "episode" else t / (len(demo_obs) - 1)])
     raise ValueError(f"unknown conditioning {kind!r} (known: initial, next, time)")
 
 
@@ -112,7 +114,7 @@ class FeasibilityMDP(gym.Env):
         return self._demo.observations[min(self._start + self._t + 1, len(self._demo))]
 
     def _full_obs(self) -> np.ndarray:
-        cond = _conditioning(self.config.conditioning, self._demo.observations, self._start, self._start + self._t)
+        cond = _conditioning(self.config, self._demo.observations, self._start, self._start + self._t, self._length)
         return (np.concatenate([self._obs, cond]) - self._shift) / self._scale
 
     def reset_to(self, index: int, seed: int | None = None, start: int = 0) -> np.ndarray:
@@ -146,8 +148,9 @@ class FeasibilityMDP(gym.Env):
         if self.config.prediscount:
             reward *= self.config.gamma_f**self._t
         self._t += 1
-        truncated = self._t >= self._length
-        return self._full_obs(), reward, False, truncated, {}
+        end = self._t >= self._length
+        terminated = end and self.config.episode_end == "terminated"
+        return self._full_obs(), reward, terminated, end and not terminated, {}
 
 
 def train_fmdp(
@@ -224,9 +227,9 @@ def rollout_all(
             actions, _ = policy.predict(obs, deterministic=True)
             for b in np.flatnonzero(active):
                 k, j = batch[b]
-                obs[b], _, _, truncated, _ = envs[b].step(actions[b])
+                obs[b], _, terminated, truncated, _ = envs[b].step(actions[b])
                 rolled[k, j, t + 1] = envs[b].current_observation
-                active[b] = not truncated
+                active[b] = not (terminated or truncated)
     for env in envs:
         env.env.close()
     return rolled, target, mask

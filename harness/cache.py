@@ -50,7 +50,12 @@ CACHE_VERSION = 1
 SCORE_FIELDS = ("distances", "sim_steps", "example_index", "example_rollout", "example_demo")
 NOT_IN_KEY = {"score_batch"}
 """f-MDP options that change how fast scoring runs, not what it gives."""
-KEYED_UNLESS_DEFAULT = {"windows": 1, "unequal_lengths": "sum"}
+KEYED_UNLESS_DEFAULT = {
+    "windows": 1,
+    "unequal_lengths": "sum",
+    "episode_end": "truncated",
+    "time_along": "demonstration",
+}
 """Options added after entries were written: left out of the key at these values (which give what
 those entries hold), so the entries stay valid."""
 KEY_PINNED = {"train_on": "all"}
@@ -68,6 +73,8 @@ def key_inputs(
         for k, v in config.model_dump(mode="json").items()
         if k not in NOT_IN_KEY and not (k in KEYED_UNLESS_DEFAULT and v == KEYED_UNLESS_DEFAULT[k])
     }
+    if config.conditioning != "time":  # what t/T measures changes nothing then
+        fmdp.pop("time_along", None)
     return {
         "cache_version": CACHE_VERSION,
         "setting": setting.name,

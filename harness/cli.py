@@ -200,6 +200,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     f.add_argument("--metric", choices=_choices(FmdpConfig, "metric"), help="f_dis's distance")
     f.add_argument("--conditioning", choices=_choices(FmdpConfig, "conditioning"), help="what the f-MDP policy sees")
+    f.add_argument(
+        "--time-along",
+        choices=_choices(FmdpConfig, "time_along"),
+        help="with --conditioning time, t/T along the whole demonstration or along the f-MDP's episode",
+    )
+    f.add_argument(
+        "--episode-end",
+        choices=_choices(FmdpConfig, "episode_end"),
+        help="an f-MDP episode's end: a time limit the RL bootstraps over, or a termination (the paper's code)",
+    )
     f.add_argument("--rl", choices=_choices(FmdpConfig, "rl"), help="the f-MDP's RL algorithm (trpo: the paper's)")
     f.add_argument("--horizon", type=_horizon, help="f-MDP horizon: steps, 'auto' or 'full'")
     f.add_argument("--rollouts", type=int, help="K scoring rollouts per demonstration (stochastic dynamics)")
@@ -529,6 +539,8 @@ def cmd_feasibility(args: argparse.Namespace) -> int:
                 "gamma_f": args.gamma_f,
                 "metric": args.metric,
                 "conditioning": args.conditioning,
+                "time_along": args.time_along,
+                "episode_end": args.episode_end,
                 "rl": args.rl,
                 "horizon": args.horizon,
                 "rollouts": args.rollouts,

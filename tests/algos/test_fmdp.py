@@ -342,3 +342,49 @@ def test_windows_start_evenly_over_the_demonstration_and_score_every_window(monk
         per_window.append(_replay_scores(shifted, one, SETTING.imitator.make, monkeypatch=monkeypatch).distances)
     assert np.all(windowed.distances > 0)
     assert np.allclose(windowed.distances, np.mean(per_window, axis=0), rtol=1e-9)
+
+
+@pytest.mark.parametrize("episode_end", ["truncated", "terminated"])
+def test_the_episode_end_is_a_time_limit_or_as_the_papers_code_a_termination(episode_end, monkeypatch):
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    demos = demos_of("weak", 2)
+    cfg = FmdpConfig(episode_end=episode_end, horizon=5, gamma_f=0.99)
+    venv = DummyVecEnv([lambda: FeasibilityMDP(SETTING.imitator.make, demos, cfg)])
+    venv.seed(0)
+    venv.reset()
+    for _ in range(4):
+        _, _, done, _ = venv.step(np.zeros((1, 2)))
+        assert not done[0]
+    _, _, done, infos = venv.step(np.zeros((1, 2)))
+    assert done[0]
+    # what SB3 reads to bootstrap the last value (on-policy and in the replay buffer): a time limit
+    # bootstraps it, the paper's termination does not
+    assert infos[0]["TimeLimit.truncated"] is (episode_end == "truncated")
+    # scoring is the same either way
+    fast = demos_of("fast", 2)
+    as_limit = _replay_scores(
+        fast, cfg.model_copy(update={"episode_end": "truncated"}), SETTING.imitator.make, monkeypatch=monkeypatch
+    )
+    scored = _replay_scores(fast, cfg, SETTING.imitator.make, monkeypatch=monkeypatch)
+    assert np.array_equal(scored.distances, as_limit.distances) and np.all(scored.distances > 0)
+
+
+@pytest.mark.parametrize("time_along", ["demonstration", "episode"])
+def test_time_conditioning_measures_the_demonstration_or_the_episode(time_along):
+    demos = demos_of("rotated", 1)
+    length = len(demos.trajectories[0])
+    cfg = FmdpConfig(conditioning="time", time_along=time_along, horizon=4, windows=2)
+    env = FeasibilityMDP(SETTING.imitator.make, demos, cfg)
+    start = int(cfg.window_starts(length)[1])
+    assert start > 0
+    seen = [env.reset_to(0, seed=0, start=start)[-1]]
+    done = False
+    while not done:
+        obs, _, terminated, truncated, _ = env.step(np.zeros(2))
+        seen.append(obs[-1])
+        done = terminated or truncated
+    if time_along == "episode":  # 0 at the episode's start, 1 at its end, whatever the window
+        assert seen == pytest.approx([0.0, 0.25, 0.5, 0.75, 1.0])
+    else:  # the index along the whole demonstration, over its length in transitions
+        assert seen == pytest.approx([(start + t) / length for t in range(5)])

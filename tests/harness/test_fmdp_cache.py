@@ -41,12 +41,19 @@ def test_key_changes_with_what_determines_the_fmdp_only(harness_home):
         _key(demos, cfg.model_copy(update={"rl": "ppo"})),
         _key(demos, cfg.model_copy(update={"learning_rate": 3e-4})),
         _key(demos, cfg.model_copy(update={"windows": 3})),
+        _key(demos, cfg.model_copy(update={"episode_end": "terminated"})),
+        _key(demos, cfg.model_copy(update={"conditioning": "time", "time_along": "episode"})),
         _key(demos.subset(0.5, seed=0), cfg),
     ):
         assert changed != base
     # an option added later is keyed only away from its default, so earlier entries stay valid
     assert "windows" not in key_inputs(SETTING, "rotated", demos, cfg, 0)["fmdp"]
     assert key_inputs(SETTING, "rotated", demos, cfg.model_copy(update={"windows": 3}), 0)["fmdp"]["windows"] == 3
+    assert not {"episode_end", "time_along"} & set(key_inputs(SETTING, "rotated", demos, cfg, 0)["fmdp"])
+    # what t/T measures changes nothing without t/T: one entry
+    assert base == _key(demos, cfg.model_copy(update={"time_along": "episode"}))
+    timed = cfg.model_copy(update={"conditioning": "time"})
+    assert _key(demos, timed) != _key(demos, timed.model_copy(update={"time_along": "episode"}))
 
 
 @pytest.mark.expensive(minutes=0.25)
