@@ -218,6 +218,28 @@ class TrialConfig(BaseModel):
         return self
 
 
+ADDED_LATER: dict[tuple[str, ...], Any] = {
+    ("fmdp", "episode_end"): "truncated",
+    ("fmdp", "time_along"): "demonstration",
+}
+"""Trial-config fields added after sweeps had run, each at the value that does what the harness
+did before it existed. ``canonical_trial`` leaves them out there, so a trial of such a sweep and
+the same trial today have one key (``harness.trial.trial_key``): the sweep resumes (``--resume``)
+and others extend it (``extends``). A field added later joins this list, at that value."""
+
+
+def canonical_trial(trial: Mapping[str, Any]) -> dict[str, Any]:
+    """A dumped trial config (``TrialConfig.model_dump(mode="json")``, or one a sweep saved before
+    some fields existed) without the fields of ``ADDED_LATER`` at their earlier behaviour: what
+    identifies the trial across versions of the harness."""
+    out = {k: dict(v) if isinstance(v, Mapping) else v for k, v in trial.items()}
+    for (section, name), value in ADDED_LATER.items():
+        fields = out.get(section)
+        if isinstance(fields, dict) and name in fields and fields[name] == value:
+            del fields[name]
+    return out
+
+
 @dataclass(frozen=True)
 class Stage1Result:
     """Stage 1's outcome for one demonstrator."""

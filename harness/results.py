@@ -300,14 +300,17 @@ def results_file(experiment: str) -> Path:
 
 
 def trial_entry(trial: Mapping[str, Any], metrics: Mapping[str, Any]) -> dict[str, Any]:
-    """One finished trial as a results file holds it: ``trial`` its config, ``metrics`` its final
+    """One finished trial as a results file holds it: ``trial`` its config (``canonical_trial``: a
+    field added later only where it is away from its earlier behaviour), ``metrics`` its final
     result; ``git_commit``, where the result has it, the commit of the code that finished the
     trial (a sweep resumed with another version holds trials of both, the file's header names
     the last)."""
+    from algos.trial import canonical_trial
+
     r = TrialResult.from_metrics(metrics)
     commit = r.detail.get("git_commit")
     return {
-        "trial": dict(trial),
+        "trial": canonical_trial(trial),
         **({"git_commit": commit} if commit else {}),
         "final_return": r.final_return,
         "best_return": r.best_return,

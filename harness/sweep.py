@@ -19,7 +19,7 @@ from pydantic import BaseModel
 from ray import tune
 
 from algos.pipeline import builds_own_demonstrations, demonstration_path, load_demonstrations
-from algos.trial import METHODS, TrialConfig
+from algos.trial import METHODS, TrialConfig, canonical_trial
 from envs import get_setting
 from harness import console, paths
 from harness.analysis import config_labels, mean_curves, summarise
@@ -603,7 +603,7 @@ def extension_sources(spec: SweepSpec, trials: list[TrialConfig]) -> dict[str, E
 
 
 def _without_budget(trial: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in flatten(trial).items() if k != "gaifo.steps"}
+    return {k: v for k, v in flatten(canonical_trial(trial)).items() if k != "gaifo.steps"}
 
 
 def _nearest(mine: dict[str, Any], others: list[dict[str, Any]]) -> str:
@@ -700,7 +700,7 @@ def config_difference(before: list[dict[str, Any]], after: list[dict[str, Any]])
     if len(before) != len(after):
         return f"{len(before)} trials then, {len(after)} now"
     for b, a in zip(before, after):
-        fb, fa = flatten(b), flatten(a)
+        fb, fa = flatten(canonical_trial(b)), flatten(canonical_trial(a))
         changed = sorted(k for k in fb.keys() | fa.keys() if fb.get(k, _ABSENT) != fa.get(k, _ABSENT))
         if changed:
             shown = [f"{k}: {_shown(fb.get(k, _ABSENT))} then, {_shown(fa.get(k, _ABSENT))} now" for k in changed[:3]]

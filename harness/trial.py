@@ -17,7 +17,15 @@ import numpy as np
 
 from algos.imitation import checkpoint_curve, has_checkpoint, set_aside_unreadable
 from algos.pipeline import load_demonstrations
-from algos.trial import METHODS, Stage1Result, Stage1Scorer, TrialConfig, TrialWeights, trial_weights
+from algos.trial import (
+    METHODS,
+    Stage1Result,
+    Stage1Scorer,
+    TrialConfig,
+    TrialWeights,
+    canonical_trial,
+    trial_weights,
+)
 from algos.trial import run_trial as run_algos_trial
 from envs import get_setting
 from harness.acquisition import acquire
@@ -162,8 +170,9 @@ def run_trial(
 
 
 def trial_key(trial: Mapping[str, Any]) -> str:
-    """A name for one grid point: the sha256 of its trial config (canonical JSON), 16 hex digits."""
-    return hashlib.sha256(json.dumps(trial, sort_keys=True).encode()).hexdigest()[:16]
+    """A name for one grid point: the sha256 of its trial config (``algos.trial.canonical_trial``:
+    the same whether or not it was saved before a field existed; canonical JSON), 16 hex digits."""
+    return hashlib.sha256(json.dumps(canonical_trial(trial), sort_keys=True).encode()).hexdigest()[:16]
 
 
 FINAL_CHECKPOINT = ".checkpoint"

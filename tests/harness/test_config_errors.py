@@ -369,6 +369,34 @@ def test_resume_by_a_version_that_resolves_the_trials_otherwise_is_refused(tmp_p
     assert _tree(home) == before
 
 
+def test_a_sweep_saved_before_a_field_was_added_at_its_earlier_behaviour_resumes_and_extends(tmp_path, home):
+    """The fields of ``ADDED_LATER`` at the value that does what the harness did before them do
+    not change a trial's key: such a sweep resumes, its trials replay by their done markers, and
+    a longer sweep finds them to go on from; away from that value the trial is another one."""
+    import json
+
+    from algos.trial import ADDED_LATER, canonical_trial
+    from harness.config import load_sweep_spec
+    from harness.sweep import SWEEP_STATE, _check_resumable, _without_budget
+    from harness.trial import trial_key
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("experiment: before-options\nbase: {setting: pointmass}\ngrid: {seed: [0, 1]}\n")
+    folder, trials = _interrupted_state(home, spec, with_trials=True)
+    state = json.loads((folder / SWEEP_STATE).read_text())
+    for t in state["trials"]:  # the older version had none of them
+        for section, name in ADDED_LATER:
+            del t[section][name]
+    (folder / SWEEP_STATE).write_text(json.dumps(state))
+    loaded = load_sweep_spec(spec)
+    _check_resumable(loaded, loaded.trials())  # not refused
+    old, new = state["trials"][1], trials[1]
+    assert trial_key(old) == trial_key(new) and _without_budget(old) == _without_budget(new)
+    assert canonical_trial(new) == old and new["fmdp"]["episode_end"] == "truncated"  # the dump is untouched
+    other = {**new, "fmdp": {**new["fmdp"], "episode_end": "terminated"}}
+    assert trial_key(other) != trial_key(new) and canonical_trial(other)["fmdp"]["episode_end"] == "terminated"
+
+
 def test_resume_of_a_state_without_trials_is_refused_when_no_done_marker_matches(tmp_path, home, capsys):
     from harness.config import load_sweep_spec
     from harness.sweep import DONE_DIR, _check_resumable
