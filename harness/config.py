@@ -305,7 +305,27 @@ class SweepSpec(BaseModel):
             for k, v in zip(keys, values):
                 set_dotted(raw, k, v)
             out.append(make_trial_config(raw, prefix=""))
+        _refuse_one_trial_twice(out)
         return out
+
+
+def _refuse_one_trial_twice(trials: list[TrialConfig]) -> None:
+    """A UsageError where two grid points differ only in fields their trial does not read
+    (``TrialConfig.sections_in_use``: another stage 2's options, stage 1's in a method without
+    one): they would train the same trial twice and count its seed twice in every table."""
+    seen: dict[str, int] = {}
+    for i, t in enumerate(trials):
+        dump = t.model_dump(mode="json")
+        used = json.dumps({k: v for k, v in dump.items() if k in t.sections_in_use()}, sort_keys=True)
+        if used in seen:
+            other = flatten(trials[seen[used]].model_dump(mode="json"))
+            differ = sorted(k for k, v in flatten(dump).items() if other.get(k) != v)
+            raise UsageError(
+                f"grid points {seen[used] + 1} and {i + 1} are one trial ({t.setting} {t.method} seed {t.seed}): "
+                f"they differ only in {', '.join(differ)}, which a {t.method} trial does not read; "
+                "grid that key only for the methods that read it (a profile of their own)"
+            )
+        seen[used] = i
 
 
 def resolve_trial(config: dict[str, Any]) -> dict[str, Any]:

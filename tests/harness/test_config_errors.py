@@ -274,6 +274,15 @@ def test_meaningless_values_are_refused_by_validation(line, field, words, tmp_pa
         ('experiment: "../../../x"\nbase: {setting: pointmass}\n', "config field experiment"),
         ('experiment: ".hidden"\nbase: {setting: pointmass}\n', "config field experiment"),
         ('experiment: "a/b"\nbase: {setting: pointmass}\n', "config field experiment"),
+        (  # sail is a stage 2 of its own: GAIfO's budget is nothing to it, so its two points are one trial
+            "experiment: x\nbase: {setting: pointmass}\ngrid: {method: [sail, gail], gaifo.steps: [1000, 2000]}\n",
+            r"grid points 1 and 2 are one trial \(pointmass sail seed 0\): they differ only in gaifo.steps, "
+            "which a sail trial does not read",
+        ),
+        (  # gail has no stage 1
+            "experiment: x\nbase: {setting: pointmass}\ngrid: {weights.sigma: [1, 5], method: [ours, gail]}\n",
+            "grid points 2 and 4 are one trial .* differ only in weights.sigma, which a gail trial does not read",
+        ),
     ],
 )
 def test_grids_with_repeated_points_and_names_that_are_paths_are_refused(body, needle, tmp_path):
