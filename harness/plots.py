@@ -33,23 +33,26 @@ def close(fig: Figure) -> None:
 def budget_figure(runs: Sequence[TrialRecord], reference: str | None = None) -> Figure:
     """Welch p of the reference method (ours, or the oracle in a power check) against each
     baseline over the budget (log scale), with the 0.05 line; filled markers where the
-    reference's mean is above the baseline's."""
+    reference's mean is above the baseline's. A panel per unit of the budget (``curve_unit``)
+    where the comparisons count different steps."""
     reference = reference or reference_method(runs)
     comparisons = budget_comparisons(runs, reference)
-    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
-    for b in comparisons:
-        above = b.ref.mean(axis=0) > b.other.mean(axis=0)
-        label = f"{b.setting}: {reference} vs {b.baseline}" + ("" if b.config == "default" else f" ({b.config})")
-        (line,) = ax.plot(b.steps, b.p, label=label)
-        ax.scatter(b.steps[above], b.p[above], color=line.get_color(), s=14)
-        ax.scatter(b.steps[~above], b.p[~above], facecolors="none", edgecolors=line.get_color(), s=14)
-    ax.axhline(0.05, color="black", linestyle="--", linewidth=1)
-    ax.set_yscale("log")
-    ax.set_xlabel(f"budget: {' / '.join(sorted({b.unit for b in comparisons})) or 'environment steps'}")
-    ax.set_ylabel("Welch p over seeds")
-    ax.set_title(f"{reference} against each baseline over the budget (filled: {reference} ahead)")
-    if comparisons:
-        ax.legend(fontsize=8)
+    units = sorted({b.unit for b in comparisons}) or ["environment steps"]
+    fig, axes = plt.subplots(1, len(units), figsize=(7 * len(units), 4), constrained_layout=True, squeeze=False)
+    for ax, unit in zip(axes[0], units):
+        for b in (b for b in comparisons if b.unit == unit):
+            above = b.ref.mean(axis=0) > b.other.mean(axis=0)
+            label = f"{b.setting}: {reference} vs {b.baseline}" + ("" if b.config == "default" else f" ({b.config})")
+            (line,) = ax.plot(b.steps, b.p, label=label)
+            ax.scatter(b.steps[above], b.p[above], color=line.get_color(), s=14)
+            ax.scatter(b.steps[~above], b.p[~above], facecolors="none", edgecolors=line.get_color(), s=14)
+        ax.axhline(0.05, color="black", linestyle="--", linewidth=1)
+        ax.set_yscale("log")
+        ax.set_xlabel(f"budget: {unit}")
+        ax.set_ylabel("Welch p over seeds")
+        ax.set_title(f"{reference} against each baseline over the budget (filled: {reference} ahead)")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
     return fig
 
 
@@ -74,6 +77,11 @@ def learning_curves(runs: Sequence[TrialRecord]) -> Figure:
                 continue
             steps = common_steps([r.curve for r in rs])
             ys = np.array([np.interp(steps, [p[0] for p in r.curve], [p[1] for p in r.curve]) for r in rs])
+            if not len(steps):  # no span that every seed covers: their own curves alone
+                (first,) = ax.plot(*zip(*rs[0].curve), label=f"{_label(config, method)}, n={len(rs)} (no common steps)")
+                for r in rs[1:]:
+                    ax.plot(*zip(*r.curve), color=first.get_color())
+                continue
             mean = ys.mean(axis=0)
             (line,) = ax.plot(steps, mean, label=f"{_label(config, method)}, n={len(ys)}")
             if len(rs) > 1:

@@ -67,3 +67,30 @@ def test_curves_that_count_other_steps_get_their_own_panel():
         labels = [line.get_label() for line in ax.get_lines() if not line.get_label().startswith("_")]
         assert labels == (["dcc, n=2"] if ax.get_xlabel() == "DCC gradient steps" else ["gail, n=2"])
     close(fig)
+
+
+def test_seeds_that_share_no_steps_are_drawn_alone_and_said_so():
+    early = TrialRecord("pointmass", "gail", 0, 1.0, curve=[(0, 0.0), (100, 1.0)])
+    late = TrialRecord("pointmass", "gail", 1, 2.0, curve=[(200, 1.5), (300, 2.0)])  # its evaluations start later
+    fig = learning_curves([early, late])
+    (ax,) = fig.axes
+    assert [line.get_label() for line in ax.get_lines() if not line.get_label().startswith("_")] == [
+        "gail, n=2 (no common steps)"
+    ]
+    assert sorted(tuple(line.get_xdata()) for line in ax.get_lines()) == [(0, 100), (200, 300)]
+    close(fig)
+
+
+def test_budgets_that_count_other_steps_get_panels_of_their_own():
+    from harness.plots import budget_figure
+
+    steps = [(0, 0.0), (100, 1.0), (200, 2.0)]
+    runs = [
+        TrialRecord(st, m, s, 1.0, curve=[(t, y + s + (m == "ours")) for t, y in steps], params=params)
+        for st, params in (("pointmass", {}), ("panda", {"imitation": "goal_vae"}))
+        for m in ("ours", "gail")
+        for s in (0, 1)
+    ]
+    fig = budget_figure(runs, "ours")
+    assert sorted(ax.get_xlabel() for ax in fig.axes) == ["budget: environment steps", "budget: goal-VAE iterations"]
+    close(fig)
