@@ -306,7 +306,10 @@ class DiscriminatorReplayBuffer(ReplayBuffer):
     def latest_pairs(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """The raw (s, s') pairs of the last ``n`` steps of every environment the buffer received,
         oldest first, fewer if it holds fewer: the current policy's own recent pairs, picked
-        without random numbers. (m * n_envs, obs_dim) each."""
+        without random numbers. (m * n_envs, obs_dim) each. Called at an iteration's end (from the
+        callback's step, which SB3 runs before it stores that step), they are the iteration's
+        ``n`` vector steps shifted back by one: its last one not yet stored, the previous
+        iteration's last one in its place."""
         filled = self.buffer_size if self.full else self.pos
         idx = (self.pos - np.arange(min(n, filled), 0, -1)) % self.buffer_size
         return (
