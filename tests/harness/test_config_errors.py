@@ -406,6 +406,28 @@ def test_a_sweep_saved_before_a_field_was_added_at_its_earlier_behaviour_resumes
     assert trial_key(other) != trial_key(new) and canonical_trial(other)["fmdp"]["episode_end"] == "terminated"
 
 
+def test_every_trial_config_field_and_default_is_one_that_earlier_sweeps_keyed_or_added_later():
+    """A trial's key hashes its whole config, so a field added or a default changed would leave
+    every earlier sweep unresumable and unextendable. A new field joins algos.trial.ADDED_LATER at
+    the value that does what the harness did before it; a changed default cannot be made safe, and
+    is then recorded here on purpose (tests/harness/trial_fields.json) with a CHANGELOG line that
+    sweeps started before it resume only with the commit that started them."""
+    import json
+    from pathlib import Path
+
+    from algos.trial import ADDED_LATER, TrialConfig
+    from harness.config import flatten
+
+    now = flatten(TrialConfig.model_validate({"setting": "pointmass"}).model_dump(mode="json"))
+    late = {".".join(k): v for k, v in ADDED_LATER.items()}
+    assert {k: now[k] for k in late} == late  # each at the default that does what was done before it
+    known = json.loads((Path(__file__).parent / "trial_fields.json").read_text())
+    now = {k: v for k, v in now.items() if k not in late}
+    assert sorted(now.keys() - known.keys()) == [], "new fields: add them to algos.trial.ADDED_LATER"
+    assert sorted(known.keys() - now.keys()) == [], "fields removed: earlier sweeps' trials no longer resolve"
+    assert {k: v for k, v in now.items() if known[k] != v} == {}, "defaults changed: earlier sweeps' keys differ"
+
+
 def test_resume_of_a_state_without_trials_is_refused_when_no_done_marker_matches(tmp_path, home, capsys):
     from harness.config import load_sweep_spec
     from harness.sweep import DONE_DIR, _check_resumable
