@@ -187,8 +187,9 @@ class WeightConfig(_Strict):
     sigma: float | Literal["adaptive", "adaptive-index"] = 5.0
     """Temperature. 'adaptive': |mean(-D) - max(-D)| / 10 with the mean trimmed to the middle 80%
     of the sorted -D (every demonstrator's together); 'adaptive-index': the same with the robot
-    code's slice, the middle 80% by position in the demonstrators' order rather than by value
-    (``algos.feasibility.adaptive_sigma``)."""
+    code's slice, the middle 80% by position rather than by value (``algos.feasibility.adaptive_sigma``),
+    the demonstrators taken in the order of their names: in the order a setting lists them, its
+    feasible ones first, which demonstrations the slice drops would depend on the labels."""
     distance: Literal["raw", "relative"] = "raw"
     """'raw': D as in the paper. 'relative': D / E with E the same discounted f_dis of a rollout
     that stays on s^d_0 (how far the demonstration moves from its start over D's horizon), so a

@@ -191,19 +191,24 @@ def choose_by_control(rows: Sequence[Mapping[str, Any]], candidates: Sequence[st
     seed: ``candidate``, ``control_rank``, ``control_share_above`` and, where recorded,
     ``consistency``) give the lowest mean rank, then the lowest mean share, then the highest mean
     consistency (``demonstrator_consistency``; compared only when every candidate's rows have it);
-    a tie keeps the one listed first (the paper's options)."""
+    a tie keeps the one listed first (the paper's options). Means are compared to 12 decimals, so
+    two candidates whose shares sum to the same count tie as they should, however the floating
+    point of their seeds' values rounds."""
     by_label = {label: [r for r in rows if r["candidate"] == label] for label in candidates}
     for label, mine in by_label.items():
         if not mine:
             raise ValueError(f"candidate {label!r} has no rows")
     consistent = all("consistency" in r for mine in by_label.values() for r in mine)
 
+    def mean(values: list[float]) -> float:  # to 12 decimals: equal totals tie whatever the order
+        return round(float(np.mean(values)), 12)
+
     def key(label: str) -> tuple[float, float, float, int]:
         mine = by_label[label]
         return (
-            float(np.mean([r["control_rank"] for r in mine])),
-            float(np.mean([r["control_share_above"] for r in mine])),
-            -float(np.mean([r["consistency"] for r in mine])) if consistent else 0.0,
+            mean([r["control_rank"] for r in mine]),
+            mean([r["control_share_above"] for r in mine]),
+            -mean([r["consistency"] for r in mine]) if consistent else 0.0,
             list(candidates).index(label),
         )
 

@@ -224,8 +224,8 @@ def demonstrator_weights(
     all_d = np.concatenate([scores[n] for n in names])
     if config.sigma == "adaptive":
         sigma = adaptive_sigma(all_d)
-    elif config.sigma == "adaptive-index":
-        sigma = adaptive_sigma(all_d, order="index")
+    elif config.sigma == "adaptive-index":  # by name: the settings list their feasible demonstrators first
+        sigma = adaptive_sigma(np.concatenate([scores[n] for n in sorted(names)]), order="index")
     else:
         sigma = float(config.sigma)
     return split_pooled(distance_weights(all_d, sigma), {n: len(scores[n]) for n in names})

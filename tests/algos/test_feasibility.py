@@ -85,6 +85,9 @@ def test_weights_use_the_sigma_rule_named_in_the_config():
         w = demonstrator_weights(scores, WeightConfig(sigma=rule))
         expected = distance_weights(all_d, adaptive_sigma(all_d, order=order))
         np.testing.assert_allclose(np.concatenate([w["a"], w["b"]]), expected)
+        # the order the demonstrators come in (a setting's: its feasible ones first) changes nothing
+        swapped = demonstrator_weights({"b": scores["b"], "a": scores["a"]}, WeightConfig(sigma=rule))
+        assert all(np.array_equal(swapped[n], w[n]) for n in w)
 
 
 def test_pair_probabilities_copy_each_weight_onto_its_pairs():
@@ -203,6 +206,12 @@ def test_consistency_breaks_a_tie_of_the_control_and_only_a_tie():
     # rows that do not record it (files of before) leave the tie to the first candidate
     old = rows("paper", [0.0, 0.0]) + rows("other", [0.0, 0.0], [0.8, 0.6])
     assert choose_by_control(old, ["paper", "other"]) == "paper"
+    # shares that sum to one count of demonstrations tie, whatever their means' last bits: here
+    # np.mean gives 0.04127272727272728 and ...27 for 227 of 1100 demonstrations over 5 seeds
+    first, second = [k / 1100 for k in (51, 45, 50, 32, 49)], [k / 1100 for k in (19, 27, 47, 7, 127)]
+    assert np.mean(first) != np.mean(second)
+    exact = rows("paper", first, [0.99] * 5) + rows("other", second, [0.10] * 5)
+    assert choose_by_control(exact, ["paper", "other"]) == "paper"
 
 
 def test_consistency_is_high_when_each_demonstrator_scores_as_one_and_low_when_the_grouping_says_nothing():
