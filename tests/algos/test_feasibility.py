@@ -241,3 +241,13 @@ def test_split_pooled_gives_each_demonstrator_its_own_values_back():
     assert [out["a"].tolist(), out["b"].tolist(), out["c"].tolist()] == [[0, 1], [], [2, 3, 4, 5]]
     with pytest.raises(ValueError, match="5 pooled values for 6"):
         split_pooled(np.arange(5.0), {"a": 2, "c": 4})
+
+
+def test_no_demonstrator_takes_a_controls_name():
+    """The positive control and its paced copy join a setting's demonstrators under these names:
+    a demonstrator so named would be replaced by them without a word."""
+    from algos.pipeline import CONTROL, PACED
+    from envs import SETTINGS
+
+    taken = {d.name for s in SETTINGS.values() for d in s.demonstrators}
+    assert not taken & {CONTROL, PACED}
