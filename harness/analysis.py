@@ -133,7 +133,8 @@ def holm(p_values: dict[str, float]) -> dict[str, float]:
 
 
 def iqm(x: Sequence[float]) -> float:
-    """Interquartile mean: the mean of the middle 50% (scipy's trim_mean with 25% cut each side)."""
+    """Interquartile mean as rliable computes it: scipy's trim_mean cutting floor(n / 4) runs from
+    each end, no fractional weights (with 10 runs the mean of the middle 6)."""
     return float(stats.trim_mean(np.asarray(x, dtype=np.float64), 0.25))
 
 
@@ -145,7 +146,8 @@ def stratified_bootstrap_ci(
     level: float = 0.95,
 ) -> tuple[float, float]:
     """Percentile CI of ``statistic`` over the pooled runs, resampling runs within each group
-    (a group: one setting's seeds) with replacement, as rliable's stratified bootstrap."""
+    (a group: one setting's seeds) with replacement, as rliable's stratified bootstrap; with one
+    group (every table here: one method's seeds on one setting) a percentile bootstrap over seeds."""
     rng = np.random.default_rng(seed)
     arrays = [np.asarray(g, dtype=np.float64) for g in groups]
     vals = np.empty(reps)
@@ -156,8 +158,11 @@ def stratified_bootstrap_ci(
 
 
 def probability_of_improvement(x: Sequence[float], y: Sequence[float]) -> float:
-    """P(X > Y) + P(X = Y) / 2 for one run of each: the Mann-Whitney U of x over y, / (n m)."""
+    """P(X > Y) + P(X = Y) / 2 for one run of each: the Mann-Whitney U of x over y, / (n m); nan
+    where a run's value is nan."""
     a, b = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        return float("nan")
     greater = (a[:, None] > b[None, :]).sum() + 0.5 * (a[:, None] == b[None, :]).sum()
     return float(greater / (len(a) * len(b)))
 
@@ -365,7 +370,8 @@ def _summarise_group(records: Sequence[TrialRecord], group: str, reference: str)
         )
     if not with_iqm:
         lines.append(
-            f"IQM and its bootstrap CI are left out under {MIN_SEEDS_FOR_IQM} seeds a method (they are the mean there)."
+            f"IQM and its bootstrap CI are left out under {MIN_SEEDS_FOR_IQM} seeds a method (too few seeds for "
+            "the middle half to be a steady estimate)."
         )
     if notes:
         lines.append("")
@@ -373,7 +379,8 @@ def _summarise_group(records: Sequence[TrialRecord], group: str, reference: str)
         lines.append(
             "Welch p: the two-sided t-test of the final returns over seeds (unequal variances); Holm corrects "
             f"it over the group's comparisons, and a difference is called significant where the Holm-corrected "
-            f"p is under 0.05; P({reference} > other): the share of seed pairs in which the first ends higher."
+            f"p is under 0.05; P({reference} > other): the share of seed pairs in which the first ends higher, "
+            "a tie counting half."
         )
     return metrics, "\n".join(lines)
 

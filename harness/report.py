@@ -41,6 +41,7 @@ from harness.analysis import (
     budget_comparisons,
     compare,
     config_labels,
+    curve_unit,
     demonstrators_of,
     describe,
     groups,
@@ -409,12 +410,20 @@ def stats_table(runs: list[TrialRecord], reference: str | None = None) -> str:
             if (s, c) == (setting, config) and m != reference
         }
         for method, cmp in compare([r.final_return for r in ref], others).items():
+            poi = _fmt(cmp.prob_improvement) if np.isfinite(cmp.prob_improvement) else "-"
+            mine, theirs = [r.final_return for r in ref], others[method]
             if np.isfinite(cmp.p):
-                cells = f"{cmp.p:.3g} | {cmp.p_holm:.3g} | {_fmt(cmp.prob_improvement)}"
-            elif min(len(ref), len(others[method])) < 2:  # Welch's test needs 2 seeds a method
-                cells = f"none ({len(ref)} and {len(others[method])} seeds) | - | -"
-            else:  # neither varies (no variance to test against), or a return is nan
-                cells = "none (no spread to test: each ends at one value, or a return is nan) | - | -"
+                cells = f"{cmp.p:.3g} | {cmp.p_holm:.3g} | {poi}"
+            elif min(len(ref), len(theirs)) < 2:  # Welch's test needs 2 seeds a method
+                cells = f"none ({len(ref)} and {len(theirs)} seeds) | - | {poi}"
+            elif np.all(np.isfinite(mine + theirs)) and len(set(mine)) == len(set(theirs)) == 1:
+                d = _digits_for([mine[0], theirs[0]])
+                relation = (
+                    "the same value" if mine[0] == theirs[0] else f"{_fmt(mine[0], d)} against {_fmt(theirs[0], d)}"
+                )
+                cells = f"none (no spread to test: every seed of each ends at {relation}) | - | {poi}"
+            else:  # a return is nan
+                cells = f"none (a final return is nan) | - | {poi}"
             lines.append(f"| {setting} | {config} | {method} | {cells} |")
     return (
         "\n".join(lines) if len(lines) > 2 else f"(no comparison: the sweep has no `{reference}` trials or no baseline)"
@@ -481,7 +490,7 @@ def block_means_table(runs: list[TrialRecord], blocks: int = 5) -> str:
         digits = _digits_for(means)
         cells = " / ".join(_fmt(float(x), digits) if np.isfinite(x) else "-" for x in means)
         lines.append(
-            f"| {setting} | {config} | {method} | {len(rs)} | {blocks} x {end / blocks:,.0f} steps | {cells} |"
+            f"| {setting} | {config} | {method} | {len(rs)} | {blocks} x {end / blocks:,.0f} {curve_unit(rs[0])} | {cells} |"
         )
     return "\n".join(lines)
 
@@ -646,9 +655,10 @@ def _report(
         f"## {reference} against the baselines over the budget",
         "",
         "At each evaluated step, the Welch p-value over seeds of the returns there (what a trial with "
-        "that budget would end on). Not corrected over steps: a lone step under 0.05 among many is "
-        "expected by chance; a budget is reached where it holds at every later step (the first table's "
-        f"column 'from which it holds at every later one').{caveat}",
+        "that budget would end on). Not corrected over steps nor over the baselines (the final returns' "
+        "table above is, by Holm): a lone step under 0.05 among many is expected by chance; a budget is "
+        "reached where it holds at every later step (the first table's column 'from which it holds at "
+        f"every later one'), counted over the steps every seed of both evaluated.{caveat}",
         "",
         budget_table(runs, reference=reference),
         "",

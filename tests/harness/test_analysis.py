@@ -194,3 +194,10 @@ def test_with_one_seed_a_method_the_table_says_there_is_no_p_value():
     assert math.isnan(metrics["stats/p_value/ours_vs_gail"])
     assert "ours vs gail: no p-value from 1 and 2 seeds (Welch's test needs 2 seeds a method)" in table
     assert "nan" not in table
+
+
+def test_the_probability_of_improvement_counts_ties_half_and_is_nan_with_a_nan_run():
+    from harness.analysis import probability_of_improvement
+
+    assert probability_of_improvement([1.0, 2.0], [1.0, 0.0]) == 0.875  # (0.5 + 1 + 1 + 1) / 4
+    assert np.isnan(probability_of_improvement([float("nan"), 5.0], [0.0]))

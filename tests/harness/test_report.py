@@ -297,14 +297,14 @@ def test_block_means_average_each_run_over_its_block_then_the_seeds():
     table = block_means_table([a, b, c])
     # gail: block (0, 200] is seed 0's mean 150 and seed 1's -150, so 0; every block 0; seed 1's
     # evaluation past the shortest curve's end (1,000) is left out
-    assert "| swimmer | default | gail | 2 | 5 x 200 steps | 0.00 / 0.00 / 0.00 / 0.00 / 0.00 |" in table
+    assert "| swimmer | default | gail | 2 | 5 x 200 environment steps | 0.00 / 0.00 / 0.00 / 0.00 / 0.00 |" in table
     # ours: step 0 (before training) is in no block; blocks without an evaluation print '-'
-    assert "| swimmer | default | ours | 1 | 5 x 200 steps | - / - / 2.00 / - / 4.00 |" in table
+    assert "| swimmer | default | ours | 1 | 5 x 200 environment steps | - / - / 2.00 / - / 4.00 |" in table
     # digits by the row's size: whole numbers from 100 up, one decimal from 10, else two
     a_only = block_means_table([a])
-    assert "| 1 | 5 x 200 steps | 150 / 350 / 550 / 750 / 950 |" in a_only
+    assert "| 1 | 5 x 200 environment steps | 150 / 350 / 550 / 750 / 950 |" in a_only
     d = run("gail", 0, 0.0, [(0, 0.0)] + [(t, 12.34) for t in range(100, 1001, 100)])
-    assert "| 1 | 5 x 200 steps | 12.3 / 12.3 / 12.3 / 12.3 / 12.3 |" in block_means_table([d])
+    assert "| 1 | 5 x 200 environment steps | 12.3 / 12.3 / 12.3 / 12.3 / 12.3 |" in block_means_table([d])
 
 
 def _log_sweep(
@@ -588,16 +588,17 @@ def test_a_baseline_with_one_seed_has_no_p_value_in_the_table():
     from harness.report import stats_table
 
     runs = [run("ours", 0, 3.0), run("ours", 1, 4.0), run("gail", 0, 2.0)]
-    assert "| swimmer | default | gail | none (2 and 1 seeds) | - | - |" in stats_table(runs)
-    # the same value in every seed of both: no p, and no probability of improvement either
+    assert "| swimmer | default | gail | none (2 and 1 seeds) | - | 1.00 |" in stats_table(runs)
+    # the same value in every seed of both: no p; the probability of improvement is a tie's
     level = [run("ours", 0, 3.0), run("ours", 1, 3.0), run("gail", 0, 3.0), run("gail", 1, 3.0)]
-    assert "| gail | none (no spread to test: each ends at one value, or a return is nan) | - | - |" in stats_table(
+    assert "| gail | none (no spread to test: every seed of each ends at the same value) | - | 0.50 |" in stats_table(
         level
     )
-    # each at its own one value (all-or-none success, say): no test either, not p = 0
+    # each at its own one value (all-or-none success, say): no test either, not p = 0, and the
+    # probability of improvement says every seed of one is above every seed of the other
     apart = [run("ours", 0, 1.0), run("ours", 1, 1.0), run("gail", 0, 0.0), run("gail", 1, 0.0)]
-    assert "| gail | none (no spread to test: each ends at one value, or a return is nan) | - | - |" in stats_table(
-        apart
+    assert "| gail | none (no spread to test: every seed of each ends at 1.00 against 0.00) | - | 1.00 |" in (
+        stats_table(apart)
     )
 
 
