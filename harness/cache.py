@@ -44,6 +44,7 @@ from filelock import FileLock
 from algos.config import FmdpConfig
 from algos.demonstrations import DemonstrationSet
 from algos.fmdp import Scores
+from algos.trial import ADDED_LATER
 from envs import Setting
 
 CACHE_VERSION = 1
@@ -53,11 +54,11 @@ NOT_IN_KEY = {"score_batch"}
 KEYED_UNLESS_DEFAULT = {
     "windows": 1,
     "unequal_lengths": "sum",
-    "episode_end": "truncated",
-    "time_along": "demonstration",
+    **{name: value for (section, name), value in ADDED_LATER.items() if section == "fmdp"},
 }
 """Options added after entries were written: left out of the key at these values (which give what
-those entries hold), so the entries stay valid."""
+those entries hold), so the entries stay valid; the f-MDP fields of ``algos.trial.ADDED_LATER``
+among them (the two before it were added while trial keys still held them)."""
 KEY_PINNED = {"train_on": "all"}
 """Options whose effect the key already holds (which demonstrations an f-MDP trains on is their
 content hash): hashed at this one value whatever they are, so both values share an entry when they

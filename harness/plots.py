@@ -76,12 +76,12 @@ def learning_curves(runs: Sequence[TrialRecord]) -> Figure:
             if s != setting or not rs:
                 continue
             steps = common_steps([r.curve for r in rs])
-            ys = np.array([np.interp(steps, [p[0] for p in r.curve], [p[1] for p in r.curve]) for r in rs])
             if not len(steps):  # no span that every seed covers: their own curves alone
                 (first,) = ax.plot(*zip(*rs[0].curve), label=f"{_label(config, method)}, n={len(rs)} (no common steps)")
                 for r in rs[1:]:
                     ax.plot(*zip(*r.curve), color=first.get_color())
                 continue
+            ys = np.array([np.interp(steps, [p[0] for p in r.curve], [p[1] for p in r.curve]) for r in rs])
             mean = ys.mean(axis=0)
             (line,) = ax.plot(steps, mean, label=f"{_label(config, method)}, n={len(ys)}")
             if len(rs) > 1:
