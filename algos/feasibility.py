@@ -169,8 +169,9 @@ def demonstrator_consistency(distances: Mapping[str, np.ndarray]) -> float:
     value; a score whose demonstrations of one robot scatter as widely as those of different robots
     measures the demonstration, not the dynamics. 1: every demonstrator's D is one value; about 0
     or below: the grouping explains nothing. On log D, so a common scale of D (the metric, which
-    coordinates f_dis compares) does not change it. Uses no feasibility label, only which robot
-    each demonstration came from."""
+    coordinates f_dis compares) does not change it. ``distances`` is the score the weights decrease
+    with: D, or D / E where D / E is weighed. Uses no feasibility label, only which robot each
+    demonstration came from."""
     groups = [np.log(np.maximum(np.asarray(d, dtype=np.float64), 1e-12)) for d in distances.values()]
     if len(groups) < 2 or any(len(g) < 1 for g in groups):
         raise ValueError("the consistency needs at least two demonstrators with a demonstration each")

@@ -6,7 +6,8 @@ the best demonstrators, so each candidate set of stage-1 options is scored by wh
 lands among the demonstrators: its rank (how many demonstrators have a higher mean weight than
 the control; 0 is best), then the share of all demonstrations weighted above the control's median
 weight, then how consistently each demonstrator's demonstrations score (the intraclass correlation
-of log D grouped by demonstrator: one robot, one feasibility). No demonstrator's feasibility label
+of the log of the score the weights decrease with, D or D / E, grouped by demonstrator: one robot,
+one feasibility). No demonstrator's feasibility label
 is read. The rule: the candidate with the lowest mean rank over the seeds, then the lowest mean
 share, then the highest mean consistency; a tie keeps the first candidate listed (the paper's
 options). Run it on seeds that no result reports (the default, 0-4: the
@@ -89,7 +90,9 @@ def run(
         "demonstrations_sha256": content_digests(built),
         "control_rank": rank,
         "control_share_above": share,
-        "consistency": demonstrator_consistency(distances),
+        # of the score the weights decrease with: D, or D / E where the candidate weighs D / E
+        "consistency": demonstrator_consistency(distances if mine is None else relative_distances(distances, mine)),
+        "consistency_of": "D" if mine is None else "D / E",
         "mean_weight": {n: float(np.mean(w)) for n, w in weights.items()},
         "mean_distance": {n: float(np.mean(d)) for n, d in distances.items()},
     }

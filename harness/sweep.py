@@ -877,6 +877,11 @@ def _sweep_under(
     total = spec.search.num_samples if spec.search is not None else len(trials) - len(kept)
     if ctrl_c.is_set() or grid.num_terminated + grid.num_errors < max(total, len(grid)):
         done = sum(1 for i in range(len(grid)) if grid[i].error is None and is_final(grid[i].metrics))
+        if spec.search is None:  # also the finished trials of a resumed grid that Tune had not yet
+            markers = sweep_dir(spec.experiment) / DONE_DIR  # replayed from their done markers
+            done = max(
+                done, sum((markers / f"{trial_key(d)}.json").exists() for d in param_space["trial"]["grid_search"])
+            )
         raise SweepStopped(spec.experiment, done + len(kept), total + len(kept))
     finished: list[tuple[dict[str, Any], dict[str, Any]]] = []
     figures: list[tuple[str, str, dict[str, Any]]] = []

@@ -17,7 +17,7 @@ from harness.sweep import run_sweep
 
 
 @pytest.mark.expensive(minutes=7)
-@pytest.mark.timeout(1800)  # about 4 minutes on 2 idle cores, 7-10 beside make test's other worker
+@pytest.mark.timeout(1800)  # about 4 minutes on 2 idle cores, 7 beside make test's other worker
 def test_demo_sweep_ours_beats_gail(ray_local, harness_home):
     outcomes, metrics, table = run_sweep(sweep_spec_from_dict(DEMO_SPEC), verbose=0)
     assert len(outcomes) == 6 and metrics["summary/trials_failed"] == 0
