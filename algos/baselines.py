@@ -25,7 +25,7 @@ from torch import nn
 from algos.config import IdFeasConfig
 from algos.demonstrations import DemonstrationSet, Trajectory
 from algos.feasibility import split_pooled
-from algos.nets import EnvFactory, Residual, mlp
+from algos.nets import EnvFactory, Residual, ResidualStack, mlp
 from algos.seeds import REFERENCE_SEED_OFFSET
 from envs.physics import get_state, set_state
 
@@ -95,6 +95,8 @@ class InverseDynamics(nn.Module):
         super().__init__()
         if config.network == "residual":
             self.net: nn.Module = Residual(2 * obs_dim, act_dim, config.width)
+        elif config.network == "authors":
+            self.net = ResidualStack(2 * obs_dim, act_dim, config.width)
         else:
             self.net = mlp([2 * obs_dim, *config.hidden, act_dim])
         for k, v in stats.items():

@@ -30,7 +30,8 @@ def mlp(
 
 
 class Residual(nn.Module):
-    """6 linear layers of ``width``, ReLU: in -> width, two blocks x + W2 relu(W1 x), -> out."""
+    """6 linear layers of ``width``, ReLU: in -> width, two blocks x + W2 relu(W1 x), -> out (the
+    RA-L paper's "6-layer residual network", read as 6 linear layers)."""
 
     def __init__(self, inputs: int, outputs: int, width: int) -> None:
         super().__init__()
@@ -44,4 +45,21 @@ class Residual(nn.Module):
         h = torch.relu(self.first(x))
         for block in self.blocks:
             h = torch.relu(h + block(h))
+        return self.last(h)
+
+
+class ResidualStack(nn.Module):
+    """The inverse model of Cao & Sadigh's code (RA-L 2021): in -> width, then ``depth`` layers
+    each h <- relu(h + relu(W h)), then -> out: depth + 2 linear layers (their code: depth 6)."""
+
+    def __init__(self, inputs: int, outputs: int, width: int, depth: int = 6) -> None:
+        super().__init__()
+        self.first = nn.Linear(inputs, width)
+        self.hidden = nn.ModuleList(nn.Linear(width, width) for _ in range(depth))
+        self.last = nn.Linear(width, outputs)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        h = torch.relu(self.first(x))
+        for layer in self.hidden:
+            h = torch.relu(h + torch.relu(layer(h)))
         return self.last(h)

@@ -29,11 +29,12 @@ def demos(tmp_path_factory):
     return load_demonstrations(SETTING, tmp_path_factory.mktemp("data"))
 
 
-@pytest.fixture(scope="module")
-def inverse_model(demos):
+@pytest.fixture(scope="module", params=["residual", "authors"])
+def inverse_model(demos, request):
+    """g fitted with each network that recovers actions: the default and the authors' code's."""
     s, a, s_next = explore(SETTING.imitator.make, demos, CFG, seed=0)
     assert s.shape == s_next.shape == (4000, 2) and a.shape == (4000, 2)
-    return fit_inverse_dynamics(s, a, s_next, CFG, seed=0)[0]
+    return fit_inverse_dynamics(s, a, s_next, CFG.model_copy(update={"network": request.param}), seed=0)[0]
 
 
 def test_inverse_model_recovers_the_imitators_action(inverse_model):
@@ -42,6 +43,25 @@ def test_inverse_model_recovers_the_imitators_action(inverse_model):
     a = rng.uniform(-1, 1, (200, 2))
     pred = inverse_model.act(s, STEP_LENGTH * a)  # gain 1, no rotation: s' - s = 0.1 a
     assert np.abs(pred - a).mean() < 0.1
+
+
+def test_the_authors_network_has_a_skip_around_each_of_its_six_hidden_layers():
+    import torch
+
+    from algos.nets import ResidualStack
+
+    net = ResidualStack(4, 2, 100)
+    linears = [m for m in net.modules() if isinstance(m, torch.nn.Linear)]
+    assert [tuple(m.weight.shape) for m in linears] == [(100, 4), *[(100, 100)] * 6, (2, 100)]
+    x = torch.randn(16, 4)
+    with torch.no_grad():
+        for layer in net.hidden:
+            layer.weight.zero_()
+            layer.bias.zero_()
+        first = torch.relu(net.first(x))
+        assert torch.allclose(net(x), net.last(first))  # a hidden layer giving 0 passes h on unchanged
+        net.hidden[2].bias.fill_(1.0)
+        assert torch.allclose(net(x), net.last(first + 1.0))  # and one giving relu(W h) adds it to h
 
 
 def test_id_feas_orders_feasible_demonstrators_first(demos, inverse_model):
