@@ -7,8 +7,7 @@ lands among the demonstrators: its rank (how many demonstrators have a higher me
 the control; 0 is best), then the share of all demonstrations weighted above the control's median
 weight, then how consistently each demonstrator's demonstrations score (the intraclass correlation
 of the log of the score the weights decrease with, D or D / E, grouped by demonstrator: one robot,
-one feasibility). No demonstrator's feasibility label
-is read. The rule: the candidate with the lowest mean rank over the seeds, then the lowest mean
+one feasibility). No demonstrator's feasibility label is read. The rule: the candidate with the lowest mean rank over the seeds, then the lowest mean
 share, then the highest mean consistency; a tie keeps the first candidate listed (the paper's
 options). Run it on seeds that no result reports (the default, 0-4: the
 choosing seeds; stage-2 results report 100 and up), then freeze the winner as the setting's
