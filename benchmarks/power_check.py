@@ -7,7 +7,8 @@ HalfCheetah first, and above gail with Welch p < 0.05 on at least 2 of them. A c
 comparison (the oracle against gail), so Holm's correction leaves its p as it is.
 
 Each row of the plan (``benchmarks/power_check.yaml``) is a backbone at a budget and the results
-folders of ``harness sweep --results`` that hold its trials; a cell is a setting's oracle and gail
+folders of ``harness sweep --results`` that hold its trials (its ``trials``: the config values
+every oracle and gail trial of the row must have, checked); a cell is a setting's oracle and gail
 trials of the plan's seeds found in those folders (a row's ``no_results_file`` gives the numbers of
 a cell measured before results files were kept: shown, but counted as open, since nothing here
 can check them). A cell is complete with every seed of both; a
@@ -70,8 +71,31 @@ def load_plan(path: Path) -> dict[str, Any]:
 
 
 def trial_steps(r: TrialRecord) -> int:
-    """The budget a trial ran: its config's GAIfO steps, else its last evaluation's step."""
-    return int(float(r.params.get("gaifo.steps") or (r.curve[-1][0] if r.curve else 0)))
+    """The environment steps a trial ran: its last evaluation's step, or its config's GAIfO steps
+    where that is more (a generator that collects whole rollouts, PPO's, can run past its budget)."""
+    budget = int(float(r.params.get("gaifo.steps") or 0))
+    return max(budget, int(r.curve[-1][0]) if r.curve else 0)
+
+
+def check_row_trials(row: dict[str, Any], records: list[TrialRecord], seeds: list[int]) -> None:
+    """Every oracle and gail trial of the row's seeds has the row's ``trials`` values (flattened
+    config fields, e.g. ``gaifo.generator: sac``); a field that a results file does not record
+    (written before the field existed) is not checked. UsageError naming the first that differs."""
+    for r in records:
+        if r.method not in ("oracle", "gail") or r.seed not in seeds:
+            continue
+        for field, want in (row.get("trials") or {}).items():
+            got = r.params.get(field)
+            if got is None:
+                continue
+            try:
+                same = float(got) == float(want)
+            except (TypeError, ValueError):
+                same = str(got) == str(want)
+            if not same:
+                raise UsageError(
+                    f"row {row['backbone']!r}: {r.setting} {r.method} seed {r.seed} ran {field} {got}, not {want}"
+                )
 
 
 def cell(records: list[TrialRecord], setting: str, seeds: list[int], ceiling: float | None) -> dict[str, Any]:
@@ -140,6 +164,7 @@ def analyse(plan: dict[str, Any], root: Path) -> dict[str, Any]:
                     f"row {row['backbone']!r}: {r.setting} {r.method} seed {r.seed} is in two results files"
                 )
             seen.add(key)
+        check_row_trials(row, records, seeds)
         for setting in sorted({r.setting for r in records}):
             builds = sorted(
                 {(r.params.get("demo_draw", "0"), r.demonstrations) for r in records if r.setting == setting}
@@ -180,7 +205,7 @@ def analyse(plan: dict[str, Any], root: Path) -> dict[str, Any]:
 
 
 def _steps(steps: list[int]) -> str:
-    return "/".join(f"{s:.0e}".replace("e+0", "e") for s in steps)
+    return "/".join(f"{s:.0e}".replace("e+0", "e") if float(f"{s:.0e}") == s else f"{s:,}" for s in steps)
 
 
 def cell_text(c: dict[str, Any], n_seeds: int) -> str:

@@ -204,12 +204,35 @@ def test_a_cell_whose_trials_ran_on_two_builds_of_the_demonstrations_is_refused(
         run(tmp_path, [{"backbone": "b", "folders": folders}])
 
 
+def test_a_row_takes_only_trials_of_its_backbone_and_counts_the_steps_they_ran(tmp_path, no_experts):
+    import json
+
+    folder = Path(write_results(tmp_path / "r", pair("hopper", HIGH, LOW)))
+    body = json.loads((folder / "trials.json").read_text())
+    for entry in body["trials"]:
+        entry["trial"]["gaifo"]["generator"] = "ppo"
+    body["trials"][0]["curve"][-1][0] = 1_003_520  # the last rollout ran past the budget
+    (folder / "trials.json").write_text(json.dumps(body))
+    with pytest.raises(UsageError, match="hopper oracle seed 0 ran gaifo.generator ppo, not sac"):
+        run(tmp_path, [{"backbone": "b", "folders": [str(folder)], "trials": {"gaifo.generator": "sac"}}])
+    (row,) = run(tmp_path, [{"backbone": "b", "folders": [str(folder)], "trials": {"gaifo.generator": "ppo"}}])["rows"]
+    assert row["cells"]["hopper"]["steps"] == [1_000_000, 1_003_520]
+    assert row["verdict"] == "not the check: a trial ran more than 1e6 steps"
+    assert "at 1e6/1,003,520" in check.cell_text(row["cells"]["hopper"], 5)
+
+
 def test_the_committed_plan_reads_the_committed_results():
     body = check.analyse(check.load_plan(check.PLAN), paths.CHECKOUT)
     rows = {r["backbone"]: r for r in body["rows"]}
     sac = next(r for name, r in rows.items() if name.startswith("`sac`, 4e5"))
     cheetah = sac["cells"]["halfcheetah-first"]
     assert cheetah["complete"] and cheetah["meets_share"] and cheetah["meets_p"] and cheetah["steps"] == [400_000]
-    assert all(max(c["steps"], default=0) <= check.MAX_STEPS for r in body["rows"] for c in r["cells"].values())
+    # PPO collects whole rollouts of 4096 steps, so its trials ran past the 1e6 budget: not the check
+    over = [
+        name
+        for name, r in rows.items()
+        if any(max(c["steps"], default=0) > check.MAX_STEPS for c in r["cells"].values())
+    ]
+    assert [name.split(",")[0] for name in over] == ["`ppo`"] and rows[over[0]]["verdict"].startswith("not the check")
     # BENCHMARKS.md's table is the one the command prints from these files
     assert check.table(body) in (paths.CHECKOUT / "BENCHMARKS.md").read_text()
