@@ -1,4 +1,5 @@
-"""ID-Feas's weights against how much of each demonstration it replays (``id_feas.horizon``).
+"""ID-Feas's weights against how much of each demonstration it replays (``id_feas.horizon``) and
+against its inverse model's network (``id_feas.network``).
 
 For each setting, seed and horizon, the id_feas weights exactly as a trial of ``method: id_feas``
 computes them (its exploration, inverse model and reference trajectories from the trial seed),
@@ -8,7 +9,7 @@ enter only this column, never the weights). A horizon under which every weight i
 trial nothing to imitate. Usage:
 
     .venv/bin/python benchmarks/id_feas_horizon.py [--settings hopper ...] [--seeds 0 1 2 3 4]
-        [--horizons full reference] [--draw K] [--json-out FILE]
+        [--horizons full reference] [--networks residual authors] [--draw K] [--json-out FILE]
 """
 
 from __future__ import annotations
@@ -32,9 +33,11 @@ def _horizon(text: str) -> int | str:
     return text if text in ("full", "reference") else int(text)
 
 
-def measure(setting_name: str, demos: dict[str, Any], seed: int, horizon: int | str, draw: int) -> dict[str, Any]:
+def measure(
+    setting_name: str, demos: dict[str, Any], seed: int, horizon: int | str, draw: int, network: str = "residual"
+) -> dict[str, Any]:
     setting = get_setting(setting_name)
-    config = IdFeasConfig(horizon=horizon)
+    config = IdFeasConfig(horizon=horizon, network=network)
     start = time.perf_counter()
     weights, diagnostics = id_feas_weights(setting.imitator.make, demos, config, seed)
     seconds = time.perf_counter() - start
@@ -46,6 +49,7 @@ def measure(setting_name: str, demos: dict[str, Any], seed: int, horizon: int | 
         "setting": setting_name,
         "seed": seed,
         "horizon": horizon,
+        "network": network,
         "draw": draw,
         "seconds": round(seconds, 1),
         "mean_weight": {n: float(np.mean(w)) for n, w in weights.items()},
@@ -59,27 +63,32 @@ def main() -> None:
     ap.add_argument("--settings", nargs="+", default=["hopper"], choices=list(SETTINGS))
     ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
     ap.add_argument("--horizons", nargs="+", type=_horizon, default=["full", "reference"])
+    ap.add_argument("--networks", nargs="+", default=["residual"], choices=["residual", "authors", "mlp"])
     ap.add_argument("--draw", type=int, default=0)
     ap.add_argument("--json-out", default=None)
     args = ap.parse_args()
     torch.set_num_threads(1)
     rows = []
     print(
-        "| setting | seed | horizon | mean weight per demonstrator | share of p_w on the feasible | reference error min-max | seconds |"
+        "| setting | seed | horizon | network | mean weight per demonstrator | share of p_w on the feasible | "
+        "reference error min-max | seconds |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     for setting in args.settings:
         demos = load_demonstrations(get_setting(setting), paths.data_dir(), draw=args.draw)
         for seed in args.seeds:
-            for horizon in args.horizons:
-                r = measure(setting, demos, seed, horizon, args.draw)
+            for horizon, network in ((h, n) for h in args.horizons for n in args.networks):
+                r = measure(setting, demos, seed, horizon, args.draw, network)
                 rows.append(r)
                 w = ", ".join(f"{n} {v:.2f}" for n, v in r["mean_weight"].items())
                 share = "nothing to imitate" if r["feasible_share"] is None else f"{r['feasible_share']:.3f}"
                 ref = (
                     f"{r.get('reference_error_min', float('nan')):.3f}-{r.get('reference_error_max', float('nan')):.3f}"
                 )
-                print(f"| {setting} | {seed} | {horizon} | {w} | {share} | {ref} | {r['seconds']} |", flush=True)
+                print(
+                    f"| {setting} | {seed} | {horizon} | {network} | {w} | {share} | {ref} | {r['seconds']} |",
+                    flush=True,
+                )
     if args.json_out:
         write_benchmark_result(args.json_out, rows)
 
