@@ -120,6 +120,30 @@ def test_ral_compares_returns_with_feasible_neighbours_only(demos):
         optimality(demos, IdFeasConfig())
 
 
+def test_ral_compares_only_within_its_radius_and_only_above_the_threshold():
+    """Three demonstrations of return 0, 10 and 20 starting at x = 0, 0.5 and 0.6: with radius 0.5
+    the first is compared with the second (at 0.5, on the boundary) and not with the third; a
+    feasibility exactly at the threshold does not count as feasible."""
+    from algos.demonstrations import Trajectory
+
+    def demo(x, ret):
+        obs = np.array([[x, 0.0], [x, 0.1]])
+        return Trajectory(obs, obs.copy(), np.zeros((1, 2)), np.array([ret]))
+
+    sets = {"a": DemonstrationSet("s", "a", "g", (demo(0.0, 0.0), demo(0.5, 10.0), demo(0.6, 20.0)))}
+    config = IdFeasConfig(radius=0.5, optimality_sigma=10.0)
+
+    def gauss(gap):
+        return float(np.exp(-(gap**2) / (2 * 10.0**2)))
+
+    got = optimality(sets, config, {"a": np.array([1.0, 1.0, 1.0])})["a"]
+    # 0 against 10 (0.5 away: in), not 20 (0.6 away); 10 against 20 (0.1 away); 20 is the best near it
+    np.testing.assert_allclose(got, [gauss(10.0), gauss(10.0), 1.0])
+    at = optimality(sets, config, {"a": np.array([1.0, config.feasible_threshold, 1.0])})["a"]
+    # the second is not feasible at the threshold: the first has no feasible neighbour above it
+    np.testing.assert_allclose(at, [1.0, gauss(10.0), 1.0])
+
+
 def std_of(demos) -> float:
     return float(np.std([tr.ret for ds in demos.values() for tr in ds.trajectories]))
 
