@@ -155,7 +155,12 @@ def analyse(plan: dict[str, Any], root: Path) -> dict[str, Any]:
         for folder in row["folders"]:
             header, found = load_results(root / folder)
             records += found
-            ceilings.update(header["ceilings"])
+            for setting, value in header["ceilings"].items():
+                if ceilings.setdefault(setting, value) != value:  # the row's folders must agree on it
+                    raise UsageError(
+                        f"row {row['backbone']!r}: {folder} records {setting}'s ceiling as {value}, "
+                        f"another of its folders as {ceilings[setting]}"
+                    )
         seen: set[tuple[str, str, int]] = set()
         for r in records:
             key = (r.setting, r.method, r.seed)

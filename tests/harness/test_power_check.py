@@ -221,6 +221,18 @@ def test_a_row_takes_only_trials_of_its_backbone_and_counts_the_steps_they_ran(t
     assert "at 1e6/1,003,520" in check.cell_text(row["cells"]["hopper"], 5)
 
 
+def test_a_row_whose_folders_record_two_ceilings_is_refused(tmp_path, no_experts):
+    import json
+
+    a = Path(write_results(tmp_path / "a", [("hopper", "oracle", s, x) for s, x in enumerate(HIGH)]))
+    b = Path(write_results(tmp_path / "b", [("hopper", "gail", s, x) for s, x in enumerate(LOW)]))
+    body = json.loads((b / "trials.json").read_text())
+    body["ceilings"]["hopper"] = CEILING * 2
+    (b / "trials.json").write_text(json.dumps(body))
+    with pytest.raises(UsageError, match="records hopper's ceiling as 2000.0, another of its folders as 1000.0"):
+        run(tmp_path, [{"backbone": "b", "folders": [str(a), str(b)]}])
+
+
 def test_the_committed_plan_reads_the_committed_results():
     body = check.analyse(check.load_plan(check.PLAN), paths.CHECKOUT)
     rows = {r["backbone"]: r for r in body["rows"]}
