@@ -138,8 +138,9 @@ class FmdpConfig(RLConfig):
     unequal_lengths: Literal["sum", "mass", "last"] = "sum"
     """D of a demonstration that ended before the others (a fall; the auto horizon's or the
     episode's length): 'sum' the steps it has, so ending early lowers D (the paper's code); 'mass'
-    D times the discount mass of the full horizon over that of its steps; 'last' its missing steps
-    count its last step's distance (``algos.feasibility.discounted_distance``)."""
+    D times the discount mass of the full horizon over that of its steps, both from step 1 on;
+    'last' its missing steps count its last step's distance (``algos.feasibility.
+    discounted_distance``). E (``weights.distance: relative``) fills them by the same rule."""
     rollouts: int = Field(1, ge=1)
     """K scoring rollouts per demonstration, D averaged over them (appendix A, stochastic dynamics)."""
     windows: int = Field(1, ge=1)

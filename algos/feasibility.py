@@ -37,9 +37,11 @@ def discounted_distance(
     mask: (N, T+1) true where step t exists (variable-length trajectories), default all.
     ``unequal_lengths`` says what a trajectory with fewer than ``full_steps`` transitions (one
     that ended early, e.g. a fall) gets for the steps it lacks: 'sum' nothing, D sums the steps
-    present (the paper's code); 'mass' D scaled by the discount mass of steps 0..full_steps over
-    that of the steps present (the discounted mean distance, times the full mass); 'last' each
-    missing step counts the last present step's distance. Both make a short trajectory score as a
+    present (the paper's code); 'mass' D scaled by the discount mass of steps 1..full_steps over
+    that of the steps present after the first (the discounted mean distance after the start, times
+    the full mass: every f-MDP rollout starts on the demonstration's own state, whose distance is
+    0, so counting it would scale a short trajectory too little); 'last' each missing step counts
+    the last present step's distance. Both make a short trajectory score as a
     full one whose distance continues as it was, so it cannot look more feasible only by ending.
     ``full_steps`` defaults to T. Returns (N,) (or a scalar for 2-D input).
     """
@@ -61,12 +63,13 @@ def discounted_distance(
         return d
     full = dist.shape[-1] - 1 if full_steps is None else int(full_steps)
     present = mask.sum(axis=-1)  # states present: steps 0..present-1
-    full_mass = (gamma_f ** np.arange(full + 1)).sum()
-    mass = np.cumsum(gamma_f ** np.arange(max(full, dist.shape[-1] - 1) + 1))
+    # mass[k]: the discount mass of steps 1..k (the start's distance is 0 in every rollout)
+    mass = np.concatenate([[0.0], np.cumsum(gamma_f ** np.arange(1, max(full, dist.shape[-1] - 1) + 1))])
+    full_mass = mass[full]
     present_mass = mass[np.maximum(present, 1) - 1]
     short = present < full + 1
     if unequal_lengths == "mass":
-        return np.where(short, d * full_mass / present_mass, d)
+        return np.where(short & (present_mass > 0), d * full_mass / np.maximum(present_mass, 1e-300), d)
     last = np.take_along_axis(dist, np.maximum(present, 1)[..., None] - 1, axis=-1)[..., 0]
     return np.where(short, d + last * (full_mass - present_mass), d)
 

@@ -56,17 +56,24 @@ def distance_dims(env: gym.Env, obs_dim: int, config: FmdpConfig) -> np.ndarray:
 def excursions(make_imitator: EnvFactory, demos: DemonstrationSet, config: FmdpConfig) -> np.ndarray:
     """E(xi) per demonstration: D of a rollout that never leaves the window's first state, i.e.
     sum_t gamma_f^t f_dis(s^d_start, s^d_{start+t}) over D's horizon and coordinates, averaged over
-    the windows as D is. (N,); data only, no simulation."""
+    the windows as D is, and with D's rule for a demonstration that ended early
+    (``config.unequal_lengths``, against the same full horizon), so that D / E of a short
+    demonstration is the ratio of the same steps. (N,); data only, no simulation."""
     probe = make_imitator()
     keep = distance_dims(probe, demos.obs_dim, config)
+    episode = episode_limit(probe)
     probe.close()
+    full = config.horizon_steps(episode or max(len(tr) for tr in demos.trajectories))  # as score_demonstrations
     out = np.empty(len(demos))
     for i, tr in enumerate(demos.trajectories):
         h = config.horizon_steps(len(tr))
         sums = []
         for start in config.window_starts(len(tr)):
             obs = tr.observations[start : start + h + 1][:, keep]
-            sums.append(discounted_distance(np.broadcast_to(obs[:1], obs.shape), obs, config.gamma_f, config.metric))
+            still = np.broadcast_to(obs[:1], obs.shape)
+            sums.append(
+                discounted_distance(still, obs, config.gamma_f, config.metric, None, config.unequal_lengths, full)
+            )
         out[i] = float(np.mean(sums))
     return out
 

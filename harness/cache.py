@@ -59,6 +59,10 @@ KEYED_UNLESS_DEFAULT = {
 """Options added after entries were written: left out of the key at these values (which give what
 those entries hold), so the entries stay valid; the f-MDP fields of ``algos.trial.ADDED_LATER``
 among them (the two before it were added while trial keys still held them)."""
+SCORING_REVISIONS = {("unequal_lengths", "mass"): 2}
+"""Options whose scoring changed after entries were written, and the revision of it: their entries
+hash it too, so those written before are never read (``unequal_lengths: mass`` counts the discount
+mass from step 1 on since revision 2)."""
 KEY_PINNED = {"train_on": "all"}
 """Options whose effect the key already holds (which demonstrations an f-MDP trains on is their
 content hash): hashed at this one value whatever they are, so both values share an entry when they
@@ -76,6 +80,8 @@ def key_inputs(
     }
     if config.conditioning != "time":  # what t/T measures changes nothing then
         fmdp.pop("time_along", None)
+    revisions = {f"{k}_revision": r for (k, v), r in SCORING_REVISIONS.items() if fmdp.get(k) == v}
+    fmdp.update(revisions)
     return {
         "cache_version": CACHE_VERSION,
         "setting": setting.name,

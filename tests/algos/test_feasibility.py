@@ -129,8 +129,13 @@ def test_a_short_demonstration_does_not_outrank_a_full_one_of_the_same_quality(r
     assert summed[1] < summed[0]  # the paper's sum: the short one looks more feasible
     fair = discounted_distance(roll, demo, gamma, mask=mask, unequal_lengths=rule, full_steps=steps)
     assert fair[0] == pytest.approx(summed[0])  # a full demonstration is unchanged
-    # the same quality scores the same (mass: up to the start's zero distance, which it averages in)
-    assert fair[1] == pytest.approx(fair[0], rel=1e-9 if rule == "last" else 0.1)
+    # the same quality scores the same, however soon it ended
+    assert fair[1] == pytest.approx(fair[0], rel=1e-9)
+    for k in (1, 2, 5):
+        cut = mask.copy()
+        cut[1, k + 1 :] = False
+        fair_k = discounted_distance(roll, demo, gamma, mask=cut, unequal_lengths=rule, full_steps=steps)
+        assert fair_k[1] == pytest.approx(fair[0], rel=1e-9), k
     # a short demonstration tracked better than the full one still scores lower
     better = demo.copy()
     better[1, 1:] = 0.5
@@ -143,9 +148,10 @@ def test_unequal_length_rules_fill_the_missing_steps_as_documented():
     roll, demo = np.zeros((1, 4, 1)), dist[..., None]
     mask = np.array([[True, True, True, False]])
     d = 2.0 * 0.5 + 4.0 * 0.25
-    full = 1 + 0.5 + 0.25 + 0.125
+    # mass: the discounted mean over the steps after the start (0.5 + 0.25 of them present) times
+    # the full mass after the start (0.5 + 0.25 + 0.125)
     assert discounted_distance(roll, demo, gamma, mask=mask, unequal_lengths="mass")[0] == pytest.approx(
-        d * full / 1.75
+        d * 0.875 / 0.75
     )
     assert discounted_distance(roll, demo, gamma, mask=mask, unequal_lengths="last")[0] == pytest.approx(
         d + 4.0 * 0.125

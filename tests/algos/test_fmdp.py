@@ -299,6 +299,23 @@ def test_excursion_is_the_d_of_a_tracker_that_never_leaves_the_start(monkeypatch
     assert np.allclose(replay.distances / exc["weak"], 0.0, atol=1e-9)
 
 
+@pytest.mark.parametrize("rule", ["mass", "last"])
+def test_a_short_demonstrations_excursion_fills_its_missing_steps_as_its_d_does(monkeypatch, rule):
+    """A demonstration that ended early (here cut to 10 of its transitions): its E takes D's rule
+    for the missing steps against the same full horizon, so it still equals the D that scoring
+    gives a rollout staying on its first state, and D / E is the ratio of the same steps."""
+    full = demos_of("fast", 2)
+    tr = full.trajectories[1]
+    cut = Trajectory(tr.observations[:11], tr.states[:11], tr.actions[:10], tr.rewards[:10])
+    demos = dataclasses.replace(full, trajectories=(full.trajectories[0], cut))
+    cfg = FmdpConfig(gamma_f=0.9, unequal_lengths=rule)
+    exc = excursions(SETTING.imitator.make, demos, cfg)
+    still = _replay_scores(demos, cfg, SETTING.imitator.make, monkeypatch=monkeypatch, policy=_StandStill)
+    assert np.allclose(exc, still.distances, rtol=1e-9, atol=1e-12)
+    summed = excursions(SETTING.imitator.make, demos, cfg.model_copy(update={"unequal_lengths": "sum"}))
+    assert exc[0] == pytest.approx(summed[0]) and exc[1] > summed[1]  # only the short one's is filled
+
+
 def test_windows_start_evenly_over_the_demonstration_and_score_every_window(monkeypatch):
     """W windows start at 0 ... T - H; reset starts training episodes on them (and nowhere else),
     conditioned on the window's first state; a replay scores 0 on every window of a feasible

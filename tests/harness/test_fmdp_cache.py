@@ -50,6 +50,11 @@ def test_key_changes_with_what_determines_the_fmdp_only(harness_home):
     assert "windows" not in key_inputs(SETTING, "rotated", demos, cfg, 0)["fmdp"]
     assert key_inputs(SETTING, "rotated", demos, cfg.model_copy(update={"windows": 3}), 0)["fmdp"]["windows"] == 3
     assert not {"episode_end", "time_along"} & set(key_inputs(SETTING, "rotated", demos, cfg, 0)["fmdp"])
+    # an option whose scoring changed keys its revision: entries scored before are not read
+    massed = key_inputs(SETTING, "rotated", demos, cfg.model_copy(update={"unequal_lengths": "mass"}), 0)["fmdp"]
+    assert massed["unequal_lengths"] == "mass" and massed["unequal_lengths_revision"] == 2
+    lasted = key_inputs(SETTING, "rotated", demos, cfg.model_copy(update={"unequal_lengths": "last"}), 0)["fmdp"]
+    assert "unequal_lengths_revision" not in lasted
     # what t/T measures changes nothing without t/T: one entry
     assert base == _key(demos, cfg.model_copy(update={"time_along": "episode"}))
     timed = cfg.model_copy(update={"conditioning": "time"})
