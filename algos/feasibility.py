@@ -85,6 +85,7 @@ def adaptive_sigma(distances: np.ndarray, middle: float = 0.8, divisor: float = 
     """
     if order not in ("sorted", "index"):
         raise ValueError(f"order must be 'sorted' or 'index', got {order!r}")
+    _check_finite(distances)
     neg = -np.asarray(distances, dtype=np.float64)
     if order == "sorted":
         neg = np.sort(neg)
@@ -99,6 +100,17 @@ def adaptive_sigma(distances: np.ndarray, middle: float = 0.8, divisor: float = 
     return float(sigma) if sigma > 1e-12 else 1.0
 
 
+def _check_finite(distances: np.ndarray) -> None:
+    """A NaN or infinite D (a simulation that diverged) is refused here, naming how many, rather
+    than turning every weight into NaN."""
+    d = np.asarray(distances, dtype=np.float64)
+    if d.size == 0:
+        raise ValueError("no distances to weigh")
+    bad = int((~np.isfinite(d)).sum())
+    if bad:
+        raise ValueError(f"{bad} of {d.size} distances D are NaN or infinite (a diverged f-MDP rollout?)")
+
+
 def distance_weights(distances: np.ndarray, sigma: float, c: float | None = None) -> np.ndarray:
     """w = exp((-D - C) / sigma), C = -min D unless given. distances: (N,) -> (N,) in (0, e^50]."""
     d = np.asarray(distances, dtype=np.float64)
@@ -106,6 +118,7 @@ def distance_weights(distances: np.ndarray, sigma: float, c: float | None = None
         raise ValueError(f"distances must be a non-empty 1-D array, got shape {d.shape}")
     if not sigma > 0:
         raise ValueError(f"sigma must be > 0, got {sigma}")
+    _check_finite(d)
     if c is None:
         c = -float(d.min())
     return np.exp(np.minimum((-d - c) / sigma, EXPONENT_CLIP))
@@ -117,6 +130,8 @@ def pair_probabilities(weights: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     weights: (N,), lengths: (N,) transitions per trajectory -> (sum T_i,) summing to 1.
     """
     w = np.repeat(np.asarray(weights, dtype=np.float64), np.asarray(lengths, dtype=np.int64))
+    if not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise ValueError("weights must be finite and non-negative")
     total = w.sum()
     if not total > 0:
         raise ValueError("every demonstration has weight 0: nothing to imitate")

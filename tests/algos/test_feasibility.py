@@ -257,3 +257,17 @@ def test_no_demonstrator_takes_a_controls_name():
 
     taken = {d.name for s in SETTINGS.values() for d in s.demonstrators}
     assert not taken & {CONTROL, PACED}
+
+
+def test_nan_or_infinite_distances_and_negative_weights_are_refused_with_their_cause():
+    from algos.feasibility import adaptive_sigma, distance_weights, pair_probabilities
+
+    for d in ([1.0, 2.0, np.nan, 3.0], [1.0, np.inf]):
+        with pytest.raises(ValueError, match="1 of .* distances D are NaN or infinite"):
+            adaptive_sigma(np.array(d))
+        with pytest.raises(ValueError, match="NaN or infinite"):
+            distance_weights(np.array(d), 5.0)
+    with pytest.raises(ValueError, match="no distances"):
+        adaptive_sigma(np.array([]))
+    with pytest.raises(ValueError, match="finite and non-negative"):
+        pair_probabilities(np.array([1.0, -0.5]), np.array([1, 1]))
