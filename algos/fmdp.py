@@ -61,9 +61,8 @@ def excursions(make_imitator: EnvFactory, demos: DemonstrationSet, config: FmdpC
     demonstration is the ratio of the same steps. (N,); data only, no simulation."""
     probe = make_imitator()
     keep = distance_dims(probe, demos.obs_dim, config)
-    episode = episode_limit(probe)
+    full = full_horizon(probe, demos, config)
     probe.close()
-    full = config.horizon_steps(episode or max(len(tr) for tr in demos.trajectories))  # as score_demonstrations
     out = np.empty(len(demos))
     for i, tr in enumerate(demos.trajectories):
         h = config.horizon_steps(len(tr))
@@ -251,6 +250,12 @@ def episode_limit(env: gym.Env) -> int | None:
     return int(horizon) if isinstance(horizon, int) else None
 
 
+def full_horizon(env: gym.Env, demos: DemonstrationSet, config: FmdpConfig) -> int:
+    """D's horizon for a demonstration that did not end early: that of the imitator's episode
+    limit, else of the demonstrator's longest demonstration (``unequal_lengths``' full_steps)."""
+    return config.horizon_steps(episode_limit(env) or max(len(tr) for tr in demos.trajectories))
+
+
 def score_demonstrations(
     policy: BaseAlgorithm,
     make_imitator: EnvFactory,
@@ -263,10 +268,8 @@ def score_demonstrations(
     rolled, target, mask = rollout_all(policy, make_imitator, demos, config, seed)
     probe = make_imitator()
     keep = distance_dims(probe, demos.obs_dim, config)
-    episode = episode_limit(probe)
+    full = full_horizon(probe, demos, config)
     probe.close()
-    # the horizon of a demonstration that did not end early: the imitator's episode limit
-    full = config.horizon_steps(episode or max(len(tr) for tr in demos.trajectories))
     per_rollout = np.stack(
         [
             discounted_distance(
