@@ -15,11 +15,6 @@ grid:
   seed: [100, 101, 102, 103, 104, 105, 106, 107, 108, 109]
   method: [ours, gail, oracle, id_feas]
 profiles:
-  rest:
-    description: seeds 104-109 alone, to pool with a run that stopped after seed 103 (harness report results/hopper-methods results/hopper-methods-rest)
-    grid:
-      seed: [104, 105, 106, 107, 108, 109]
-      method: [ours, gail, oracle, id_feas]
   decay:
     description: the same 40 trials with GAIfO's step size decaying to zero over the second half (step_decay 0.5, as the power check's hopper-decay profile) and id_feas replaying each demonstration in pieces as long as its reference trajectories (Hopper's setting default)
     base: {gaifo: {backbone: paper, step_decay: 0.5}}
