@@ -394,8 +394,8 @@ class IdFeasConfig(_Strict):
     """The ID-Feas and RAL baselines (Cao & Sadigh, RA-L 2021; PAPER.md, baselines).
 
     The defaults follow that paper's method: a 6-layer residual ReLU inverse-dynamics network of
-    width 100 (6 linear layers; the authors' code stacks 8, ``network: authors``) fitted with the
-    SmoothL1 loss at learning rate 0.01; the tracking error min-max
+    width 100, as the authors' code builds it (``network: authors``: 8 linear layers; the 6-layer
+    reading ``network: residual`` is an option) fitted with the SmoothL1 loss at learning rate 0.01; the tracking error min-max
     normalised between the replay errors of the imitator's own random-exploration trajectories
     and clipped to [0, 1]; RAL's optimality a Gaussian (sigma 50) on the return gap to the best
     feasible (ID-Feas above 0.1) demonstration whose initial state lies within a radius. Where the
@@ -406,7 +406,7 @@ class IdFeasConfig(_Strict):
     ``segment_steps`` (random actions keep Hopper and Walker2d up for a few dozen steps, not a
     demonstration's 1000), so each demonstration is replayed in pieces as long as the references
     (``horizon: reference``) and both errors come from replays of the same length. This project's earlier variants stay as
-    options: ``horizon: full``, ``network: mlp``, ``loss: mse``, ``normalise: max``,
+    options: ``horizon: full``, ``network: residual`` or ``mlp``, ``loss: mse``, ``normalise: max``,
     ``optimality: nearest``.
     """
 
@@ -417,11 +417,11 @@ class IdFeasConfig(_Strict):
     segment_steps: int = Field(10, ge=1)
     """Random-action steps per exploration segment before the next start (also the length of
     each reference trajectory)."""
-    network: Literal["residual", "authors", "mlp"] = "residual"
-    """g(s, s' - s) -> a: 'residual', 6 linear layers of ``width`` with ReLU and two skip
-    connections, each around two hidden layers (the paper's "6-layer residual network");
-    'authors', the network of the authors' code: a first layer, 6 hidden layers each
-    h <- relu(h + relu(W h)), a last layer (8 linear layers); 'mlp', a tanh MLP of ``hidden``."""
+    network: Literal["residual", "authors", "mlp"] = "authors"
+    """g(s, s' - s) -> a: 'authors', the network of the authors' code: a first layer, 6 hidden
+    layers each h <- relu(h + relu(W h)), a last layer (8 linear layers); 'residual', another
+    reading of the paper's "6-layer residual network": 6 linear layers of ``width`` with ReLU and
+    two skip connections, each around two hidden layers; 'mlp', a tanh MLP of ``hidden``."""
     width: int = Field(100, ge=1)
     """Width of the residual networks ('residual', 'authors')."""
     hidden: tuple[int, ...] = (256, 256)

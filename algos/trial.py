@@ -228,11 +228,29 @@ the same trial today have one key (``harness.trial.trial_key``): the sweep resum
 and others extend it (``extends``). A field added later joins this list, at that value."""
 
 
+DEFAULT_CHANGED: dict[tuple[str, str], Any] = {
+    ("id_feas", "network"): "residual",
+}
+"""Trial-config fields whose default changed after sweeps had run, each at its earlier default.
+In a trial that does not read the field's section (``sections_read``: an ``ours`` or ``gail``
+trial does not read ``id_feas``) ``canonical_trial`` sets the field to that value, so that the
+new default does not change the key of a trial it cannot change. A trial that reads it keeps its
+value: under the new default it is another trial (pin the earlier value in a spec to resume one)."""
+
+
 def canonical_trial(trial: Mapping[str, Any]) -> dict[str, Any]:
     """A dumped trial config (``TrialConfig.model_dump(mode="json")``, or one a sweep saved before
-    some fields existed) without the fields of ``ADDED_LATER`` at their earlier behaviour: what
-    identifies the trial across versions of the harness."""
+    some fields existed) without the fields of ``ADDED_LATER`` at their earlier behaviour, and
+    with the fields of ``DEFAULT_CHANGED`` at their earlier default where the trial does not read
+    them: what identifies the trial across versions of the harness."""
     out = {k: dict(v) if isinstance(v, Mapping) else v for k, v in trial.items()}
+    method = METHODS.get(str(out.get("method")))
+    if method is not None:
+        read = sections_read(method.name, str(out.get("imitation", "gaifo")), bool(out.get("acquisition")))
+        for (section, name), value in DEFAULT_CHANGED.items():
+            fields = out.get(section)
+            if section not in read and isinstance(fields, dict) and name in fields:
+                fields[name] = value
     for (section, name), value in ADDED_LATER.items():
         fields = out.get(section)
         if isinstance(fields, dict) and name in fields and fields[name] == value:

@@ -8,6 +8,7 @@ description: the robot arm, ours vs gail, id_feas and oracle with the goal VAE, 
 base:
   setting: panda
   imitation: goal_vae
+  id_feas: {network: residual}  # the 6-layer network of results/figure2-panda-two-core
 grid:
   method: [ours, gail, id_feas, oracle]
   seed: [100, 101, 102, 103, 104]

@@ -14,6 +14,7 @@ description: ours-tuned (positions only, adaptive sigma) vs gail on HalfCheetah 
 base:
   setting: halfcheetah-first
   gaifo: {steps: 1000000}
+  id_feas: {network: residual}  # the 6-layer network of results/halfcheetah-first-methods-sac-heldout
 grid:
   method: [ours-tuned, gail]
   seed: [0, 1, 2, 3, 4]

@@ -11,6 +11,7 @@ base:
   setting: hopper
   demo_draw: 1
   gaifo: {steps: 1000000, backbone: paper}
+  id_feas: {network: residual}  # the 6-layer network of results/hopper-methods*
 grid:
   seed: [100, 101, 102, 103, 104, 105, 106, 107, 108, 109]
   method: [ours, gail, oracle, id_feas]

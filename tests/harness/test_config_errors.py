@@ -401,7 +401,8 @@ def test_a_sweep_saved_before_a_field_was_added_at_its_earlier_behaviour_resumes
     _check_resumable(loaded, loaded.trials())  # not refused
     old, new = state["trials"][1], trials[1]
     assert trial_key(old) == trial_key(new) and _without_budget(old) == _without_budget(new)
-    assert canonical_trial(new) == old and new["fmdp"]["episode_end"] == "truncated"  # the dump is untouched
+    assert canonical_trial(new) == canonical_trial(old) and new["fmdp"]["episode_end"] == "truncated"  # untouched
+    assert all(name not in canonical_trial(new)[section] for section, name in ADDED_LATER)
     other = {**new, "fmdp": {**new["fmdp"], "episode_end": "terminated"}}
     assert trial_key(other) != trial_key(new) and canonical_trial(other)["fmdp"]["episode_end"] == "terminated"
 
@@ -415,7 +416,7 @@ def test_every_trial_config_field_and_default_is_one_that_earlier_sweeps_keyed_o
     import json
     from pathlib import Path
 
-    from algos.trial import ADDED_LATER, TrialConfig
+    from algos.trial import ADDED_LATER, DEFAULT_CHANGED, TrialConfig
     from harness.config import flatten
 
     now = flatten(TrialConfig.model_validate({"setting": "pointmass"}).model_dump(mode="json"))
@@ -425,7 +426,30 @@ def test_every_trial_config_field_and_default_is_one_that_earlier_sweeps_keyed_o
     now = {k: v for k, v in now.items() if k not in late}
     assert sorted(now.keys() - known.keys()) == [], "new fields: add them to algos.trial.ADDED_LATER"
     assert sorted(known.keys() - now.keys()) == [], "fields removed: earlier sweeps' trials no longer resolve"
-    assert {k: v for k, v in now.items() if known[k] != v} == {}, "defaults changed: earlier sweeps' keys differ"
+    changed = {".".join(k): v for k, v in DEFAULT_CHANGED.items()}
+    assert {k: known[k] for k in changed} == changed  # the earlier default, as earlier sweeps keyed it
+    assert all(now[k] != v for k, v in changed.items())  # and the default now differs from it
+    assert {k: v for k, v in now.items() if known[k] != v and k not in changed} == {}, (
+        "defaults changed: earlier sweeps' keys differ (add the field to algos.trial.DEFAULT_CHANGED)"
+    )
+
+
+def test_a_changed_default_keeps_the_key_of_a_trial_that_does_not_read_it():
+    """``id_feas.network``'s default changed: the key of an ours, gail or oracle trial (which never
+    read ``id_feas``) stays the one it had under the earlier default, so their sweeps resume; an
+    id_feas or ral trial under the new default is another trial."""
+    from algos.trial import DEFAULT_CHANGED, TrialConfig
+    from harness.trial import trial_key
+
+    assert DEFAULT_CHANGED[("id_feas", "network")] == "residual" != TrialConfig(setting="pointmass").id_feas.network
+
+    def key(method: str, **id_feas: str) -> str:
+        return trial_key(TrialConfig(setting="pointmass", method=method, id_feas=id_feas).model_dump(mode="json"))
+
+    for method in ("ours", "gail", "oracle", "ours-paper"):
+        assert key(method) == key(method, network="residual") == key(method, network="mlp")
+    for method in ("id_feas", "ral"):
+        assert key(method) != key(method, network="residual") != key(method, network="mlp")
 
 
 def test_resume_of_a_state_without_trials_is_refused_when_no_done_marker_matches(tmp_path, home, capsys):
