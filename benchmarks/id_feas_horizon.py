@@ -34,7 +34,12 @@ def _horizon(text: str) -> int | str:
 
 
 def measure(
-    setting_name: str, demos: dict[str, Any], seed: int, horizon: int | str, draw: int, network: str = "residual"
+    setting_name: str,
+    demos: dict[str, Any],
+    seed: int,
+    horizon: int | str,
+    draw: int,
+    network: str = IdFeasConfig().network,
 ) -> dict[str, Any]:
     setting = get_setting(setting_name)
     config = IdFeasConfig(horizon=horizon, network=network)
@@ -63,7 +68,7 @@ def main() -> None:
     ap.add_argument("--settings", nargs="+", default=["hopper"], choices=list(SETTINGS))
     ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
     ap.add_argument("--horizons", nargs="+", type=_horizon, default=["full", "reference"])
-    ap.add_argument("--networks", nargs="+", default=["residual"], choices=["residual", "authors", "mlp"])
+    ap.add_argument("--networks", nargs="+", default=[IdFeasConfig().network], choices=["residual", "authors", "mlp"])
     ap.add_argument("--draw", type=int, default=0)
     ap.add_argument("--json-out", default=None)
     args = ap.parse_args()

@@ -508,7 +508,10 @@ def _check_resumable(spec: SweepSpec, trials: list[Any]) -> None:
             f"--resume: no interrupted sweep {spec.experiment!r} under {paths.tune_storage()} (run it without --resume)"
         )
     state = json.loads(state_file.read_text())
-    if not _same_spec(state["spec"], spec):
+    # Where the state holds its trials, their keys (below) stand for what the spec resolves to, so
+    # a base or grid written another way that gives the same trials (a changed default pinned at
+    # the value the sweep ran) is the same spec
+    if not _same_spec(state["spec"], spec, trials_kept="trials" in state and spec.search is None):
         raise UsageError(
             f"--resume: the spec of {spec.experiment!r} changed since the interrupted run "
             "(run it without --resume to start over)"
@@ -661,11 +664,20 @@ def seed_extensions(experiment: str, sources: dict[str, Extension]) -> None:
         tmp.rename(progress / key)
 
 
-def _same_spec(saved: dict[str, Any], spec: SweepSpec) -> bool:
+TRIAL_FIELDS = ("base", "grid")
+"""The fields of a (profile-applied) sweep spec that say which trials it runs."""
+
+
+def _same_spec(saved: dict[str, Any], spec: SweepSpec, trials_kept: bool = False) -> bool:
     """Whether the spec an interrupted sweep saved is ``spec``; a field the saved one lacks (one
     added to the spec format since, at the top or inside a section such as ``resources``) counts
-    as unchanged where ``spec`` leaves it at its default."""
-    return _same_fields(saved, spec.model_dump(mode="json"), SweepSpec)
+    as unchanged where ``spec`` leaves it at its default. ``trials_kept``: the sweep's state also
+    holds its trials, which the caller compares by key, so ``TRIAL_FIELDS`` are left to that."""
+    now = spec.model_dump(mode="json")
+    if trials_kept:
+        saved = {k: v for k, v in saved.items() if k not in TRIAL_FIELDS}
+        now = {k: v for k, v in now.items() if k not in TRIAL_FIELDS}
+    return _same_fields(saved, now, SweepSpec)
 
 
 def _same_fields(saved: dict[str, Any], now: dict[str, Any], model: type[BaseModel]) -> bool:

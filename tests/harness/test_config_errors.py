@@ -378,6 +378,35 @@ def test_resume_by_a_version_that_resolves_the_trials_otherwise_is_refused(tmp_p
     assert _tree(home) == before
 
 
+def test_a_spec_that_pins_a_changed_default_at_the_value_its_sweep_ran_resumes(tmp_path, home, capsys):
+    """An interrupted id_feas sweep that ran under the earlier default of ``id_feas.network``: its
+    spec, pinning that value, resolves to the trials it started (their keys match), so the resume
+    is not refused for the spec's new line; a pin of another value, or a change of anything
+    outside the trials, still is."""
+    import json
+
+    from harness.config import load_sweep_spec
+    from harness.sweep import SWEEP_STATE, _check_resumable
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("experiment: pinned\nbase: {setting: pointmass, method: id_feas}\ngrid: {seed: [0, 1]}\n")
+    folder, _ = _interrupted_state(home, spec, with_trials=True)
+    state = json.loads((folder / SWEEP_STATE).read_text())
+    for t in state["trials"]:  # started under the earlier default
+        t["id_feas"]["network"] = "residual"
+    (folder / SWEEP_STATE).write_text(json.dumps(state))
+    pinned = "experiment: pinned\nbase: {setting: pointmass, method: id_feas, id_feas: {network: %s}}\n"
+    spec.write_text(pinned % "residual" + "grid: {seed: [0, 1]}\n")
+    loaded = load_sweep_spec(spec)
+    _check_resumable(loaded, loaded.trials())  # not refused
+    spec.write_text(pinned % "mlp" + "grid: {seed: [0, 1]}\n")
+    assert "resolves the trials of 'pinned' differently" in _refused(["sweep", str(spec), "--resume"], capsys)
+    spec.write_text(pinned % "residual" + "grid: {seed: [0, 1]}\nresources: {trial_cpus: 2}\n")
+    assert "the spec of 'pinned' changed since the interrupted run" in _refused(
+        ["sweep", str(spec), "--resume"], capsys
+    )
+
+
 def test_a_sweep_saved_before_a_field_was_added_at_its_earlier_behaviour_resumes_and_extends(tmp_path, home):
     """The fields of ``ADDED_LATER`` at the value that does what the harness did before them do
     not change a trial's key: such a sweep resumes, its trials replay by their done markers, and
