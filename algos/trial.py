@@ -228,14 +228,15 @@ the same trial today have one key (``harness.trial.trial_key``): the sweep resum
 and others extend it (``extends``). A field added later joins this list, at that value."""
 
 
-DEFAULT_CHANGED: dict[tuple[str, str], Any] = {
-    ("id_feas", "network"): "residual",
+DEFAULT_CHANGED: dict[tuple[str, str], tuple[Any, Any]] = {
+    ("id_feas", "network"): ("residual", "authors"),
 }
-"""Trial-config fields whose default changed after sweeps had run, each at its earlier default.
+"""Trial-config fields whose default changed after sweeps had run: (earlier default, default).
 In a trial that does not read the field's section (``sections_read``: an ``ours`` or ``gail``
-trial does not read ``id_feas``) ``canonical_trial`` sets the field to that value, so that the
-new default does not change the key of a trial it cannot change. A trial that reads it keeps its
-value: under the new default it is another trial (pin the earlier value in a spec to resume one)."""
+trial does not read ``id_feas``) and holds the default, ``canonical_trial`` puts the earlier one,
+so that the new default does not change the key of a trial it cannot change (any other value
+stays: it was keyed so before). A trial that reads the field keeps its value: under the new
+default it is another trial (pin the earlier value in a spec to resume one)."""
 
 
 def canonical_trial(trial: Mapping[str, Any]) -> dict[str, Any]:
@@ -247,10 +248,10 @@ def canonical_trial(trial: Mapping[str, Any]) -> dict[str, Any]:
     method = METHODS.get(str(out.get("method")))
     if method is not None:
         read = sections_read(method.name, str(out.get("imitation", "gaifo")), bool(out.get("acquisition")))
-        for (section, name), value in DEFAULT_CHANGED.items():
+        for (section, name), (earlier, default) in DEFAULT_CHANGED.items():
             fields = out.get(section)
-            if section not in read and isinstance(fields, dict) and name in fields:
-                fields[name] = value
+            if section not in read and isinstance(fields, dict) and fields.get(name) == default:
+                fields[name] = earlier
     for (section, name), value in ADDED_LATER.items():
         fields = out.get(section)
         if isinstance(fields, dict) and name in fields and fields[name] == value:

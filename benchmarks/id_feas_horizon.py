@@ -56,6 +56,7 @@ def measure(
         "horizon": horizon,
         "network": network,
         "draw": draw,
+        "demonstrations": {n: ds.content_hash() for n, ds in demos.items()},
         "seconds": round(seconds, 1),
         "mean_weight": {n: float(np.mean(w)) for n, w in weights.items()},
         "feasible_share": None if total <= 0 else sum(mass[n] for n in feasible) / total,

@@ -211,11 +211,14 @@ def _labelled(runs: list[TrialRecord]) -> list[TrialRecord]:
 
 def _trial_params(run: Any) -> dict[str, str]:
     """A trial run's whole config, flattened as its params would be: from its config tag (its
-    params hold only what its method reads), or its params where it has no tag (older runs)."""
+    params hold only what its method reads) in the canonical form a results file holds
+    (``algos.trial.canonical_trial``), or its params where it has no tag (older runs)."""
+    from algos.trial import canonical_trial
+
     tagged = run.data.tags.get(TAG_TRIAL_CONFIG)
     if tagged is None:
         return dict(run.data.params)
-    return param_strings(json.loads(tagged))
+    return param_strings(canonical_trial(json.loads(tagged)))
 
 
 def _load_experiment(experiment: str, parent_run_id: str | None) -> tuple[str, list[TrialRecord]]:

@@ -508,14 +508,15 @@ def _check_resumable(spec: SweepSpec, trials: list[Any]) -> None:
             f"--resume: no interrupted sweep {spec.experiment!r} under {paths.tune_storage()} (run it without --resume)"
         )
     state = json.loads(state_file.read_text())
+    changed = UsageError(
+        f"--resume: the spec of {spec.experiment!r} changed since the interrupted run "
+        "(run it without --resume to start over)"
+    )
     # Where the state holds its trials, their keys (below) stand for what the spec resolves to, so
     # a base or grid written another way that gives the same trials (a changed default pinned at
     # the value the sweep ran) is the same spec
     if not _same_spec(state["spec"], spec, trials_kept="trials" in state and spec.search is None):
-        raise UsageError(
-            f"--resume: the spec of {spec.experiment!r} changed since the interrupted run "
-            "(run it without --resume to start over)"
-        )
+        raise changed
     if spec.search is not None:
         return
     now = [t.model_dump(mode="json") for t in trials]
@@ -523,6 +524,8 @@ def _check_resumable(spec: SweepSpec, trials: list[Any]) -> None:
     advice = f"resume it with the version that started it{started}, or run without --resume to start over"
     if "trials" in state:
         if [trial_key(t) for t in state["trials"]] != [trial_key(t) for t in now]:
+            if not _same_spec(state["spec"], spec):  # the spec's own trials changed, not the harness
+                raise changed
             raise UsageError(
                 f"--resume: this version of the harness resolves the trials of {spec.experiment!r} differently "
                 f"from the one that started it ({config_difference(state['trials'], now)}); {advice}"

@@ -381,8 +381,8 @@ def test_resume_by_a_version_that_resolves_the_trials_otherwise_is_refused(tmp_p
 def test_a_spec_that_pins_a_changed_default_at_the_value_its_sweep_ran_resumes(tmp_path, home, capsys):
     """An interrupted id_feas sweep that ran under the earlier default of ``id_feas.network``: its
     spec, pinning that value, resolves to the trials it started (their keys match), so the resume
-    is not refused for the spec's new line; a pin of another value, or a change of anything
-    outside the trials, still is."""
+    is not refused for the spec's new line; a pin of another value, the grid in another order or
+    a change outside the trials is refused as a changed spec (not as another harness version)."""
     import json
 
     from harness.config import load_sweep_spec
@@ -399,12 +399,14 @@ def test_a_spec_that_pins_a_changed_default_at_the_value_its_sweep_ran_resumes(t
     spec.write_text(pinned % "residual" + "grid: {seed: [0, 1]}\n")
     loaded = load_sweep_spec(spec)
     _check_resumable(loaded, loaded.trials())  # not refused
-    spec.write_text(pinned % "mlp" + "grid: {seed: [0, 1]}\n")
-    assert "resolves the trials of 'pinned' differently" in _refused(["sweep", str(spec), "--resume"], capsys)
-    spec.write_text(pinned % "residual" + "grid: {seed: [0, 1]}\nresources: {trial_cpus: 2}\n")
-    assert "the spec of 'pinned' changed since the interrupted run" in _refused(
-        ["sweep", str(spec), "--resume"], capsys
-    )
+    for edited in (
+        pinned % "mlp" + "grid: {seed: [0, 1]}\n",  # other trials
+        pinned % "residual" + "grid: {seed: [1, 0]}\n",  # the same trials, in another order
+        pinned % "residual" + "grid: {seed: [0, 1]}\nresources: {trial_cpus: 2}\n",  # outside the trials
+    ):
+        spec.write_text(edited)
+        err = _refused(["sweep", str(spec), "--resume"], capsys)
+        assert "the spec of 'pinned' changed since the interrupted run" in err, edited
 
 
 def test_a_sweep_saved_before_a_field_was_added_at_its_earlier_behaviour_resumes_and_extends(tmp_path, home):
@@ -439,9 +441,10 @@ def test_a_sweep_saved_before_a_field_was_added_at_its_earlier_behaviour_resumes
 def test_every_trial_config_field_and_default_is_one_that_earlier_sweeps_keyed_or_added_later():
     """A trial's key hashes its whole config, so a field added or a default changed would leave
     every earlier sweep unresumable and unextendable. A new field joins algos.trial.ADDED_LATER at
-    the value that does what the harness did before it; a changed default cannot be made safe, and
-    is then recorded here on purpose (tests/harness/trial_fields.json) with a CHANGELOG line that
-    sweeps started before it resume only with the commit that started them."""
+    the value that does what the harness did before it; a changed default joins
+    algos.trial.DEFAULT_CHANGED, which keeps the keys of the trials that do not read it, with a
+    CHANGELOG line that the trials which read it are new ones (a spec pins the earlier value to
+    resume them)."""
     import json
     from pathlib import Path
 
@@ -456,29 +459,45 @@ def test_every_trial_config_field_and_default_is_one_that_earlier_sweeps_keyed_o
     assert sorted(now.keys() - known.keys()) == [], "new fields: add them to algos.trial.ADDED_LATER"
     assert sorted(known.keys() - now.keys()) == [], "fields removed: earlier sweeps' trials no longer resolve"
     changed = {".".join(k): v for k, v in DEFAULT_CHANGED.items()}
-    assert {k: known[k] for k in changed} == changed  # the earlier default, as earlier sweeps keyed it
-    assert all(now[k] != v for k, v in changed.items())  # and the default now differs from it
+    assert {k: known[k] for k in changed} == {k: earlier for k, (earlier, _) in changed.items()}  # as keyed then
+    assert {k: now[k] for k in changed} == {k: default for k, (_, default) in changed.items()}  # the default now
     assert {k: v for k, v in now.items() if known[k] != v and k not in changed} == {}, (
         "defaults changed: earlier sweeps' keys differ (add the field to algos.trial.DEFAULT_CHANGED)"
     )
 
 
 def test_a_changed_default_keeps_the_key_of_a_trial_that_does_not_read_it():
-    """``id_feas.network``'s default changed: the key of an ours, gail or oracle trial (which never
-    read ``id_feas``) stays the one it had under the earlier default, so their sweeps resume; an
-    id_feas or ral trial under the new default is another trial."""
-    from algos.trial import DEFAULT_CHANGED, TrialConfig
+    """``id_feas.network``'s default changed: an ours, gail, oracle, sail or dcc trial (which
+    never reads ``id_feas``) at the new default keys as it did at the earlier one, so their sweeps
+    resume; one that pinned another value keeps the key that value gave it; an id_feas or ral
+    trial at the new default is another trial."""
+    from algos.trial import DEFAULT_CHANGED, TrialConfig, canonical_trial
     from harness.trial import trial_key
 
-    assert DEFAULT_CHANGED[("id_feas", "network")] == "residual" != TrialConfig(setting="pointmass").id_feas.network
+    earlier, default = DEFAULT_CHANGED[("id_feas", "network")]
+    assert (
+        (earlier, default)
+        == ("residual", TrialConfig(setting="pointmass").id_feas.network)
+        != (
+            "residual",
+            "residual",
+        )
+    )
 
-    def key(method: str, **id_feas: str) -> str:
-        return trial_key(TrialConfig(setting="pointmass", method=method, id_feas=id_feas).model_dump(mode="json"))
+    def dump(method: str, acquisition: bool = False, **id_feas: str) -> dict:
+        extra = {"acquisition": {"initial": 2, "budget": 4}} if acquisition else {}
+        return TrialConfig(setting="pointmass", method=method, id_feas=id_feas, **extra).model_dump(mode="json")
 
-    for method in ("ours", "gail", "oracle", "ours-paper"):
-        assert key(method) == key(method, network="residual") == key(method, network="mlp")
+    for method in ("ours", "gail", "oracle", "ours-paper", "sail", "dcc"):
+        assert trial_key(dump(method)) == trial_key(dump(method, network=earlier))
+        for other in ("mlp", earlier):  # a pinned value is what it was keyed as
+            assert canonical_trial(dump(method, network=other))["id_feas"]["network"] == other
+        assert trial_key(dump(method, network="mlp")) != trial_key(dump(method))
+    assert trial_key(dump("ours", acquisition=True)) == trial_key(dump("ours", acquisition=True, network=earlier))
     for method in ("id_feas", "ral"):
-        assert key(method) != key(method, network="residual") != key(method, network="mlp")
+        assert canonical_trial(dump(method))["id_feas"]["network"] == default
+        assert len({trial_key(dump(method, network=n)) for n in ("authors", "residual", "mlp")}) == 3
+    assert trial_key(dump("id_feas", acquisition=True)) != trial_key(dump("id_feas", acquisition=True, network=earlier))
 
 
 def test_resume_of_a_state_without_trials_is_refused_when_no_done_marker_matches(tmp_path, home, capsys):
