@@ -395,8 +395,8 @@ class IdFeasConfig(_Strict):
 
     The defaults follow that paper's method: a 6-layer residual ReLU inverse-dynamics network of
     width 100, as the authors' code builds it (``network: authors``: 8 linear layers; the 6-layer
-    reading ``network: residual`` is an option), fitted with the SmoothL1 loss at learning rate 0.01; the tracking error min-max
-    normalised between the replay errors of the imitator's own random-exploration trajectories
+    reading ``network: residual`` is an option), fitted with the SmoothL1 loss at learning rate
+    0.01; the tracking error min-max normalised between the replay errors of the imitator's own random-exploration trajectories
     and clipped to [0, 1]; RAL's optimality a Gaussian (sigma 50) on the return gap to the best
     feasible (ID-Feas above 0.1) demonstration whose initial state lies within a radius. Where the
     method leaves a value open the choice is ours and an option: exploration starts from
@@ -405,9 +405,9 @@ class IdFeasConfig(_Strict):
     original's references are as long as its demonstrations; here they are random walks of
     ``segment_steps`` (random actions keep Hopper and Walker2d up for a few dozen steps, not a
     demonstration's 1000), so each demonstration is replayed in pieces as long as the references
-    (``horizon: reference``) and both errors come from replays of the same length. Other variants stay as
-    options: ``horizon: full``, ``network: residual`` or ``mlp``, ``loss: mse``, ``normalise: max``,
-    ``optimality: nearest``.
+    (``horizon: reference``) and both errors come from replays of the same length. Other
+    variants stay as options: ``horizon: full``, ``network: residual`` or ``mlp``, ``loss: mse``,
+    ``normalise: max``, ``optimality: nearest``.
     """
 
     explore_steps: int = Field(20_000, ge=100)
