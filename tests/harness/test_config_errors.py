@@ -563,10 +563,10 @@ def test_experts_train_refuses_to_continue_an_expert_another_algorithm_trained(h
 
     from harness import paths
 
-    folder = home / "experts" / "Swimmer-rot3_12"
-    shutil.copytree(paths.CHECKOUT / "experts" / "Swimmer-rot3_12", folder)
+    folder = home / "experts" / "Swimmer-rot3_20"
+    shutil.copytree(paths.CHECKOUT / "experts" / "Swimmer-rot3_20", folder)
     before = _tree(home)
-    argv = ["experts", "train", "swimmer", "--variant", "Swimmer-rot3_12", "--algorithm", "sac"]
+    argv = ["experts", "train", "swimmer", "--variant", "Swimmer-rot3_20", "--algorithm", "sac"]
     err = _refused(argv, capsys)
     assert f"the expert in {folder} was trained with ppo, so sac cannot continue it: train afresh with --fresh" in err
     assert _tree(home) == before
