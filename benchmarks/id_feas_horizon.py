@@ -56,7 +56,6 @@ def measure(
         "horizon": horizon,
         "network": network,
         "draw": draw,
-        "demonstrations": {n: ds.content_hash() for n, ds in demos.items()},
         "seconds": round(seconds, 1),
         "mean_weight": {n: float(np.mean(w)) for n, w in weights.items()},
         "feasible_share": None if total <= 0 else sum(mass[n] for n in feasible) / total,
@@ -82,9 +81,11 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|")
     for setting in args.settings:
         demos = load_demonstrations(get_setting(setting), paths.data_dir(), draw=args.draw)
+        digests = {n: ds.content_hash() for n, ds in demos.items()}  # once per setting, not per row
         for seed in args.seeds:
             for horizon, network in ((h, n) for h in args.horizons for n in args.networks):
                 r = measure(setting, demos, seed, horizon, args.draw, network)
+                r["demonstrations"] = digests
                 rows.append(r)
                 w = ", ".join(f"{n} {v:.2f}" for n, v in r["mean_weight"].items())
                 share = "nothing to imitate" if r["feasible_share"] is None else f"{r['feasible_share']:.3f}"

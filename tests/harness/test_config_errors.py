@@ -475,14 +475,7 @@ def test_a_changed_default_keeps_the_key_of_a_trial_that_does_not_read_it():
     from harness.trial import trial_key
 
     earlier, default = DEFAULT_CHANGED[("id_feas", "network")]
-    assert (
-        (earlier, default)
-        == ("residual", TrialConfig(setting="pointmass").id_feas.network)
-        != (
-            "residual",
-            "residual",
-        )
-    )
+    assert earlier == "residual" != default == TrialConfig(setting="pointmass").id_feas.network
 
     def dump(method: str, acquisition: bool = False, **id_feas: str) -> dict:
         extra = {"acquisition": {"initial": 2, "budget": 4}} if acquisition else {}
