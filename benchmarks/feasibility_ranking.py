@@ -38,7 +38,7 @@ from envs import MUJOCO_SETTINGS, get_setting
 from harness import paths
 from harness.cache import FmdpCache
 from harness.config import make_trial_config
-from harness.provenance import build_id, content_digests
+from harness.provenance import benchmark_command, build_id, content_digests, process_commit
 from harness.stage1 import score_all
 from harness.sweep import init_ray
 
@@ -97,6 +97,8 @@ def run_one(
         "horizon": cfg.fmdp.horizon_steps(1000),
         "seconds": seconds,
         "demonstrations_sha256": content_digests(demos),
+        "git_commit": process_commit(),
+        "command": benchmark_command(),
         "demonstrators": rows,
         "ranked_by_weight": min(r["mean_weight"] for r in feas) > max(r["mean_weight"] for r in infeas),
         "ranked_by_distance": max(r["mean_distance"] for r in feas) < min(r["mean_distance"] for r in infeas),
