@@ -165,10 +165,13 @@ OPTIONS: dict[str, SettingOptions] = {
     "swimmer": SettingOptions(
         _MUJOCO_BUDGET,
         label_free=Fragment(
-            reason="the paper's options, which the positive-control rule kept: the control first in every seed "
-            "under them, while the other candidate (the tuned options) weighs rot3_12 above it in one",
+            reason="positions only with 8 windows and the adaptive sigma, which the positive-control rule chose: "
+            "the control first in every seed under them, while under the paper's options rot3_12 is weighed "
+            "above it in every seed and default too in 4 of 5",
             evidence="BENCHMARKS.md, Stage 1 without labels: the positive control; "
-            "results/positive-control/swimmer-rebuilt.json",
+            "results/positive-control/swimmer-sac-experts.json",
+            fmdp={**_POSITIONS_ONLY.fmdp, **_ALONG_THE_GAIT.fmdp},
+            weights=_POSITIONS_ONLY.weights,
         ),
         tuned=Fragment(
             reason="positions only with 8 windows: the default demonstrator's wide mid-stroke swings are out "

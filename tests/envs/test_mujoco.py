@@ -122,8 +122,9 @@ def test_ours_gets_what_the_label_free_rule_chose_and_only_ours_tuned_the_label_
     for setting in MUJOCO:
         # ours gets what the label-free rule chose (Hopper and both HalfCheetahs: positions only,
         # adaptive sigma; Walker2d first: t/T conditioning, D / E, adaptive sigma; Walker2d second:
-        # 8 windows; Swimmer: the paper's options), no more
+        # 8 windows; Swimmer: positions only, 8 windows, adaptive sigma), no more
         rule_chose = {
+            "swimmer": ({"velocities": "ignore", "windows": 8}, WeightConfig(sigma="adaptive")),
             "hopper": ({"velocities": "ignore"}, WeightConfig(sigma="adaptive")),
             "halfcheetah-first": ({"velocities": "ignore"}, WeightConfig(sigma="adaptive")),
             "halfcheetah-second": ({"velocities": "ignore"}, WeightConfig(sigma="adaptive")),
