@@ -29,7 +29,7 @@ from envs import get_setting
 from envs.settings import SETTINGS
 from harness import paths
 from harness.config import make_trial_config
-from harness.provenance import write_benchmark_result
+from harness.provenance import content_digests, write_benchmark_result
 
 METHODS = ("ours", "ours-paper", "ours-tuned")
 
@@ -44,6 +44,7 @@ def reach(setting_name: str, draw: int = 0) -> list[dict[str, Any]]:
     if not all(f.exists() for f in files.values()):
         return []
     demos = {n: DemonstrationSet.load(f) for n, f in files.items()}
+    digests = content_digests(demos)  # once per setting, not once per method
     env = setting.imitator.make()
     rows = []
     try:
@@ -72,7 +73,7 @@ def reach(setting_name: str, draw: int = 0) -> list[dict[str, Any]]:
                     "horizon": cfg.horizon,
                     "windows": cfg.windows,
                     "full_horizon": sorted(fulls),
-                    "demonstrations_sha256": {n: ds.content_hash() for n, ds in demos.items()},
+                    "demonstrations_sha256": digests,
                     "demonstrators": per,
                     "short_pieces": sum(r["short_pieces"] for r in per.values()),
                 }
