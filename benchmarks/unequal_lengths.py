@@ -13,13 +13,14 @@ and each method's stage-1 options, without training anything (seconds per settin
     .venv/bin/python benchmarks/unequal_lengths.py [--settings hopper walker2d-first ...] [--draw 0]
         [--json-out results/unequal-lengths/reach.json]
 
-Settings whose demonstrations are not built are listed as such.
+Settings whose demonstrations are not built are listed as such; where none is, the script stops
+with an error (exit 2) and writes nothing.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 from typing import Any
 
 from algos.demonstrations import DemonstrationSet
@@ -102,7 +103,7 @@ def table(rows: list[dict[str, Any]], missing: list[str]) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--settings", nargs="+", default=list(SETTINGS))
+    ap.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS), metavar="SETTING")
     ap.add_argument("--draw", type=int, default=0)
     ap.add_argument("--json-out", help="also write the rows to this file")
     args = ap.parse_args()
@@ -112,12 +113,18 @@ def main() -> None:
         rows += got
         if not got:
             missing.append(name)
+    if not rows:
+        flag = f" --draw {args.draw}" if args.draw else ""
+        print(
+            f"unequal_lengths.py: error: no demonstrations of draw {args.draw} are built for {', '.join(missing)}"
+            f" (run `harness demos build {' '.join(missing)}{flag}`)",
+            file=sys.stderr,
+        )
+        sys.exit(2)
     print(table(rows, missing))
     if args.json_out:
         write_benchmark_result(args.json_out, {"draw": args.draw, "not_built": missing, "rows": rows})
         print(f"wrote {args.json_out}")
-    if not rows:
-        print(json.dumps({"error": "no setting's demonstrations are built"}))
 
 
 if __name__ == "__main__":
