@@ -330,8 +330,7 @@ def _start_or_resume(
     state["git_commit"] = provenance.get("git_commit")
     if "extends" in provenance:
         state["extends"] = provenance["extends"]
-    if spec.search is None:
-        state["trials"] = [t.model_dump(mode="json") for t in trials]
+    state["trials"] = [t.model_dump(mode="json") for t in trials]  # a search's: its base at each knob's bounds
     if carried is not None:  # a resume of this sweep keeps them as this one does
         state["carried"] = carried.entries
     tmp.write_text(json.dumps(state))
@@ -517,11 +516,12 @@ def _check_resumable(spec: SweepSpec, trials: list[Any]) -> None:
     # the value the sweep ran) is the same spec
     if not _same_spec(state["spec"], spec, trials_kept="trials" in state and spec.search is None):
         raise changed
-    if spec.search is not None:
-        return
     now = [t.model_dump(mode="json") for t in trials]
     started = f" (commit {state['git_commit']})" if state.get("git_commit") else ""
     advice = f"resume it with the version that started it{started}, or run without --resume to start over"
+    # A search's trials are its base with the sampled knobs set, resolved when each starts: where
+    # this version resolves the base otherwise, its unfinished and new samples would run under
+    # other settings than its finished ones, so the base at each knob's bounds is compared too
     if "trials" in state:
         if [trial_key(t) for t in state["trials"]] != [trial_key(t) for t in now]:
             if not _same_spec(state["spec"], spec):  # the spec's own trials changed, not the harness
@@ -530,6 +530,8 @@ def _check_resumable(spec: SweepSpec, trials: list[Any]) -> None:
                 f"--resume: this version of the harness resolves the trials of {spec.experiment!r} differently "
                 f"from the one that started it ({config_difference(state['trials'], now)}); {advice}"
             )
+        return
+    if spec.search is not None:  # a search's state written before it held them: nothing to compare
         return
     # A state written before it held the trials: finished trials whose done markers no key of
     # this version names would all train again
@@ -570,7 +572,7 @@ def extension_sources(spec: SweepSpec, trials: list[TrialConfig]) -> dict[str, E
         if not state_file.exists():
             raise UsageError(f"extends: no sweep {name!r} under {paths.tune_storage()}")
         state = json.loads(state_file.read_text())
-        if "trials" not in state:
+        if state["spec"].get("search") or "trials" not in state:
             raise UsageError(f"extends: {name!r} is a search, whose trials were sampled; only a grid's can be extended")
         done = sweep_dir(name) / DONE_DIR
         finished += [(name, t) for t in state["trials"] if (done / f"{trial_key(t)}.json").exists()]

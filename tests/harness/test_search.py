@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 from mlflow.tracking import MlflowClient
 
 from harness import paths
 from harness.config import sweep_spec_from_dict
 from harness.errors import UsageError
-from harness.sweep import run_sweep
+from harness.sweep import SWEEP_STATE, _check_resumable, run_sweep, sweep_dir
 
 TINY = {
     "fmdp": {"steps": 400, "batch_steps": 200, "n_envs": 2},
@@ -43,6 +45,18 @@ def test_optuna_search_samples_the_knob_within_its_bounds(ray_local, harness_hom
     assert all(0.5 <= s <= 50.0 for s in sigmas)
     # every sample shares stage 1 (same seed, same f-MDP options): the cache trains it once
     assert sum(r.data.metrics["feasibility/fmdp_trained"] for r in runs) == 4
+
+    # its state holds the base at the knob's bounds as this version resolves it: a version that
+    # resolves it otherwise (here, one without a field since added) cannot resume the search
+    state_file = sweep_dir("optuna") / SWEEP_STATE
+    state = json.loads(state_file.read_text())
+    assert [t["weights"]["sigma"] for t in state["trials"]] == [0.5, 50.0]
+    _check_resumable(spec, spec.trials())  # the same version: not refused
+    for t in state["trials"]:
+        del t["gaifo"]["step_decay_of"]
+    state_file.write_text(json.dumps(state))
+    with pytest.raises(UsageError, match="resolves the trials of 'optuna' differently.*gaifo.step_decay_of"):
+        _check_resumable(spec, spec.trials())
 
 
 @pytest.mark.expensive(minutes=0.3)
