@@ -14,7 +14,7 @@ interrupted run continues where it was. Usage:
         [--seeds 0 1 2] [--steps 100000] [--vary budget conditioning metric --vary-setting hopper]
         [--out results.jsonl]
     .venv/bin/python benchmarks/feasibility_ranking.py --report results.jsonl   # markdown table
-    .venv/bin/python benchmarks/feasibility_ranking.py --demo-stats   # returns, speed per demonstrator
+    .venv/bin/python benchmarks/feasibility_ranking.py --demo-stats [--json-out F]   # returns, speed per demonstrator
 
 Needs ``harness demos build all`` first.
 """
@@ -38,7 +38,7 @@ from envs import MUJOCO_SETTINGS, get_setting
 from harness import paths
 from harness.cache import FmdpCache
 from harness.config import make_trial_config
-from harness.provenance import benchmark_command, build_id, content_digests, process_commit
+from harness.provenance import benchmark_command, build_id, content_digests, process_commit, write_benchmark_result
 from harness.stage1 import score_all
 from harness.sweep import init_ray
 
@@ -161,18 +161,40 @@ def report(path: str) -> str:
     return head + "\n" + "\n".join(out)
 
 
-def demonstration_stats(settings: list[str], steps: int = 66, first: int = 50) -> str:
-    """Markdown: per demonstrator, the mean return and how fast its demonstrations move (the mean
-    l2 change of the observation per step over the first ``steps``), over its first ``first``."""
-    lines = ["| setting | demonstrator | mean return | mean observation change per step |", "|---|---|---|---|"]
+def demonstration_stats(settings: list[str], steps: int = 66, first: int = 50) -> list[dict[str, Any]]:
+    """Per demonstrator, the mean return and how fast its demonstrations move (the mean l2 change
+    of the observation per step over the first ``steps``), over its first ``first``; with the
+    digest of its demonstrations."""
+    rows = []
     for name in settings:
         setting = get_setting(name)
-        for n, ds in load_demonstrations(setting, paths.data_dir()).items():
+        demos = load_demonstrations(setting, paths.data_dir())
+        digests = content_digests(demos)
+        for n, ds in demos.items():
             trs = ds.trajectories[:first]
-            ret = np.mean([t.ret for t in trs])
             move = np.mean([np.linalg.norm(np.diff(t.observations[: steps + 1], axis=0), axis=1).mean() for t in trs])
-            star = "*" if setting.demonstrator(n).feasible else ""
-            lines.append(f"| {name} | {n}{star} | {ret:.0f} | {move:.2f} |")
+            rows.append(
+                {
+                    "setting": name,
+                    "demonstrator": n,
+                    "feasible": setting.demonstrator(n).feasible,
+                    "demonstrations": len(trs),
+                    "steps": steps,
+                    "mean_return": float(np.mean([t.ret for t in trs])),
+                    "mean_observation_change": float(move),
+                    "demonstrations_sha256": digests[n],
+                }
+            )
+    return rows
+
+
+def demonstration_stats_table(rows: list[dict[str, Any]]) -> str:
+    lines = ["| setting | demonstrator | mean return | mean observation change per step |", "|---|---|---|---|"]
+    for r in rows:
+        star = "*" if r["feasible"] else ""
+        lines.append(
+            f"| {r['setting']} | {r['demonstrator']}{star} | {r['mean_return']:.0f} | {r['mean_observation_change']:.2f} |"
+        )
     return "\n".join(lines)
 
 
@@ -180,8 +202,15 @@ def main() -> None:
     if len(sys.argv) == 3 and sys.argv[1] == "--report":
         print(report(sys.argv[2]))
         return
-    if len(sys.argv) == 2 and sys.argv[1] == "--demo-stats":
-        print(demonstration_stats([s.name for s in MUJOCO_SETTINGS]))
+    if len(sys.argv) >= 2 and sys.argv[1] == "--demo-stats":
+        sp = argparse.ArgumentParser(prog="feasibility_ranking.py --demo-stats")
+        sp.add_argument("--json-out", help="also write the rows to this file")
+        stats_args = sp.parse_args(sys.argv[2:])
+        rows = demonstration_stats([s.name for s in MUJOCO_SETTINGS])
+        print(demonstration_stats_table(rows))
+        if stats_args.json_out:
+            write_benchmark_result(stats_args.json_out, rows)
+            print(f"wrote {stats_args.json_out}")
         return
     ap = argparse.ArgumentParser()
     ap.add_argument("--settings", nargs="+", default=[s.name for s in MUJOCO_SETTINGS])
