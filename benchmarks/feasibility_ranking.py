@@ -13,7 +13,7 @@ interrupted run continues where it was. Usage:
     .venv/bin/python benchmarks/feasibility_ranking.py [--settings swimmer hopper ...]
         [--seeds 0 1 2] [--steps 100000] [--vary budget conditioning metric --vary-setting hopper]
         [--out results.jsonl]
-    .venv/bin/python benchmarks/feasibility_ranking.py --report results.jsonl   # markdown table
+    .venv/bin/python benchmarks/feasibility_ranking.py --report results.jsonl [more.jsonl ...]   # markdown table
     .venv/bin/python benchmarks/feasibility_ranking.py --demo-stats [--json-out F]   # returns, speed per demonstrator
 
 Needs ``harness demos build all`` first.
@@ -111,12 +111,12 @@ def run_one(
     }
 
 
-def report(path: str) -> str:
+def report(*paths_: str) -> str:
     """Markdown: per setting, method, demonstration draw, build of the demonstrations and f-MDP
-    options, mean weight (and D) of each demonstrator over seeds (rows written before the method,
-    the draw or the demonstrations' digests were recorded: '-'). Rows of two builds of the same
-    demonstrations are never pooled."""
-    rows = [json.loads(line) for line in open(path) if line.strip()]
+    options, mean weight (and D) of each demonstrator over seeds, from the rows of every file in
+    ``paths_`` (rows written before the method, the draw or the demonstrations' digests were
+    recorded: '-'). Rows of two builds of the same demonstrations are never pooled."""
+    rows = [json.loads(line) for path in paths_ for line in open(path) if line.strip()]
     groups: dict[tuple[str, str, str, str, str], list[dict[str, Any]]] = {}
     for r in rows:
         build = build_id(r["demonstrations_sha256"]) if "demonstrations_sha256" in r else "-"
@@ -199,8 +199,8 @@ def demonstration_stats_table(rows: list[dict[str, Any]]) -> str:
 
 
 def main() -> None:
-    if len(sys.argv) == 3 and sys.argv[1] == "--report":
-        print(report(sys.argv[2]))
+    if len(sys.argv) >= 3 and sys.argv[1] == "--report":
+        print(report(*sys.argv[2:]))
         return
     if len(sys.argv) >= 2 and sys.argv[1] == "--demo-stats":
         sp = argparse.ArgumentParser(prog="feasibility_ranking.py --demo-stats")

@@ -140,6 +140,11 @@ def test_the_ranking_reports_each_method_and_draw_of_a_file_in_a_row_of_its_own(
     body = ranking.report(str(path)).splitlines()[2:]
     assert [line.split(" | ")[1:3] for line in body] == [["ours", "1"], ["ours-tuned", "1"], ["ours", "0"]]
     assert "2 of 2 (100, 101)" in body[0] and "0 of 1 (100)" in body[1] and "a* 0.85" in body[0]
+    # the rows of several files (runs of one benchmark split between them) pool as those of one
+    first, second = tmp_path / "first.jsonl", tmp_path / "second.jsonl"
+    first.write_text(json.dumps(rows[0]) + "\n")
+    second.write_text("".join(json.dumps(r) + "\n" for r in rows[1:]))
+    assert ranking.report(str(first), str(second)) == ranking.report(str(path))
 
     # two builds of the same demonstrations are never pooled: a row of its own per build, named by
     # the prefix of the digest that trial runs are tagged with; rows without digests: '-'
