@@ -83,7 +83,7 @@ _MUJOCO_BUDGET = Fragment(
     "what 2 cores afford; SAIL's 1e6 steps with 5 epochs of pretraining and cloning over the demonstrations "
     "(its code's 400 and 150 over a million states would take a day here) and critic batches of 4096 "
     "(not measured)",
-    evidence="BENCHMARKS.md, Stage 1 on MuJoCo (15000 steps per update leave 6 updates and the ranking fails)",
+    evidence="BENCHMARKS.md, How ours-tuned's options were chosen (15000 steps per update leave 6 updates and the ranking fails)",
     fmdp={"steps": 100_000, "batch_steps": 2_000, "n_envs": 4},
     gaifo={"steps": 1_000_000, "n_envs": 4},
     sail={"pretrain_epochs": 5, "lr_halving_every": 2, "bc_warmup_epochs": 5, "prior_epochs": 5, "critic_batch": 4096},
@@ -100,21 +100,21 @@ def _rule_chose(fragment: Fragment, setting: str) -> Fragment:
 _POSITIONS_ONLY = Fragment(
     reason="f_dis over the joint positions where the changed parameter limits positions (a joint range, "
     "a gear, gravity), and the adaptive sigma for the smaller D",
-    evidence="BENCHMARKS.md, Stage 1 on MuJoCo: the ranking benchmark (chosen with the labels)",
+    evidence="BENCHMARKS.md, How ours-tuned's options were chosen: positions only (chosen with the labels)",
     fmdp={"velocities": "ignore"},
     weights={"sigma": "adaptive"},
 )
 
 _ALONG_THE_GAIT = Fragment(
     reason="score 8 windows along each demonstration, not only its start from rest, where gaits differ mid-stride",
-    evidence="BENCHMARKS.md, Windows (chosen with the labels)",
+    evidence="BENCHMARKS.md, How ours-tuned's options were chosen: 8 windows (chosen with the labels)",
     fmdp={"windows": 8},
 )
 
 _TIME_RELATIVE = Fragment(
     reason="condition the f-MDP on t/T and weigh D / E with the adaptive sigma, which puts p_w on the "
     "high-friction pair",
-    evidence="BENCHMARKS.md, Walker2d first: t/T conditioning and D / E (chosen with the labels)",
+    evidence="BENCHMARKS.md, How ours-tuned's options were chosen: t/T conditioning with D / E (chosen with the labels)",
     fmdp={"conditioning": "time"},
     weights={"distance": "relative", "sigma": "adaptive"},
 )
@@ -176,7 +176,7 @@ OPTIONS: dict[str, SettingOptions] = {
         tuned=Fragment(
             reason="positions only with 8 windows: the default demonstrator's wide mid-stroke swings are out "
             "of the imitator's +-10 deg",
-            evidence="BENCHMARKS.md, Windows (chosen with the labels)",
+            evidence="BENCHMARKS.md, How ours-tuned's options were chosen: 8 windows (chosen with the labels)",
             fmdp={**_POSITIONS_ONLY.fmdp, **_ALONG_THE_GAIT.fmdp},
             weights=_POSITIONS_ONLY.weights,
         ),
