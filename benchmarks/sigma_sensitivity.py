@@ -2,7 +2,8 @@
 
 Reads the f-MDP scores the cache already holds (``harness feasibility``, the ranking benchmark and
 the sweeps fill it) and trains nothing: a (setting, method, seed) whose four f-MDPs are not all in
-the cache is reported as missing. For each, the share of p_w (each demonstration's weight copied
+the cache is reported as missing; where none is there, the script stops with an error (exit 2) and
+writes nothing. For each, the share of p_w (each demonstration's weight copied
 onto its pairs, normalised) on i and ii under fixed sigmas and both adaptive rules. Usage:
 
     .venv/bin/python benchmarks/sigma_sensitivity.py [--settings pointmass hopper ...]
@@ -14,6 +15,7 @@ The labels enter only the reported share, never the weights.
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 import numpy as np
@@ -23,11 +25,15 @@ from algos.demonstrations import DemonstrationError
 from algos.fmdp import excursions
 from algos.pipeline import demonstrator_weights, load_demonstrations
 from algos.seeds import fmdp_seed
+from algos.trial import METHODS
 from envs import SETTINGS, get_setting
 from harness import paths
 from harness.cache import FmdpCache, fmdp_key, key_inputs
 from harness.config import make_trial_config
 from harness.provenance import content_digests, write_benchmark_result
+
+STAGE1_METHODS = [m.name for m in METHODS.values() if m.uses_fmdp]
+"""The methods whose weights come from stage 1's f-MDPs."""
 
 
 def feasible_share(weights: dict[str, np.ndarray], demos: dict[str, Any], feasible: set[str]) -> float:
@@ -69,8 +75,8 @@ def shares(
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--settings", nargs="+", default=list(SETTINGS))
-    ap.add_argument("--methods", nargs="+", default=["ours-paper", "ours-tuned"])
+    ap.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS), metavar="SETTING")
+    ap.add_argument("--methods", nargs="+", default=["ours-paper", "ours-tuned"], choices=STAGE1_METHODS)
     ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     ap.add_argument("--sigmas", nargs="+", type=float, default=[0.5, 1.0, 2.0, 5.0, 10.0])
     ap.add_argument("--draw", type=int, default=0, help="the demonstrations' draw (harness demos build --draw)")
@@ -93,6 +99,15 @@ def main() -> None:
                     missing.append(f"{s} {m} seed {seed} (not in the f-MDP cache)")
                 else:
                     rows.append(r)
+    if not rows:  # nothing to tabulate: no file is written
+        draw = f" --draw {args.draw}" if args.draw else ""
+        print(
+            f"sigma_sensitivity.py: error: none of the {len(missing)} (setting, method, seed) asked for has its "
+            "demonstrations built and its f-MDPs in the cache (fill it with `benchmarks/feasibility_ranking.py "
+            f"--settings SETTING --method METHOD --seeds ...{draw}` or `harness feasibility`)",
+            file=sys.stderr,
+        )
+        sys.exit(2)
     head = " | ".join(f"sigma {x}" for x in sigmas)
     print(f"| setting | method | seed | {head} |")
     print("|---|---|---|" + "---|" * len(sigmas))
