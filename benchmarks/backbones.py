@@ -28,7 +28,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from algos.gaifo import ExpertPairs, WeightedGaifo, _GaifoCallback
 from algos.pipeline import baseline_weights, load_demonstrations
-from envs import get_setting
+from envs import SETTINGS, get_setting
 from harness import paths
 from harness.config import make_trial_config
 from harness.provenance import write_benchmark_result
@@ -115,7 +115,7 @@ def run_backbone(setting, demos, weights, backbone: str, seconds: float, seed: i
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--setting", default="hopper")
+    ap.add_argument("--setting", default="hopper", choices=list(SETTINGS))
     ap.add_argument("--seconds", type=float, default=600.0)
     ap.add_argument("--steps", type=int, help="stop at this many environment steps (default: the setting's budget)")
     ap.add_argument("--backbones", nargs="+", default=["paper", "ppo", "sac"])

@@ -23,7 +23,7 @@ from stable_baselines3.common.env_util import make_vec_env
 
 from algos.demonstrations import episode_outcomes
 from algos.rl import deterministic_act, make_algorithm
-from envs import get_setting
+from envs import SETTINGS, get_setting
 from harness.config import make_trial_config
 from harness.provenance import write_benchmark_result
 
@@ -44,7 +44,7 @@ def timed(env: Any, act: Any, episodes: int) -> tuple[list[float], int, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--setting", default="swimmer")
+    ap.add_argument("--setting", default="swimmer", choices=list(SETTINGS))
     ap.add_argument("--backbone", help="a stage-2 backbone preset (default: the setting's)")
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--repeats", type=int, default=3)

@@ -63,7 +63,13 @@ def transfer(setting_name: str, episodes: int) -> list[dict[str, Any]]:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--settings", nargs="+", default=[s.name for s in MUJOCO_SETTINGS])
+    ap.add_argument(
+        "--settings",
+        nargs="+",
+        default=[s.name for s in MUJOCO_SETTINGS],
+        choices=[s.name for s in MUJOCO_SETTINGS],
+        metavar="SETTING",
+    )
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--out", type=Path, help="also write table.md and transfer.json into this folder")
     args = ap.parse_args()

@@ -31,7 +31,7 @@ import torch
 import yaml
 
 from algos.pipeline import load_demonstrations, score_demonstrator
-from envs import get_setting
+from envs import SETTINGS, get_setting
 from harness import paths
 from harness.config import make_trial_config
 from harness.localray import init_local
@@ -61,7 +61,7 @@ def plain_scaling(setting_name: str, demonstrator: str, fmdp: dict) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--setting", default="pointmass")
+    ap.add_argument("--setting", default="pointmass", choices=list(SETTINGS))
     ap.add_argument("--steps", type=int, default=30_000)
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument(

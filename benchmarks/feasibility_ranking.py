@@ -34,7 +34,7 @@ import yaml
 from algos.config import WeightConfig
 from algos.fmdp import excursions
 from algos.pipeline import demonstrator_weights, load_demonstrations, relative_distances
-from envs import MUJOCO_SETTINGS, get_setting
+from envs import MUJOCO_SETTINGS, SETTINGS, get_setting
 from harness import paths
 from harness.cache import FmdpCache
 from harness.config import make_trial_config
@@ -213,12 +213,14 @@ def main() -> None:
             print(f"wrote {stats_args.json_out}")
         return
     ap = argparse.ArgumentParser()
-    ap.add_argument("--settings", nargs="+", default=[s.name for s in MUJOCO_SETTINGS])
+    ap.add_argument(
+        "--settings", nargs="+", default=[s.name for s in MUJOCO_SETTINGS], choices=list(SETTINGS), metavar="SETTING"
+    )
     ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     ap.add_argument("--steps", type=int, default=100_000)
     ap.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="other f-MDP options (YAML values)")
     ap.add_argument("--vary", nargs="*", default=[], choices=sorted(VARIATIONS))
-    ap.add_argument("--vary-setting", default="hopper")
+    ap.add_argument("--vary-setting", default="hopper", choices=list(SETTINGS))
     ap.add_argument("--skip-base", action="store_true", help="only the variations")
     ap.add_argument("--out", help="append one JSON line per run here")
     ap.add_argument(

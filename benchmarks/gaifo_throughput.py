@@ -27,7 +27,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from algos.gaifo import ExpertPairs, WeightedGaifo
 from algos.pipeline import load_demonstrations
 from algos.rl import make_algorithm
-from envs import get_setting
+from envs import SETTINGS, get_setting
 from harness import paths
 from harness.config import make_trial_config
 from harness.provenance import write_benchmark_result
@@ -35,7 +35,7 @@ from harness.provenance import write_benchmark_result
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--setting", default="hopper")
+    ap.add_argument("--setting", default="hopper", choices=list(SETTINGS))
     ap.add_argument("--steps", type=int, default=50_000)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--generator", choices=["trpo", "ppo"])

@@ -19,14 +19,14 @@ from algos.goal_vae import WeightedGoalVae
 from algos.pipeline import load_demonstrations
 from algos.seeds import EVAL_SEED_OFFSET
 from algos.trial import trial_weights
-from envs import get_setting
+from envs import SETTINGS, get_setting
 from harness import paths
 from harness.config import make_trial_config
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--setting", default="panda")
+    p.add_argument("--setting", default="panda", choices=list(SETTINGS))
     p.add_argument("--method", default="oracle", choices=("oracle", "gail"))
     p.add_argument("--seed", type=int, default=101)
     p.add_argument("--iterations", type=int, default=20)

@@ -30,7 +30,7 @@ from algos.config import DccConfig
 from algos.dcc import Dcc
 from algos.pipeline import imitate, load_demonstrations
 from algos.trial import METHODS
-from envs import get_setting
+from envs import SETTINGS, get_setting
 from harness import paths
 from harness.config import make_trial_config
 from harness.provenance import write_benchmark_result
@@ -94,7 +94,7 @@ def run_one(setting_name: str, method: str, steps: int, seed: int, dcc_epochs: i
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--setting", default="swimmer")
+    ap.add_argument("--setting", default="swimmer", choices=list(SETTINGS))
     ap.add_argument("--methods", nargs="+", default=["gail", "sail", "dcc"])
     ap.add_argument("--steps", type=int, default=100_000, help="environment steps of GAIfO and SAIL")
     ap.add_argument("--dcc-epochs", type=int, default=3, help="epochs of each DCC phase timed (its defaults: 30)")

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from algos.pipeline import imitate, load_demonstrations
-from envs import get_setting
+from envs import SETTINGS, get_setting
 from harness import paths
 from harness.config import make_trial_config
 from harness.provenance import write_benchmark_result
@@ -38,7 +38,7 @@ def weights_of(kind: str, feasible: dict[str, bool], sizes: dict[str, int]) -> d
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--setting", required=True)
+    p.add_argument("--setting", required=True, choices=list(SETTINGS))
     p.add_argument("--imitation", default="gaifo", choices=("gaifo", "goal_vae", "sail"))
     p.add_argument("--over", default="{}", help="trial options over the setting's (JSON)")
     p.add_argument("--seeds", type=int, nargs="+", default=[100, 101, 102])

@@ -49,7 +49,7 @@ from algos.pipeline import (
     paced_demonstrations,
     relative_distances,
 )
-from envs import get_setting
+from envs import SETTINGS, get_setting
 from harness import paths
 from harness.cache import FmdpCache
 from harness.config import make_trial_config
@@ -146,7 +146,7 @@ def table(rows: list[dict[str, Any]], chosen: str) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--setting", default="pointmass")
+    ap.add_argument("--setting", default="pointmass", choices=list(SETTINGS))
     ap.add_argument(
         "--candidates",
         nargs="+",

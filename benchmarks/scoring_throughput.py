@@ -25,7 +25,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from algos.fmdp import FeasibilityMDP, score_demonstrations
 from algos.pipeline import load_demonstrations
 from algos.rl import make_algorithm
-from envs import get_setting
+from envs import SETTINGS, get_setting
 from harness import paths
 from harness.config import make_trial_config
 from harness.provenance import write_benchmark_result
@@ -51,7 +51,7 @@ def raw_rate(make_env, steps: int, seed: int) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--setting", default="hopper")
+    ap.add_argument("--setting", default="hopper", choices=list(SETTINGS))
     ap.add_argument("--demonstrator", default="gravity2")
     ap.add_argument("--batches", nargs="+", type=int, default=[1, 16, 64, 256])
     ap.add_argument("--repeats", type=int, default=3)
