@@ -887,18 +887,25 @@ def _sweep_under(
                 verbose=1 if verbose >= console.VERBOSE else 0,  # below that, the progress lines
             ),
         )
+    markers = sweep_dir(spec.experiment) / DONE_DIR
+    replaying = (  # a resumed grid's trials that finished before: Tune replays them from their markers
+        set()
+        if spec.search is not None
+        else {k for k in map(trial_key, param_space["trial"]["grid_search"]) if (markers / f"{k}.json").exists()}
+    )
     with _ctrl_c_stops_gracefully() as ctrl_c:
         grid = tuner.fit()
     # Tune returns from fit also when a signal stopped it (the running trials then TERMINATED
     # like finished ones, the others PENDING; a search short of its samples): no end of the sweep
     total = spec.search.num_samples if spec.search is not None else len(trials) - len(kept)
     if ctrl_c.is_set() or grid.num_terminated + grid.num_errors < max(total, len(grid)):
-        done = sum(1 for i in range(len(grid)) if grid[i].error is None and is_final(grid[i].metrics))
-        if spec.search is None:  # also the finished trials of a resumed grid that Tune had not yet
-            markers = sweep_dir(spec.experiment) / DONE_DIR  # replayed from their done markers
-            done = max(
-                done, sum((markers / f"{trial_key(d)}.json").exists() for d in param_space["trial"]["grid_search"])
-            )
+        finals = [grid[i] for i in range(len(grid)) if grid[i].error is None and is_final(grid[i].metrics)]
+        # the trials whose end Tune took in (the results file and MLflow hold them), and those of a
+        # resumed grid that had finished before, replayed or not yet; not a trial that wrote its done
+        # marker as the signal came, before Tune took in its end (--resume replays it)
+        done = (
+            len(finals) if spec.search is not None else len({trial_key(r.config["trial"]) for r in finals} | replaying)
+        )
         raise SweepStopped(spec.experiment, done + len(kept), total + len(kept))
     finished: list[tuple[dict[str, Any], dict[str, Any]]] = []
     figures: list[tuple[str, str, dict[str, Any]]] = []
