@@ -904,7 +904,9 @@ def _sweep_under(
         # resumed grid that had finished before, replayed or not yet; not a trial that wrote its done
         # marker as the signal came, before Tune took in its end (--resume replays it)
         done = (
-            len(finals) if spec.search is not None else len({trial_key(r.config["trial"]) for r in finals} | replaying)
+            len(finals)
+            if spec.search is not None
+            else len({trial_key((r.config or {})["trial"]) for r in finals} | replaying)
         )
         raise SweepStopped(spec.experiment, done + len(kept), total + len(kept))
     finished: list[tuple[dict[str, Any], dict[str, Any]]] = []
