@@ -172,6 +172,29 @@ def cli_env(home: Path) -> dict[str, str]:
     return env
 
 
+def assert_benchmark_refuses(script: str, args: list[str], out: Path, home: Path, expected: str) -> None:
+    """``benchmarks/SCRIPT.py ARGS --json-out OUT`` in a subprocess whose files all land under
+    ``home`` refuses with exit 2 and one error line holding ``expected`` (argparse's own error comes
+    after its usage), and writes nothing: no output, no ``out``."""
+    import subprocess
+    import sys
+
+    from harness import paths
+
+    done = subprocess.run(
+        [sys.executable, str(paths.CHECKOUT / "benchmarks" / f"{script}.py"), *args, "--json-out", str(out)],
+        capture_output=True,
+        text=True,
+        env=cli_env(home),
+        timeout=120,
+    )
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 or "invalid choice" in expected, done.stderr
+    assert "error:" in lines[-1] and expected in lines[-1], done.stderr
+    assert done.stdout == "" and not out.exists()
+
+
 def run_cli(
     args: list[str], home: Path, timeout: float = 600, env: dict[str, str] | None = None, cwd: Path | None = None
 ):

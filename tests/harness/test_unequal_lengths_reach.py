@@ -1,13 +1,11 @@
 """benchmarks/unequal_lengths.py: which scored pieces D's rule for unequal lengths can change."""
 
 import dataclasses
-import subprocess
-import sys
 
 from algos.demonstrations import DemonstrationSet, Trajectory
 from algos.pipeline import demonstration_path
 from harness import paths
-from tests.conftest import benchmark_module, cli_env
+from tests.conftest import assert_benchmark_refuses, benchmark_module
 
 
 def _cut(tr: Trajectory, n: int) -> Trajectory:
@@ -38,21 +36,9 @@ def test_only_pieces_shorter_than_the_full_horizon_are_counted(harness_home):
 
 
 def test_nothing_built_or_an_unknown_setting_is_one_error_line_exit_2_and_nothing_written(tmp_path):
-    script = paths.CHECKOUT / "benchmarks" / "unequal_lengths.py"
     out = tmp_path / "reach.json"
-    for args, expected in (
+    for args, expected in (  # an empty home: nothing is built there
         (["--settings", "hopper", "swimmer", "--draw", "3"], "harness demos build hopper swimmer --draw 3"),
         (["--settings", "nosuch"], "invalid choice: 'nosuch'"),
     ):
-        done = subprocess.run(
-            [sys.executable, str(script), *args, "--json-out", str(out)],
-            capture_output=True,
-            text=True,
-            env=cli_env(tmp_path),  # an empty home: nothing is built there
-            timeout=120,
-        )
-        assert done.returncode == 2, done.stderr
-        lines = done.stderr.strip().splitlines()  # argparse's own error comes after its usage
-        assert len(lines) == 1 or "invalid choice" in expected, done.stderr
-        assert "error:" in lines[-1] and expected in lines[-1], done.stderr
-        assert done.stdout == "" and not out.exists()
+        assert_benchmark_refuses("unequal_lengths", args, out, tmp_path, expected)
